@@ -1,0 +1,1 @@
+//! Integration and snapshot tests for flexid live in tests/tests.
