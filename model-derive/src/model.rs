@@ -1,0 +1,951 @@
+//! The beam model file: TOML in, a validated [`Model`] out.
+//!
+//! The key names are a contract (issue 2): model files written elsewhere are
+//! fed to flexid unchanged, so keys are only ever added, never renamed.
+//! Unknown keys are refused. Every refusal names the file, the key, the line
+//! and column where they are known, and the reason.
+//!
+//! ```toml
+//! name = "lab_arm"            # optional; default: the file stem in snake_case
+//! [beam]
+//! length = 0.7                # l, m
+//! youngs_modulus = 123.0e9    # E, Pa
+//! second_moment = 3.02e-12    # I, m^4 -- or radius = 1.4e-3 (I = pi r^4 / 4)
+//! masses = 2                  # n >= 1 lumped masses
+//! mass = 0.0069               # m_b, kg -- or lambda with [controller].nominal_payload
+//! [sampling]
+//! period = 0.002              # T, s
+//! [filter]
+//! cutoff = 10.0               # omega_f, rad/s
+//! ```
+
+use crate::error::{Location, ModelError};
+use serde::Deserialize;
+use std::path::Path;
+
+/// Largest number of lumped masses accepted. The exact derivation handles
+/// more, but beyond this the generated filters become larger than any
+/// microcontroller use justifies, and the numerics of the highest beam modes
+/// (far above the Nyquist frequency of any sensible period) mean nothing.
+pub const MAX_MASSES: usize = 64;
+
+/// Largest stopping-rule window accepted (samples).
+pub const MAX_WINDOW: usize = 4096;
+
+/// How the continuous estimator paths are turned into difference equations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Discretization {
+    /// The paper's Eqs. 36–37: impulse-invariant low-pass filter and backward
+    /// differences for every `s`. Kept for comparison: it delays the
+    /// differentiated paths by T/2 per `s` and so biases the ratio.
+    Paper,
+    /// Bilinear (Tustin) transform of every pole and zero; all paths see the
+    /// same frequency warping, so the ratio N/D is preserved.
+    Tustin,
+    /// Step-invariant (zero-order hold) discretisation of each path.
+    Zoh,
+}
+
+impl Discretization {
+    /// The method's name as used in model files, JSON and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Discretization::Paper => "paper",
+            Discretization::Tustin => "tustin",
+            Discretization::Zoh => "zoh",
+        }
+    }
+
+    /// Parses a method name (`paper`, `tustin`, `zoh`).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "paper" => Some(Self::Paper),
+            "tustin" => Some(Self::Tustin),
+            "zoh" => Some(Self::Zoh),
+            _ => None,
+        }
+    }
+
+    /// flexid's default, chosen by measurement (see `estimator-codegen`'s
+    /// crate documentation and the closing note of issue 3).
+    pub const DEFAULT: Discretization = Discretization::Tustin;
+}
+
+/// Which algebraic form of the estimator is built (issue 2, "a stable estimator").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Form {
+    /// N and D multiplied by the common denominator d(s) of the g_ij: every
+    /// path has only the filter's poles and is BIBO-stable. The default.
+    Stable,
+    /// Eq. 5 as printed: the g_ij keep their undamped poles (the modes of the
+    /// unloaded beam), so for n >= 2 the paths are marginally stable.
+    Paper,
+}
+
+impl Form {
+    /// The form's name as used in files and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Form::Stable => "stable",
+            Form::Paper => "paper",
+        }
+    }
+    /// Parses `stable` or `paper`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "stable" => Some(Self::Stable),
+            "paper" => Some(Self::Paper),
+            _ => None,
+        }
+    }
+}
+
+/// The on-line estimate formed from the filtered N and D.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The paper's pointwise ratio m = Ñ/D̃ (Eq. 5 after filtering).
+    Ratio,
+    /// Least squares over an exponentially forgetting window:
+    /// m = ΣÑD̃ / ΣD̃², which does not blow up where D̃ crosses zero.
+    Lsq,
+}
+
+impl Method {
+    /// The method's name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Ratio => "ratio",
+            Method::Lsq => "lsq",
+        }
+    }
+    /// Parses `ratio` or `lsq`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "ratio" => Some(Self::Ratio),
+            "lsq" => Some(Self::Lsq),
+            _ => None,
+        }
+    }
+}
+
+// ---------------------------------------------------------------- raw file
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    name: Option<String>,
+    description: Option<String>,
+    beam: RawBeam,
+    sampling: RawSampling,
+    filter: RawFilter,
+    estimator: Option<RawEstimator>,
+    controller: Option<RawController>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawBeam {
+    length: f64,
+    youngs_modulus: f64,
+    second_moment: Option<f64>,
+    radius: Option<f64>,
+    masses: i64,
+    mass: Option<f64>,
+    lambda: Option<f64>,
+    stiffness: Option<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSampling {
+    period: f64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawFilter {
+    cutoff: f64,
+    order: Option<i64>,
+    discretization: Option<Discretization>,
+    extra_cutoff: Option<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawEstimator {
+    window: Option<i64>,
+    sigma_limit: Option<f64>,
+    initial: Option<f64>,
+    beam_mass_correction: Option<f64>,
+    form: Option<Form>,
+    method: Option<Method>,
+    forgetting: Option<f64>,
+    min_excitation: Option<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawController {
+    motor_time_constant: Option<f64>,
+    settling_time: Option<f64>,
+    nominal_payload: Option<f64>,
+    payloads: Option<Vec<f64>>,
+}
+
+// ---------------------------------------------------------------- validated
+
+/// The beam of a model (paper Table 1 and Eqs. 9–20), in SI units.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Beam {
+    /// l, m.
+    pub length: f64,
+    /// E, Pa (as given; when `stiffness` overrides c, `ei` is c·l/3 instead of E·I).
+    pub youngs_modulus: f64,
+    /// I, m⁴ (given, or π r⁴/4 from `radius`).
+    pub second_moment: f64,
+    /// EI used everywhere, N m². Equals E·I, or c·l/3 when `stiffness` is given.
+    pub ei: f64,
+    /// c = 3EI/l, N m/rad (the static stiffness of the massless beam, Eq. 30).
+    pub stiffness: f64,
+    /// n, the number of lumped masses (n = 1: the massless beam of §3.1).
+    pub masses: usize,
+    /// m_b, kg (0 for a massless beam whose file gives no mass).
+    pub mass: f64,
+}
+
+/// The filter of Eqs. 34–35: F(s) = (ω_f/(s+ω_f))² · (ω_h/(s+ω_h))^(order−2).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Filter {
+    /// ω_f, rad/s.
+    pub cutoff: f64,
+    /// The order the file asked for, if any (the default depends on the form).
+    pub order: Option<usize>,
+    /// How the paths are discretised.
+    pub discretization: Discretization,
+    /// ω_h, rad/s, where the poles beyond the first two are placed. `None`:
+    /// the default of [`Filter::extra_cutoff_or_default`].
+    pub extra_cutoff: Option<f64>,
+}
+
+impl Filter {
+    /// ω_h: the file's value, or 0.6/T capped at half the Nyquist frequency and
+    /// kept at least 10·ω_f (300 rad/s at T = 2 ms). The extra poles only
+    /// make the stable form proper; they sit well above the payload's modes so
+    /// that the estimate is as fast as the paper's second-order filter (see
+    /// the notes: a 2n-th order filter all at ω_f lags by ≈ 2n/ω_f).
+    pub fn extra_cutoff_or_default(&self, period: f64) -> f64 {
+        self.extra_cutoff.unwrap_or_else(|| {
+            let nyq = std::f64::consts::PI / period;
+            (0.6 / period).min(0.5 * nyq).max(10.0 * self.cutoff)
+        })
+    }
+}
+
+/// The stopping rule and on-line estimate (paper §4.1).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Estimator {
+    /// Samples in the moving mean/std (40 in the paper).
+    pub window: usize,
+    /// σ_m, kg: converged when the window std falls below it (10⁻³ in the paper).
+    pub sigma_limit: f64,
+    /// Initial mean and std, kg (−2 in the paper).
+    pub initial: f64,
+    /// Fraction of m_b subtracted from the estimate (0.25 in §4.2.1).
+    pub beam_mass_correction: f64,
+    /// Algebraic form of the estimator paths.
+    pub form: Form,
+    /// Ratio or least squares.
+    pub method: Method,
+    /// Forgetting factor per sample of the least-squares sums (0 < λ ≤ 1).
+    pub forgetting: f64,
+    /// The rule is armed only once the window energy of D̃ (mean of D̃² over
+    /// the window, in (m² rad/s²)²) exceeds this. 0 disables the guard.
+    pub min_excitation: f64,
+}
+
+/// The PD gain table's design inputs (§4.4, issue 5).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Controller {
+    /// α of Eq. 39, s.
+    pub motor_time_constant: f64,
+    /// Settling time of the outer loop, s, with no overshoot.
+    pub settling_time: f64,
+    /// The payload the nominal gains are designed for, kg.
+    pub nominal_payload: f64,
+    /// The gain table's grid, kg, strictly increasing.
+    pub payloads: Vec<f64>,
+}
+
+/// A validated beam model.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Model {
+    /// A valid Rust module name.
+    pub name: String,
+    /// Free text.
+    pub description: Option<String>,
+    /// The file it came from (for messages).
+    pub file: String,
+    /// The beam.
+    pub beam: Beam,
+    /// T, s.
+    pub period: f64,
+    /// The filter.
+    pub filter: Filter,
+    /// The estimator.
+    pub estimator: Estimator,
+    /// The optional controller section.
+    pub controller: Option<Controller>,
+}
+
+impl Model {
+    /// Reads and validates a model file.
+    pub fn from_path(path: &Path) -> Result<Model, ModelError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ModelError::new(&file, None, format!("cannot read the file: {e}")))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        Model::from_str_named(&text, &file, stem)
+    }
+
+    /// Validates model text. `file` labels messages; `stem` gives the default name.
+    pub fn from_str_named(text: &str, file: &str, stem: &str) -> Result<Model, ModelError> {
+        let raw: RawFile = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
+        validate(raw, text, file, stem)
+    }
+
+    /// The smallest filter order that keeps every path of `form` proper:
+    /// 2 for the paper's form (Eq. 35 has s²·F), 2n for the stable form
+    /// (s²·F times a polynomial of degree 2(n−1) in s).
+    pub fn min_filter_order(&self, form: Form) -> usize {
+        match form {
+            Form::Paper => 2,
+            Form::Stable => 2 * self.beam.masses,
+        }
+    }
+
+    /// The filter order used for `form`: the file's, or the minimum.
+    pub fn filter_order(&self, form: Form) -> usize {
+        self.filter
+            .order
+            .unwrap_or_else(|| self.min_filter_order(form))
+    }
+
+    /// Checks that the filter order suits `form` (it can be overridden on the
+    /// command line, so this is checked where the form is known).
+    pub fn check_order(&self, form: Form) -> Result<(), ModelError> {
+        let min = self.min_filter_order(form);
+        if let Some(order) = self.filter.order {
+            if order < min {
+                return Err(ModelError::new(
+                    &self.file,
+                    Some("filter.order"),
+                    format!(
+                        "order {order} is too small: the {} form of an n = {} model needs at least {min} to keep every estimator path proper",
+                        form.as_str(),
+                        self.beam.masses
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------- helpers
+
+fn line_col(text: &str, offset: usize) -> Location {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
+    Location { line, column }
+}
+
+/// Finds `key` in `[section]` (or at the top level for `section = ""`).
+fn find_key(text: &str, section: &str, key: &str) -> Option<Location> {
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            current = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string();
+            continue;
+        }
+        if current == section {
+            if let Some(rest) = t.strip_prefix(key) {
+                if rest.trim_start().starts_with('=') {
+                    let column = line.find(key).unwrap_or(0) + 1;
+                    return Some(Location { line: i + 1, column });
+                }
+            }
+        }
+    }
+    None
+}
+
+/// The dotted key the line at `loc` belongs to: `section.key`.
+fn key_at(text: &str, line_no: usize) -> Option<String> {
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            current = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string();
+        }
+        if i + 1 == line_no {
+            let (k, _) = t.split_once('=')?;
+            let k = k.trim();
+            if k.is_empty() || k.starts_with('[') {
+                return None;
+            }
+            return Some(if current.is_empty() {
+                k.to_string()
+            } else {
+                format!("{current}.{k}")
+            });
+        }
+    }
+    None
+}
+
+fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> ModelError {
+    let location = e.span().map(|s| line_col(text, s.start));
+    let message = e.message().trim().to_string();
+    let key = location.as_ref().and_then(|l| key_at(text, l.line));
+    let reason = if message.starts_with("missing field") {
+        // serde names the field but not its table; say which table is incomplete.
+        let field = message
+            .trim_start_matches("missing field")
+            .trim()
+            .trim_matches('`');
+        let table = location
+            .as_ref()
+            .and_then(|l| text.lines().nth(l.line - 1))
+            .map(|l| l.trim().to_string())
+            .filter(|l| l.starts_with('['));
+        match table {
+            Some(t) => format!("missing key `{field}` in {t}"),
+            None => format!("missing key `{field}`"),
+        }
+    } else {
+        message
+    };
+    ModelError {
+        file: file.to_string(),
+        key: if reason.starts_with("missing key") || reason.starts_with("unknown field") {
+            None
+        } else {
+            key
+        },
+        location,
+        reason,
+    }
+}
+
+struct Checker<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn err(&self, dotted: &str, reason: impl Into<String>) -> ModelError {
+        let (section, key) = dotted.rsplit_once('.').unwrap_or(("", dotted));
+        ModelError {
+            file: self.file.to_string(),
+            key: Some(dotted.to_string()),
+            location: find_key(self.text, section, key),
+            reason: reason.into(),
+        }
+    }
+
+    fn positive(&self, dotted: &str, v: f64) -> Result<f64, ModelError> {
+        if !v.is_finite() {
+            return Err(self.err(dotted, format!("must be a finite number, got {v}")));
+        }
+        if v <= 0.0 {
+            return Err(self.err(dotted, format!("must be positive, got {v}")));
+        }
+        Ok(v)
+    }
+
+    fn finite(&self, dotted: &str, v: f64) -> Result<f64, ModelError> {
+        if !v.is_finite() {
+            return Err(self.err(dotted, format!("must be a finite number, got {v}")));
+        }
+        Ok(v)
+    }
+}
+
+/// `lab-arm` → `lab_arm`, `TwoMass` → `two_mass`.
+pub fn snake_case(stem: &str) -> String {
+    let mut out = String::new();
+    let mut prev_lower = false;
+    for c in stem.chars() {
+        if c.is_ascii_uppercase() {
+            if prev_lower {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+            prev_lower = false;
+        } else if c.is_ascii_alphanumeric() {
+            out.push(c);
+            prev_lower = c.is_ascii_lowercase() || c.is_ascii_digit();
+        } else {
+            if !out.ends_with('_') {
+                out.push('_');
+            }
+            prev_lower = false;
+        }
+    }
+    out.trim_matches('_').to_string()
+}
+
+const KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "union", "core",
+    "std", "alloc",
+];
+
+/// Why `name` is not a valid module name, if it is not.
+pub fn module_name_problem(name: &str) -> Option<String> {
+    let mut chars = name.chars();
+    match chars.next() {
+        None => return Some("must not be empty".into()),
+        Some(c) if !(c.is_ascii_lowercase() || c == '_') => {
+            return Some(format!(
+                "`{name}` is not a valid Rust module name: it must start with a lowercase letter or `_`"
+            ));
+        }
+        _ => {}
+    }
+    if name == "_" {
+        return Some("`_` is not a valid Rust module name".into());
+    }
+    if !name
+        .chars()
+        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+    {
+        return Some(format!(
+            "`{name}` is not a valid Rust module name: use lowercase letters, digits and `_` only"
+        ));
+    }
+    if KEYWORDS.contains(&name) {
+        return Some(format!(
+            "`{name}` is a Rust keyword or a reserved crate name and cannot name a module"
+        ));
+    }
+    None
+}
+
+fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, ModelError> {
+    let ck = Checker { text, file };
+
+    // name
+    let name = match &raw.name {
+        Some(n) => {
+            if let Some(p) = module_name_problem(n) {
+                return Err(ck.err("name", p));
+            }
+            n.clone()
+        }
+        None => {
+            let n = snake_case(stem);
+            if let Some(p) = module_name_problem(&n) {
+                return Err(ModelError::new(
+                    file,
+                    Some("name"),
+                    format!(
+                        "no `name` given and the file stem `{stem}` does not make one ({p}); add name = \"...\""
+                    ),
+                ));
+            }
+            n
+        }
+    };
+
+    // beam
+    let b = &raw.beam;
+    let length = ck.positive("beam.length", b.length)?;
+    let youngs = ck.positive("beam.youngs_modulus", b.youngs_modulus)?;
+    let second_moment = match (b.second_moment, b.radius) {
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                "beam.radius",
+                "give exactly one of `second_moment` and `radius`, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(ModelError::new(
+                file,
+                Some("beam.second_moment"),
+                "missing: give exactly one of `second_moment` (I, m^4) and `radius` (m) in [beam]",
+            ));
+        }
+        (Some(i), None) => ck.positive("beam.second_moment", i)?,
+        (None, Some(r)) => {
+            let r = ck.positive("beam.radius", r)?;
+            std::f64::consts::PI * r.powi(4) / 4.0
+        }
+    };
+    if b.masses < 1 {
+        return Err(ck.err(
+            "beam.masses",
+            format!("must be at least 1 (n = 1 is the massless beam), got {}", b.masses),
+        ));
+    }
+    if b.masses as usize > MAX_MASSES {
+        return Err(ck.err(
+            "beam.masses",
+            format!("{} masses is unreasonably large (at most {MAX_MASSES})", b.masses),
+        ));
+    }
+    let masses = b.masses as usize;
+
+    // controller (needed for lambda)
+    let controller = match &raw.controller {
+        None => None,
+        Some(c) => {
+            let alpha = ck.positive(
+                "controller.motor_time_constant",
+                c.motor_time_constant.unwrap_or(0.02),
+            )?;
+            let ts = ck.positive("controller.settling_time", c.settling_time.unwrap_or(1.0))?;
+            let nominal = match c.nominal_payload {
+                Some(v) => ck.positive("controller.nominal_payload", v)?,
+                None => {
+                    return Err(ModelError::new(
+                        file,
+                        Some("controller.nominal_payload"),
+                        "missing: the [controller] section needs `nominal_payload` (kg)",
+                    ));
+                }
+            };
+            let payloads = c.payloads.clone().unwrap_or_else(|| vec![nominal]);
+            if payloads.is_empty() {
+                return Err(ck.err("controller.payloads", "must list at least one payload"));
+            }
+            for (i, p) in payloads.iter().enumerate() {
+                if !p.is_finite() || *p <= 0.0 {
+                    return Err(ck.err(
+                        "controller.payloads",
+                        format!("entry {i} must be a positive payload in kg, got {p}"),
+                    ));
+                }
+                if i > 0 && *p <= payloads[i - 1] {
+                    return Err(ck.err(
+                        "controller.payloads",
+                        format!(
+                            "must be strictly increasing (entry {i}: {p} after {})",
+                            payloads[i - 1]
+                        ),
+                    ));
+                }
+            }
+            Some(Controller {
+                motor_time_constant: alpha,
+                settling_time: ts,
+                nominal_payload: nominal,
+                payloads,
+            })
+        }
+    };
+
+    let mass = match (b.mass, b.lambda) {
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                "beam.lambda",
+                "give one of `mass` and `lambda`, not both",
+            ));
+        }
+        (Some(m), None) => {
+            let m = ck.finite("beam.mass", m)?;
+            if m < 0.0 || (masses >= 2 && m == 0.0) {
+                return Err(ck.err(
+                    "beam.mass",
+                    format!(
+                        "must be positive{}, got {m}",
+                        if masses >= 2 { " for n >= 2" } else { "" }
+                    ),
+                ));
+            }
+            m
+        }
+        (None, Some(l)) => {
+            let l = ck.positive("beam.lambda", l)?;
+            match &controller {
+                Some(c) => l * c.nominal_payload,
+                None => {
+                    return Err(ck.err(
+                        "beam.lambda",
+                        "`lambda` = m_b / nominal payload needs [controller].nominal_payload",
+                    ));
+                }
+            }
+        }
+        (None, None) => {
+            if masses >= 2 {
+                return Err(ModelError::new(
+                    file,
+                    Some("beam.mass"),
+                    format!(
+                        "missing: an n = {masses} beam has mass; give `mass` (m_b, kg) or `lambda` in [beam]"
+                    ),
+                ));
+            }
+            0.0
+        }
+    };
+
+    let (stiffness, ei) = match b.stiffness {
+        Some(c) => {
+            let c = ck.positive("beam.stiffness", c)?;
+            (c, c * length / 3.0)
+        }
+        None => {
+            let ei = youngs * second_moment;
+            if !ei.is_finite() || ei <= 0.0 {
+                return Err(ck.err(
+                    "beam.youngs_modulus",
+                    format!("E·I = {ei} is not a usable bending stiffness"),
+                ));
+            }
+            (3.0 * ei / length, ei)
+        }
+    };
+
+    // sampling
+    let period = ck.positive("sampling.period", raw.sampling.period)?;
+
+    // filter
+    let f = &raw.filter;
+    let cutoff = ck.positive("filter.cutoff", f.cutoff)?;
+    let nyquist = std::f64::consts::PI / period;
+    if cutoff >= nyquist {
+        return Err(ck.err(
+            "filter.cutoff",
+            format!(
+                "{cutoff} rad/s is at or above the Nyquist frequency pi/T = {nyquist:.6} rad/s of period {period} s"
+            ),
+        ));
+    }
+    let order = match f.order {
+        None => None,
+        Some(o) => {
+            if o < 1 {
+                return Err(ck.err("filter.order", format!("must be at least 1, got {o}")));
+            }
+            let max = 2 * MAX_MASSES + 8;
+            if o as usize > max {
+                return Err(ck.err("filter.order", format!("{o} is unreasonably large (at most {max})")));
+            }
+            Some(o as usize)
+        }
+    };
+    let extra_cutoff = match f.extra_cutoff {
+        None => None,
+        Some(w) => {
+            let w = ck.positive("filter.extra_cutoff", w)?;
+            if w >= nyquist {
+                return Err(ck.err(
+                    "filter.extra_cutoff",
+                    format!("{w} rad/s is at or above the Nyquist frequency pi/T = {nyquist:.6} rad/s"),
+                ));
+            }
+            Some(w)
+        }
+    };
+    let filter = Filter {
+        cutoff,
+        order,
+        discretization: f.discretization.unwrap_or(Discretization::DEFAULT),
+        extra_cutoff,
+    };
+
+    // estimator
+    let e = raw.estimator.as_ref();
+    let window = e.and_then(|e| e.window).unwrap_or(40);
+    if window < 1 {
+        return Err(ck.err("estimator.window", format!("must be at least 1 sample, got {window}")));
+    }
+    if window as usize > MAX_WINDOW {
+        return Err(ck.err(
+            "estimator.window",
+            format!("{window} samples is unreasonably large (at most {MAX_WINDOW})"),
+        ));
+    }
+    let sigma_limit = ck.positive(
+        "estimator.sigma_limit",
+        e.and_then(|e| e.sigma_limit).unwrap_or(1.0e-3),
+    )?;
+    let initial = ck.finite("estimator.initial", e.and_then(|e| e.initial).unwrap_or(-2.0))?;
+    let correction = ck.finite(
+        "estimator.beam_mass_correction",
+        e.and_then(|e| e.beam_mass_correction).unwrap_or(0.0),
+    )?;
+    if !(0.0..=1.0).contains(&correction) {
+        return Err(ck.err(
+            "estimator.beam_mass_correction",
+            format!("is a fraction of m_b and must lie in [0, 1], got {correction}"),
+        ));
+    }
+    let forgetting = e.and_then(|e| e.forgetting).unwrap_or(0.99);
+    if !forgetting.is_finite() || forgetting <= 0.0 || forgetting > 1.0 {
+        return Err(ck.err(
+            "estimator.forgetting",
+            format!("must lie in (0, 1], got {forgetting}"),
+        ));
+    }
+    let min_excitation = ck.finite(
+        "estimator.min_excitation",
+        e.and_then(|e| e.min_excitation).unwrap_or(0.0),
+    )?;
+    if min_excitation < 0.0 {
+        return Err(ck.err(
+            "estimator.min_excitation",
+            format!("must not be negative, got {min_excitation}"),
+        ));
+    }
+    let estimator = Estimator {
+        window: window as usize,
+        sigma_limit,
+        initial,
+        beam_mass_correction: correction,
+        form: e.and_then(|e| e.form).unwrap_or(Form::Stable),
+        method: e.and_then(|e| e.method).unwrap_or(Method::Ratio),
+        forgetting,
+        min_excitation,
+    };
+
+    let model = Model {
+        name,
+        description: raw.description,
+        file: file.to_string(),
+        beam: Beam {
+            length,
+            youngs_modulus: youngs,
+            second_moment,
+            ei,
+            stiffness,
+            masses,
+            mass,
+        },
+        period,
+        filter,
+        estimator,
+        controller,
+    };
+    model.check_order(model.estimator.form)?;
+    Ok(model)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[beam]
+length = 0.7
+youngs_modulus = 123.0e9
+radius = 1.4e-3
+masses = 2
+mass = 0.0069
+[sampling]
+period = 0.002
+[filter]
+cutoff = 10.0
+"#;
+
+    fn parse(text: &str) -> Result<Model, ModelError> {
+        Model::from_str_named(text, "m.toml", "lab-arm")
+    }
+
+    #[test]
+    fn good_file_and_default_name() {
+        let m = parse(GOOD).unwrap();
+        assert_eq!(m.name, "lab_arm");
+        assert!((m.beam.second_moment - 3.0172e-12).abs() < 1e-15);
+        assert_eq!(m.filter_order(Form::Stable), 4);
+        assert_eq!(m.estimator.window, 40);
+    }
+
+    #[test]
+    fn snake_case_stems() {
+        assert_eq!(snake_case("TwoMass"), "two_mass");
+        assert_eq!(snake_case("lab-arm v2"), "lab_arm_v2");
+        assert!(module_name_problem("2arm").is_some());
+        assert!(module_name_problem("fn").is_some());
+        assert!(module_name_problem("arm_2").is_none());
+    }
+
+    fn expect_err(text: &str, key: Option<&str>, fragment: &str) -> ModelError {
+        let e = parse(text).expect_err("must be refused");
+        let msg = e.to_string();
+        assert!(msg.starts_with("m.toml"), "{msg}");
+        assert!(msg.contains(fragment), "`{msg}` lacks `{fragment}`");
+        if let Some(k) = key {
+            assert!(msg.contains(k), "`{msg}` lacks key `{k}`");
+        }
+        e
+    }
+
+    #[test]
+    fn refusals_name_key_and_reason() {
+        expect_err(&GOOD.replace("masses = 2", "masses = 2\ncolour = 1"), Some("colour"), "unknown field");
+        expect_err(&GOOD.replace("length = 0.7\n", ""), Some("length"), "missing key");
+        expect_err(&GOOD.replace("length = 0.7", "length = \"long\""), Some("beam.length"), "invalid type");
+        expect_err(&GOOD.replace("radius", "second_moment = 3e-12\nradius"), Some("beam.radius"), "exactly one");
+        expect_err(&GOOD.replace("radius = 1.4e-3\n", ""), Some("beam.second_moment"), "exactly one");
+        expect_err(&GOOD.replace("length = 0.7", "length = -0.7"), Some("beam.length"), "positive");
+        expect_err(&GOOD.replace("length = 0.7", "length = nan"), Some("beam.length"), "finite");
+        expect_err(&GOOD.replace("masses = 2", "masses = 0"), Some("beam.masses"), "at least 1");
+        expect_err(&GOOD.replace("masses = 2", "masses = 1000"), Some("beam.masses"), "unreasonably large");
+        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 1600.0"), Some("filter.cutoff"), "Nyquist");
+        expect_err(&format!("{GOOD}[estimator]\nwindow = 0\n"), Some("estimator.window"), "at least 1");
+        expect_err(
+            &format!("{GOOD}[controller]\nnominal_payload = 0.06\npayloads = [0.02, -0.1]\n"),
+            Some("controller.payloads"),
+            "positive",
+        );
+        expect_err(&GOOD.replace("mass = 0.0069", "lambda = 0.1"), Some("beam.lambda"), "nominal_payload");
+        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 10.0\ndiscretization = \"euler\""), Some("filter.discretization"), "unknown variant");
+        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 10.0\norder = 2"), Some("filter.order"), "too small");
+        expect_err("this is not toml", None, "");
+    }
+
+    #[test]
+    fn locations_point_at_the_key() {
+        let e = expect_err(&GOOD.replace("length = 0.7", "length = -0.7"), Some("beam.length"), "positive");
+        assert_eq!(e.location, Some(Location { line: 3, column: 1 }));
+    }
+
+    #[test]
+    fn lambda_with_nominal_payload() {
+        let text = GOOD.replace("mass = 0.0069", "lambda = 0.1")
+            + "[controller]\nnominal_payload = 0.06\n";
+        let m = parse(&text).unwrap();
+        assert!((m.beam.mass - 0.006).abs() < 1e-15);
+    }
+
+    #[test]
+    fn stiffness_overrides_ei() {
+        let m = parse(&GOOD.replace("masses = 2", "masses = 2\nstiffness = 1.5907")).unwrap();
+        assert!((m.beam.ei - 1.5907 * 0.7 / 3.0).abs() < 1e-15);
+        assert_eq!(m.beam.stiffness, 1.5907);
+    }
+}
