@@ -1,0 +1,165 @@
+//! Plant parameters: the beam, the payload, the model kind and the motor loop.
+
+use crate::error::{SimError, non_negative, positive};
+
+/// Largest model order accepted by [`PlantKind::Lumped`] and
+/// [`PlantKind::Distributed`].
+///
+/// Beyond it the flexibility matrix of the lumped model grows badly
+/// conditioned and the highest modes of either model are so far above any
+/// sampling rate of interest that they only cost time.
+pub const MAX_ORDER: usize = 128;
+
+/// The flexible link: a uniform Euler–Bernoulli beam clamped to the hub.
+///
+/// `length` is l \[m\], `ei` the bending stiffness EI \[N m²\] and
+/// `beam_mass` the total mass m_b \[kg\] of the link (without the payload).
+/// The paper's Table 1 arm is [`Beam::TABLE1`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Beam {
+    /// l \[m\].
+    pub length: f64,
+    /// EI \[N m²\].
+    pub ei: f64,
+    /// m_b \[kg\].
+    pub beam_mass: f64,
+}
+
+impl Beam {
+    /// The arm of the paper's Table 1: l = 0.7 m, E = 123 GPa,
+    /// I = 3.02e−12 m⁴ (EI = 0.37146 N m², c = 3EI/l = 1.5920 N m).
+    ///
+    /// The paper does not give the link mass; a solid carbon-fibre rod of
+    /// radius 1.4 mm and length 0.7 m weighs ≈ 6.9 g (derivation notes,
+    /// "Table 1 data"), which is used here.
+    pub const TABLE1: Beam = Beam {
+        length: 0.7,
+        ei: 123.0e9 * 3.02e-12,
+        beam_mass: 0.0069,
+    };
+
+    /// Builds a beam from its static tip stiffness c = 3EI/l instead of EI
+    /// (EI = c·l/3), so that a plant and an estimator that both use `c` are
+    /// exactly consistent.
+    pub fn from_stiffness(length: f64, stiffness: f64, beam_mass: f64) -> Beam {
+        Beam {
+            length,
+            ei: stiffness * length / 3.0,
+            beam_mass,
+        }
+    }
+
+    /// The static stiffness of the massless beam seen from the tip in angle
+    /// coordinates, c = 3EI/l \[N m / rad\] (Eq. 30; Eq. 25: Γc = c(θm − θt)).
+    pub fn stiffness(&self) -> f64 {
+        3.0 * self.ei / self.length
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), SimError> {
+        positive("beam.length", self.length)?;
+        positive("beam.ei", self.ei)?;
+        non_negative("beam.beam_mass", self.beam_mass)?;
+        Ok(())
+    }
+}
+
+/// Payloads of the paper's Tables 2–9 \[kg\].
+pub const TABLE1_PAYLOADS: [f64; 5] = [0.02134, 0.06082, 0.09982, 0.15023, 0.19992];
+
+/// Which beam model drives the simulation.
+///
+/// All three are written in mass-normalised modal coordinates of the beam
+/// clamped at the hub (θm held) with the payload at its tip; see
+/// [`modes`](crate::modes()).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PlantKind {
+    /// §4.1: massless beam with a point tip mass m:
+    /// m l² θ̈t = c(θm − θt), Γc = c(θm − θt), c = 3EI/l (Eqs. 25–30).
+    /// The beam mass is ignored.
+    Single,
+    /// §2.2, Eqs. 9–10, §4.2: n lumped masses. m_b/(n−1) at x_i = i·l/n for
+    /// i = 1..n−1 and the payload m at the tip node x_n = l (for n = 1 the
+    /// beam is massless and the model is exactly [`PlantKind::Single`]).
+    Lumped(usize),
+    /// §4.3: Euler–Bernoulli beam (ρA = m_b/l) clamped at the hub with a
+    /// point tip mass, truncated to its first k modes.
+    Distributed(usize),
+}
+
+/// Everything that defines a plant: beam, payload, model, damping, motor loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantConfig {
+    /// The link.
+    pub beam: Beam,
+    /// Tip mass m \[kg\] (a point mass without rotary inertia, §5.1).
+    /// Must be > 0 for [`PlantKind::Single`] and [`PlantKind::Lumped`];
+    /// may be 0 for [`PlantKind::Distributed`] (bare cantilever).
+    pub payload: f64,
+    /// Beam model.
+    pub kind: PlantKind,
+    /// Modal damping ratio ζ ≥ 0 applied to every beam mode (default 0).
+    ///
+    /// Each mode obeys q̈_j + 2ζω_j q̇_j + ω_j² q_j = −γ_j θ̈m. For the
+    /// single and lumped models this is the (non-Rayleigh) classical damping
+    /// matrix D = M Φ diag(2ζω_j) Φᵀ M, which gives exactly ζ on every mode;
+    /// for the single model it is the hub–tip damper m l²θ̈t = c(θm − θt) +
+    /// 2ζω m l² (θ̇m − θ̇t). The damping moment is part of Γc (internal,
+    /// Kelvin–Voigt-like damping: it acts between hub and beam).
+    pub modal_damping: f64,
+    /// α \[s\] of the motor position loop M(s) = 1/(1 + αs)² (Eq. 39);
+    /// the paper uses 0.02 s.
+    pub motor_time_constant: f64,
+}
+
+impl PlantConfig {
+    /// The paper's motor-loop time constant α = 0.02 s (Eq. 39).
+    pub const DEFAULT_MOTOR_TIME_CONSTANT: f64 = 0.02;
+
+    /// A plant with no damping and the paper's motor loop (α = 0.02 s).
+    pub fn new(beam: Beam, payload: f64, kind: PlantKind) -> PlantConfig {
+        PlantConfig {
+            beam,
+            payload,
+            kind,
+            modal_damping: 0.0,
+            motor_time_constant: Self::DEFAULT_MOTOR_TIME_CONSTANT,
+        }
+    }
+
+    /// Checks every field; `Ok` means [`Simulation::new`](crate::Simulation::new),
+    /// [`natural_frequencies`](crate::natural_frequencies) and
+    /// [`modes`](crate::modes()) will not reject the configuration.
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.beam.validate()?;
+        non_negative("modal_damping", self.modal_damping)?;
+        positive("motor_time_constant", self.motor_time_constant)?;
+        match self.kind {
+            PlantKind::Single => {
+                positive("payload", self.payload)?;
+            }
+            PlantKind::Lumped(n) => {
+                if n == 0 || n > MAX_ORDER {
+                    return Err(SimError::InvalidOrder {
+                        kind: self.kind,
+                        max: MAX_ORDER,
+                    });
+                }
+                positive("payload", self.payload)?;
+                if n >= 2 {
+                    positive("beam.beam_mass", self.beam.beam_mass)?;
+                }
+            }
+            PlantKind::Distributed(k) => {
+                if k == 0 || k > MAX_ORDER {
+                    return Err(SimError::InvalidOrder {
+                        kind: self.kind,
+                        max: MAX_ORDER,
+                    });
+                }
+                non_negative("payload", self.payload)?;
+                positive("beam.beam_mass", self.beam.beam_mass)?;
+            }
+        }
+        Ok(())
+    }
+}

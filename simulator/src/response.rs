@@ -1,0 +1,50 @@
+//! Frequency-domain views of the beam: natural frequencies and Γc/θm.
+
+use nalgebra::Complex;
+
+use crate::config::PlantConfig;
+use crate::error::{SimError, non_negative};
+use crate::modes::modes;
+
+/// Natural frequencies ω_j \[rad/s\] of the beam with its payload and the
+/// hub clamped (θm held), ascending: one for `Single`
+/// (ω² = c/(m l²) = 3EI/(m l³)), n for `Lumped(n)` (eigenvalues of
+/// (EI/l³)·M⁻¹A_n, Eq. 9 with θm = 0), the first k roots of the
+/// clamped–mass characteristic equation for `Distributed(k)`
+/// (ω_j = (λ_j/l)²·√(EI/ρA), §4.3).
+pub fn natural_frequencies(cfg: &PlantConfig) -> Result<Vec<f64>, SimError> {
+    Ok(modes(cfg)?.iter().map(|m| m.omega).collect())
+}
+
+/// Γc(jω)/θm(jω) of the beam alone (no motor loop), as
+/// [`try_gamma_c_response`]; returns NaN + NaN·i for an invalid `cfg` or a
+/// negative/NaN `omega`.
+///
+/// For the single plant this is c s²/(s² + ω₁²) (from Eqs. 25–26 with
+/// F_t = −m l s² θt, Eq. 2); for n = 2 it equals g21 − g22·m l s² g11 /
+/// (1 + m l s² g12) with the corrected Eq. 32 (derivation notes).
+pub fn gamma_c_response(cfg: &PlantConfig, omega: f64) -> Complex<f64> {
+    try_gamma_c_response(cfg, omega).unwrap_or(Complex::new(f64::NAN, f64::NAN))
+}
+
+/// Γc(jω)/θm(jω) of the beam alone (no motor loop), s = jω, ω ≥ 0 \[rad/s\]:
+///
+/// Γc/θm = s² Σ_j γ_j² (ω_j² + 2ζω_j s)/(s² + 2ζω_j s + ω_j²)
+///
+/// (the modal form of Eqs. 1–2 and 23 with the payload's force fed back;
+/// written with κ_j = EI φ_j''(0) = ω_j²γ_j it reads
+/// s² Σ κ_j γ_j (1 + 2ζs/ω_j)/(s² + 2ζω_j s + ω_j²)).
+/// At low frequency it tends to J s² with J = Σγ_j² the inertia about the hub.
+pub fn try_gamma_c_response(cfg: &PlantConfig, omega: f64) -> Result<Complex<f64>, SimError> {
+    non_negative("omega", omega)?;
+    let zeta = cfg.modal_damping;
+    let s = Complex::new(0.0, omega);
+    let s2 = s * s;
+    let mut sum = Complex::new(0.0, 0.0);
+    for m in modes(cfg)? {
+        let num = m.root_moment * m.gamma * (1.0 + s * (2.0 * zeta / m.omega));
+        let den = s2 + s * (2.0 * zeta * m.omega) + m.omega * m.omega;
+        sum += num / den;
+    }
+    Ok(s2 * sum)
+}
