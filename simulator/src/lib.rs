@@ -49,7 +49,7 @@ pub use config::{Beam, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
 pub use modes::{Mode, clamped_mass_roots, lumped_a_matrix, modes, rigid_inertia};
 pub use reference::Reference;
-pub use response::{gamma_c_response, natural_frequencies, try_gamma_c_response};
+pub use response::{BeamResponse, gamma_c_response, natural_frequencies, try_gamma_c_response};
 pub use sensor::{Measurement, Sensor};
 pub use sim::{Sample, Simulation};
 

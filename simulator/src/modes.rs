@@ -150,7 +150,7 @@ fn lumped_modes(cfg: &PlantConfig, n: usize) -> Result<Vec<Mode>, SimError> {
     let mut out = Vec::with_capacity(n);
     for &j in &order {
         let omega2 = eig.eigenvalues[j];
-        if !(omega2 > 0.0) {
+        if omega2.is_nan() || omega2 <= 0.0 {
             return Err(SimError::Numerical("non-positive lumped eigenvalue"));
         }
         let v = eig.eigenvectors.column(j);
@@ -465,6 +465,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::excessive_precision)] // 20-digit reference values, as computed
     fn series_match_closed_forms() {
         // (x, cos x sinh x − sin x cosh x, cosh x − cos x, sinh x − sin x),
         // 20 digits from 30-digit arithmetic.
@@ -516,6 +517,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::excessive_precision)]
     fn characteristic_roots_known_values() {
         // bare cantilever
         let r = clamped_mass_roots(0.0, 4).unwrap();

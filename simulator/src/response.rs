@@ -4,7 +4,7 @@ use nalgebra::Complex;
 
 use crate::config::PlantConfig;
 use crate::error::{SimError, non_negative};
-use crate::modes::modes;
+use crate::modes::{Mode, modes};
 
 /// Natural frequencies ω_j \[rad/s\] of the beam with its payload and the
 /// hub clamped (θm held), ascending: one for `Single`
@@ -37,14 +37,39 @@ pub fn gamma_c_response(cfg: &PlantConfig, omega: f64) -> Complex<f64> {
 /// At low frequency it tends to J s² with J = Σγ_j² the inertia about the hub.
 pub fn try_gamma_c_response(cfg: &PlantConfig, omega: f64) -> Result<Complex<f64>, SimError> {
     non_negative("omega", omega)?;
-    let zeta = cfg.modal_damping;
-    let s = Complex::new(0.0, omega);
-    let s2 = s * s;
-    let mut sum = Complex::new(0.0, 0.0);
-    for m in modes(cfg)? {
-        let num = m.root_moment * m.gamma * (1.0 + s * (2.0 * zeta / m.omega));
-        let den = s2 + s * (2.0 * zeta * m.omega) + m.omega * m.omega;
-        sum += num / den;
+    Ok(BeamResponse::new(cfg)?.at(omega))
+}
+
+/// [`gamma_c_response`] with the modes computed once, for evaluating
+/// Γc(jω)/θm(jω) on many frequencies (each `gamma_c_response` call solves
+/// the beam's eigenproblem again).
+#[derive(Clone, Debug)]
+pub struct BeamResponse {
+    modes: Vec<Mode>,
+    zeta: f64,
+}
+
+impl BeamResponse {
+    /// Precomputes the modes of `cfg` (errors as [`modes`]).
+    pub fn new(cfg: &PlantConfig) -> Result<BeamResponse, SimError> {
+        Ok(BeamResponse {
+            modes: modes(cfg)?,
+            zeta: cfg.modal_damping,
+        })
     }
-    Ok(s2 * sum)
+
+    /// Γc(jω)/θm(jω) at ω \[rad/s\] (a negative ω gives the value at s = jω,
+    /// the complex conjugate of that at −ω).
+    pub fn at(&self, omega: f64) -> Complex<f64> {
+        let zeta = self.zeta;
+        let s = Complex::new(0.0, omega);
+        let s2 = s * s;
+        let mut sum = Complex::new(0.0, 0.0);
+        for m in &self.modes {
+            let num = m.root_moment * m.gamma * (1.0 + s * (2.0 * zeta / m.omega));
+            let den = s2 + s * (2.0 * zeta * m.omega) + m.omega * m.omega;
+            sum += num / den;
+        }
+        s2 * sum
+    }
 }
