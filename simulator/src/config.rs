@@ -82,7 +82,15 @@ pub enum PlantKind {
     /// beam is massless and the model is exactly [`PlantKind::Single`]).
     Lumped(usize),
     /// §4.3: Euler–Bernoulli beam (ρA = m_b/l) clamped at the hub with a
-    /// point tip mass, truncated to its first k modes.
+    /// point tip mass (no rotary inertia), truncated to its first k
+    /// clamped–mass modes ([`clamped_mass_roots`](crate::clamped_mass_roots)).
+    ///
+    /// Γc = −EI w''(0, t) is taken from the k retained modes (modal
+    /// displacement form, no static correction): at low frequency the
+    /// plant shows the inertia Σ_{j≤k} γ_j² instead of J = m_b l²/3 + m l².
+    /// For the Table 1 arm the shortfall (J − Σγ²)/J is 5.3e−3 (k = 1),
+    /// 6.4e−4 (k = 2), 1.8e−4 (k = 3) at 21.34 g and 10× less at 200 g,
+    /// falling as k⁻³ (test `distributed_truncation_inertia_shortfall`).
     Distributed(usize),
 }
 

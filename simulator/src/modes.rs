@@ -290,7 +290,7 @@ fn cc_ss_series(z: f64) -> (f64, f64) {
 struct Shape {
     lam: f64,
     sigma: f64,
-    /// (1 − σ)(sinh λ + sin λ)·2e^−λ ... stored as the numerator of 1 − σ.
+    /// Numerator of 1 − σ = (−e^−λ + sin λ − cos λ)/(sinh λ + sin λ).
     one_minus_sigma_num: f64,
     /// (sinh λ + sin λ)·2e^−λ.
     den_scaled: f64,

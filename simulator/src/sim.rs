@@ -30,10 +30,10 @@ pub struct Sample {
 }
 
 /// One step of a beam mode: the rows of e^{A T} (with the hold terms) that
-/// give (q_j, q̇_j)[k+1] from (θm, θ̇m, q_j, q̇_j)[k], θref[k], θref[k+1].
+/// give (q_j, q̇_j)\[k+1\] from (θm, θ̇m, q_j, q̇_j)\[k\], θref\[k\], θref\[k+1\].
 #[derive(Clone, Copy, Debug)]
 struct ModeStep {
-    /// Coefficients on θm, θ̇m, q, q̇, θref[k], θref[k+1].
+    /// Coefficients on θm, θ̇m, q, q̇, θref\[k\], θref\[k+1\].
     rows: [[f64; 6]; 2],
     /// ω_j².
     omega2: f64,
@@ -60,36 +60,49 @@ struct ModeStep {
 ///   θ̈t = θ̈m + Σ τ_j q̈_j.
 ///
 /// # Discretisation
-/// θref is a first-order hold between θref[k] and θref[k+1] (exact for
+/// θref is a first-order hold between θref\[k\] and θref\[k+1\] (exact for
 /// ramps; equal values give the zero-order hold of a digital outer loop).
 /// The system is block-triangular (each mode is driven only by the motor),
 /// so the exact transition is assembled from one 4×4 exponential
 /// (θm, θ̇m, θref, θ̇ref) and one 6×6 exponential per mode
 /// (θm, θ̇m, q_j, q̇_j, θref, θ̇ref): the augmented-matrix trick
-/// x[k+1] = Φx[k] + (Γ₁ − Γ₂/T)θref[k] + (Γ₂/T)θref[k+1] with
+/// x\[k+1\] = Φx\[k\] + (Γ₁ − Γ₂/T)θref\[k\] + (Γ₂/T)θref\[k+1\] with
 /// exp([[A, B, 0], [0, 0, 1], [0, 0, 0]]·T) = [[Φ, Γ₁, Γ₂], …]. Each
 /// exponential is taken by nalgebra's scaling-and-squaring Padé-13
 /// (`Matrix::exp`, Higham 2005) on the balanced coordinates
 /// (θm, αθ̇m, ω_j q_j, q̇_j, θref, Tθ̇ref), then scaled back.
 ///
-/// # Accuracy (measured, see the tests)
-/// * single plant under a 1 rad/s ramp, T = 2 ms, 2 s: max |θm − exact|,
-///   |θt − exact| ≈ 1e−15 rad, |Γc − exact| ≈ 3e−15 N m against the
-///   closed-form solution (test `ramp_matches_closed_form`);
-/// * two steps of T against one step of 2T (semigroup and exact-ramp
-///   property), `Distributed(8)`/`Lumped(16)`: ≤ 1e−13 relative;
-/// * sampled sinusoidal steady state against
-///   [`gamma_c_response`](crate::gamma_c_response): ≤ 1e−7 relative.
+/// # Accuracy (measured by the tests in `simulator/tests/`)
+/// * `discretisation::ramp_matches_closed_form`: single plant, the five
+///   Table 1 payloads, 1 rad/s ramp, T = 2 ms, 2 s, against the closed-form
+///   solution: max |θm − exact| ≤ 8e−15 rad, |θt − exact| ≤ 7e−14 rad,
+///   |Γc − exact| ≤ 9e−14 N m, |θ̇m − exact| ≤ 2e−13 rad/s,
+///   |θ̈t − exact| ≤ 2e−12 rad/s² (the closed form's own rounding is of
+///   the same order);
+/// * `discretisation::two_steps_equal_one_double_step`: two steps of T
+///   against one of 2T under a piecewise-linear reference (checks
+///   e^{2AT} = (e^{AT})² and the hold terms), `Single`, `Lumped(16)`,
+///   `Distributed(8)`: ≤ 9e−15 absolute on signals of 0.2;
+/// * `response::simulated_sinusoid_matches_gamma_c_response`: sampled
+///   sinusoidal steady state (2–420 rad/s, T = 0.2 ms and 2 ms, six plant
+///   kinds) against [`gamma_c_response`](crate::gamma_c_response) × M(jω)
+///   with the images of the interpolated input folded in: ≤ 1.2e−12
+///   relative.
 ///
 /// # Cost
-/// [`advance`](Self::advance) does 12 + 12k multiply-adds and never
-/// allocates (k = number of modes); [`sample`](Self::sample) O(k).
+/// [`advance`](Self::advance) does 8 + 12k multiply-adds and never
+/// allocates (k = number of modes); [`sample`](Self::sample) is O(k).
+/// Measured with `examples/advance_cost.rs` (release, this 2-core machine):
+/// `advance` 7.5 ns/sample for `Single`, 11 ns for `Distributed(3)`,
+/// 26 ns for `Lumped(8)`; advance + sample + [`Sensor::measure`](crate::Sensor::measure)
+/// 26–45 ns for these. `new` costs 6 µs (`Single`) to 50 µs
+/// (`Distributed(3)`): build once per plant, [`reset`](Self::reset) per run.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     cfg: PlantConfig,
     period: f64,
     alpha: f64,
-    /// Motor rows: coefficients on θm, θ̇m, θref[k], θref[k+1].
+    /// Motor rows: coefficients on θm, θ̇m, θref\[k\], θref\[k+1\].
     motor: [[f64; 4]; 2],
     steps: Vec<ModeStep>,
     modes: Vec<Mode>,
@@ -246,8 +259,8 @@ impl Simulation {
     }
 
     /// Advances the state exactly from t_k to t_k + T with θref moving
-    /// linearly from `theta_ref_now` (= θref[k]) to `theta_ref_next`
-    /// (= θref[k+1]); pass equal values for a zero-order hold.
+    /// linearly from `theta_ref_now` (= θref\[k\]) to `theta_ref_next`
+    /// (= θref\[k+1\]); pass equal values for a zero-order hold.
     /// Never allocates.
     #[inline]
     pub fn advance(&mut self, theta_ref_now: f64, theta_ref_next: f64) {

@@ -158,3 +158,37 @@ fn massless_relations_hold_and_torque_is_positive_when_accelerating() {
         );
     }
 }
+
+#[test]
+fn lumped_torque_is_angular_momentum_rate() {
+    // Eq. 10: Γc = Σ_i m_i x_i² θ̈_i (payload included) = J θ̈m + Σ_j γ_j q̈_j,
+    // while `sample` evaluates −Σ κ_j (q_j + 2ζ q̇_j/ω_j): equal because the
+    // lumped modes are complete (Σ γ_j² = J).
+    for n in [2, 4, 9] {
+        let mut cfg = table1(0.02134, PlantKind::Lumped(n));
+        cfg.modal_damping = 0.05;
+        let alpha = cfg.motor_time_constant;
+        let j = simulator::rigid_inertia(&cfg).unwrap();
+        let mut sim = Simulation::new(&cfg, T).unwrap();
+        let modes = sim.modes().to_vec();
+        let r = Reference::Ramp { rate: 1.0 };
+        let (mut worst, mut scale) = (0f64, 0f64);
+        for k in 0..400 {
+            let t = k as f64 * T;
+            sim.advance(r.at(t), r.at(t + T));
+            let s = sim.sample();
+            let thdd = (s.theta_m_ref - s.theta_m - 2.0 * alpha * s.theta_m_dot) / (alpha * alpha);
+            let mut gc = j * thdd;
+            for (md, q) in modes.iter().zip(sim.modal_state()) {
+                let qdd = -md.omega.powi(2) * q[0]
+                    - 2.0 * cfg.modal_damping * md.omega * q[1]
+                    - md.gamma * thdd;
+                gc += md.gamma * qdd;
+            }
+            worst = worst.max((gc - s.gamma_c).abs());
+            scale = scale.max(s.gamma_c.abs());
+        }
+        println!("Lumped({n}): max |J θ̈m + Σγq̈ − Γc| = {worst:.2e} (|Γc| up to {scale:.2e})");
+        assert!(worst < 1e-11 * scale, "n = {n}: {worst}");
+    }
+}

@@ -230,3 +230,23 @@ fn distributed_response_approaches_lumped_and_inertia() {
         assert!(e < 2e-2);
     }
 }
+
+#[test]
+fn distributed_truncation_inertia_shortfall() {
+    // Γc = −EI w''(0) from k modes sees the inertia Σ_{j≤k} γ_j² at low
+    // frequency; the shortfall J − Σγ² (the higher modes' quasi-static
+    // share) must fall monotonically with k, towards 0.
+    for &m in &[simulator::TABLE1_PAYLOADS[0], simulator::TABLE1_PAYLOADS[4]] {
+        let j = simulator::rigid_inertia(&table1(m, PlantKind::Distributed(1))).unwrap();
+        let mut last = f64::INFINITY;
+        for k in [1, 2, 3, 5, 10, 20, 40] {
+            let md = simulator::modes(&table1(m, PlantKind::Distributed(k))).unwrap();
+            let s: f64 = md.iter().map(|x| x.gamma * x.gamma).sum();
+            let short = (j - s) / j;
+            println!("m = {m}, k = {k:2}: (J − Σγ²)/J = {short:.3e}");
+            assert!(short > 0.0 && short < last, "k = {k}: {short}");
+            last = short;
+        }
+        assert!(last < 1e-6);
+    }
+}
