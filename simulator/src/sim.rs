@@ -81,8 +81,8 @@ struct ModeStep {
 ///   the same order);
 /// * `discretisation::two_steps_equal_one_double_step`: two steps of T
 ///   against one of 2T under a piecewise-linear reference (checks
-///   e^{2AT} = (e^{AT})² and the hold terms), `Single`, `Lumped(16)`,
-///   `Distributed(8)`: ≤ 9e−15 absolute on signals of 0.2;
+///   e^{2AT} = (e^{AT})² and the hold terms), `Single`, `Lumped(16)`, `Lumped(64)`,
+///   `Distributed(8)`, `Distributed(32)`: ≤ 1e−14 absolute on signals of 0.2;
 /// * `response::simulated_sinusoid_matches_gamma_c_response`: sampled
 ///   sinusoidal steady state (2–420 rad/s, T = 0.2 ms and 2 ms, six plant
 ///   kinds) against [`gamma_c_response`](crate::gamma_c_response) × M(jω)

@@ -136,3 +136,42 @@ fn lumped_one_is_single() {
         assert!(worst < 1e-13, "max difference {worst}");
     }
 }
+
+#[test]
+fn distributed_time_response_tends_to_single() {
+    // m_b → 0: the distributed plant's Γc, θt, θ̈t under the §4.1 ramp
+    // approach the massless beam's (Γc = c(θm − θt)), sign included.
+    let m = 0.06082;
+    let r = Reference::Ramp { rate: 1.0 };
+    let single = simulate(&table1(m, PlantKind::Single), T, &r, 500).unwrap();
+    let peak = single.iter().map(|s| s.gamma_c.abs()).fold(0.0, f64::max);
+    let mut last = f64::INFINITY;
+    for e in [2, 4, 6] {
+        let mb = m * 10f64.powi(-e);
+        let cfg = PlantConfig::new(
+            Beam {
+                beam_mass: mb,
+                ..Beam::TABLE1
+            },
+            m,
+            PlantKind::Distributed(2),
+        );
+        let c = cfg.beam.stiffness();
+        let d = simulate(&cfg, T, &r, 500).unwrap();
+        let mut worst = 0f64;
+        for (a, b) in d.iter().zip(&single) {
+            worst = worst
+                .max((a.gamma_c - b.gamma_c).abs())
+                .max(c * (a.theta_t - b.theta_t).abs());
+        }
+        println!(
+            "m_b/m = 1e-{e}: max |ΔΓc|, c|Δθt| = {:.3e} of peak Γc {peak:.3e}",
+            worst / peak
+        );
+        assert!(
+            worst / peak < 3.0 * 10f64.powi(-e) && worst < last,
+            "m_b/m = 1e-{e}: {worst}"
+        );
+        last = worst;
+    }
+}

@@ -58,6 +58,8 @@ fn two_steps_equal_one_double_step() {
         PlantKind::Single,
         PlantKind::Lumped(16),
         PlantKind::Distributed(8),
+        PlantKind::Lumped(64),
+        PlantKind::Distributed(32),
     ] {
         let mut cfg = table1(0.02134, kind);
         cfg.modal_damping = 0.01;
