@@ -1,1 +1,311 @@
+//! # estimator-codegen
+//!
+//! Build-time: beam model files → discretised estimator paths → specialised,
+//! allocation-free Rust for the `runtime` crate (the prost-build pattern: this
+//! library does model → tokens; `runtime/build.rs` is a thin caller).
+//!
+//! 1. [`model_derive`] derives the four continuous paths n_θ, n_Γ, d_θ, d_Γ;
+//! 2. [`discretize`] maps each to the z-plane (`paper`, `tustin`, `zoh`);
+//! 3. [`sos`] builds second-order sections from the roots and checks the
+//!    poles again after rounding the coefficients to f32;
+//! 4. [`codegen`] emits `const` coefficients and difference equations for f64
+//!    and f32; [`generate`] parses them with syn, formats them with
+//!    prettyplease and marks them `@generated`;
+//! 5. [`review`] writes a human-readable dump of every coefficient.
+//!
+//! ## The default discretization: Tustin
+//! Measured on the exact, noise-free single-mass maneuver of §4.1 (see the
+//! integration test `discretization_accuracy` and the closing note of issue
+//! 3): the paper's method (backward differences on the differentiated paths
+//! only) puts Ñ and D̃ out of step and biases the estimate by percents; the
+//! bilinear map warps all four paths alike and keeps m·D̃ = Ñ to O((ωT)²);
+//! zoh delays every path by the same T/2 and is nearly as good. Tustin is the
+//! default.
 
+pub mod codegen;
+pub mod discretize;
+pub mod review;
+pub mod sos;
+
+use model_derive::error::{DeriveError, ModelError};
+use model_derive::estimator::{FilterSpec, Zpk, derive};
+use model_derive::model::{Discretization, Form, Model};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub use sos::Section;
+
+/// Anything that stops code generation, naming the file it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CodegenError {
+    /// The model file is invalid.
+    Model(ModelError),
+    /// The derivation failed.
+    Derive {
+        /// The model file.
+        file: String,
+        /// What went wrong.
+        error: DeriveError,
+    },
+    /// A path could not be discretised or fails the pole check.
+    Discretize {
+        /// The model file.
+        file: String,
+        /// The path (`n_theta`, …).
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// Two model files give the same module name.
+    Duplicate {
+        /// The module name.
+        name: String,
+        /// The first file.
+        first: String,
+        /// The second file.
+        second: String,
+    },
+    /// A directory or file could not be read.
+    Io {
+        /// The path.
+        path: String,
+        /// The OS error.
+        reason: String,
+    },
+    /// The generated source did not parse (a bug in this crate).
+    Syntax(String),
+}
+
+impl fmt::Display for CodegenError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CodegenError::Model(e) => write!(f, "{e}"),
+            CodegenError::Derive { file, error } => write!(f, "{file}: {error}"),
+            CodegenError::Discretize { file, path, reason } => {
+                write!(f, "{file}: estimator path `{path}`: {reason}")
+            }
+            CodegenError::Duplicate {
+                name,
+                first,
+                second,
+            } => write!(
+                f,
+                "{second}: key `name`: module name `{name}` is already used by {first}; give one of them another `name`"
+            ),
+            CodegenError::Io { path, reason } => write!(f, "{path}: {reason}"),
+            CodegenError::Syntax(e) => {
+                write!(f, "internal error: generated code does not parse: {e}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for CodegenError {}
+
+/// One model, discretised: everything the code generator and the review dump need.
+#[derive(Clone, Debug)]
+pub struct Discretized {
+    /// The model.
+    pub model: Model,
+    /// The file label used in messages and docs.
+    pub source_label: String,
+    /// Form of the estimator.
+    pub form: Form,
+    /// Discretization method.
+    pub method: Discretization,
+    /// ω² (None for n = 1).
+    pub omega2: Option<f64>,
+    /// The filter.
+    pub filter: FilterSpec,
+    /// Continuous zpk of each path (n_θ, n_Γ, d_θ, d_Γ).
+    pub zpk_s: [Zpk; 4],
+    /// Discrete zpk of each path.
+    pub zpk_z: [discretize::DiscreteZpk; 4],
+    /// Second-order sections of each path.
+    pub sections: [Vec<Section>; 4],
+    /// The f32 pole check over all sections.
+    pub f32_check: sos::PoleCheck,
+    /// Natural frequencies of the unloaded beam, rad/s.
+    pub modes: Vec<f64>,
+}
+
+/// Path names in order.
+pub const PATH_NAMES: [&str; 4] = ["n_theta", "n_gamma", "d_theta", "d_gamma"];
+
+/// A pole closer than this to the unit circle counts as on it (the paper's
+/// form keeps the beam's undamped modes; Tustin maps them onto the circle).
+const ON_CIRCLE: f64 = 1e-9;
+
+/// Discretises `model` in `form` with `method`.
+pub fn discretize_model(
+    model: &Model,
+    form: Form,
+    method: Discretization,
+) -> Result<Discretized, CodegenError> {
+    let file = model.file.clone();
+    let d = derive(model, form).map_err(|error| CodegenError::Derive {
+        file: file.clone(),
+        error,
+    })?;
+    let t = model.period;
+    let mut zpk_s: Vec<Zpk> = Vec::new();
+    let mut zpk_z = Vec::new();
+    let mut sections = Vec::new();
+    let mut all: Vec<Section> = Vec::new();
+    for p in &d.paths {
+        let zs = p.zpk();
+        let zz =
+            discretize::discretize(p, method, t).map_err(|reason| CodegenError::Discretize {
+                file: file.clone(),
+                path: p.name.into(),
+                reason,
+            })?;
+        let secs = sos::zpk_to_sos(&zz, model.filter.cutoff, t).map_err(|reason| {
+            CodegenError::Discretize {
+                file: file.clone(),
+                path: p.name.into(),
+                reason,
+            }
+        })?;
+        // f64 poles must be inside the unit circle (on it only for the paper's form).
+        for s in &secs {
+            for r in sos::quad_roots(s[4], s[5]) {
+                let limit = if form == Form::Paper {
+                    1.0 + ON_CIRCLE
+                } else {
+                    1.0 - ON_CIRCLE
+                };
+                if !(r.norm() < limit) || !r.norm().is_finite() {
+                    return Err(CodegenError::Discretize {
+                        file: file.clone(),
+                        path: p.name.into(),
+                        reason: format!(
+                            "discrete pole {r:.6} has |z| = {:.9}, not inside the unit circle ({} form, {} method)",
+                            r.norm(),
+                            form.as_str(),
+                            method.as_str()
+                        ),
+                    });
+                }
+            }
+        }
+        let chk = sos::check_f32_poles(&secs, ON_CIRCLE);
+        if chk.max_radius >= 1.0 + if form == Form::Paper { 1e-6 } else { 0.0 }
+            || chk.max_relative_shift > sos::F32_RELATIVE_POLE_TOLERANCE
+        {
+            return Err(CodegenError::Discretize {
+                file: file.clone(),
+                path: p.name.into(),
+                reason: format!(
+                    "after rounding the coefficients to f32 a pole moves by {:.3e} ({:.1} % of its distance to the unit circle, tolerance {:.0} %) and reaches |z| = {:.9}; raise filter.cutoff or shorten sampling.period",
+                    chk.max_shift,
+                    100.0 * chk.max_relative_shift,
+                    100.0 * sos::F32_RELATIVE_POLE_TOLERANCE,
+                    chk.max_radius
+                ),
+            });
+        }
+        all.extend_from_slice(&secs);
+        zpk_s.push(zs);
+        zpk_z.push(zz);
+        sections.push(secs);
+    }
+    let f32_check = sos::check_f32_poles(&all, ON_CIRCLE);
+    Ok(Discretized {
+        model: model.clone(),
+        source_label: file,
+        form,
+        method,
+        omega2: d.omega2,
+        filter: d.filter.clone(),
+        zpk_s: to4(zpk_s),
+        zpk_z: to4(zpk_z),
+        sections: to4(sections),
+        f32_check,
+        modes: d.modes.clone(),
+    })
+}
+
+fn to4<T>(v: Vec<T>) -> [T; 4] {
+    match v.try_into() {
+        Ok(a) => a,
+        Err(_) => unreachable!("a derivation has exactly four paths"),
+    }
+}
+
+/// Discretises a model with its own form and method.
+pub fn discretize_default(model: &Model) -> Result<Discretized, CodegenError> {
+    discretize_model(model, model.estimator.form, model.filter.discretization)
+}
+
+/// The formatted, `@generated` source of the `models` module for `ds`.
+pub fn generate(ds: &[Discretized]) -> Result<String, CodegenError> {
+    let mut tokens = proc_macro2::TokenStream::new();
+    for d in ds {
+        tokens.extend(codegen::model_module(d));
+    }
+    tokens.extend(codegen::registry(ds));
+    let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Syntax(e.to_string()))?;
+    let body = prettyplease::unparse(&file);
+    let sources: Vec<&str> = ds.iter().map(|d| d.source_label.as_str()).collect();
+    Ok(format!(
+        "// @generated by estimator-codegen from {}. Do not edit: change the model file and rebuild.\n\n{body}",
+        if sources.is_empty() {
+            "no model files".to_string()
+        } else {
+            sources.join(", ")
+        }
+    ))
+}
+
+/// All `*.toml` files of `dir`, sorted by file name.
+pub fn model_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| CodegenError::Io {
+        path: dir.display().to_string(),
+        reason: format!("cannot read the models folder: {e}"),
+    })?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// Reads, validates and discretises every model of `files`; refuses duplicate names.
+pub fn discretize_files(
+    files: &[PathBuf],
+    label: impl Fn(&Path) -> String,
+) -> Result<Vec<Discretized>, CodegenError> {
+    let mut out: Vec<Discretized> = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(f).map_err(|e| CodegenError::Io {
+            path: f.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let lbl = label(f);
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let model = Model::from_str_named(&text, &lbl, stem).map_err(CodegenError::Model)?;
+        if let Some(prev) = out.iter().find(|d| d.model.name == model.name) {
+            return Err(CodegenError::Duplicate {
+                name: model.name.clone(),
+                first: prev.source_label.clone(),
+                second: lbl,
+            });
+        }
+        out.push(discretize_default(&model)?);
+    }
+    Ok(out)
+}
+
+/// Writes `contents` to `path` only if it differs (keeps mtimes stable).
+pub fn write_if_changed(path: &Path, contents: &str) -> std::io::Result<bool> {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == contents) {
+        return Ok(false);
+    }
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent)?;
+    }
+    std::fs::write(path, contents)?;
+    Ok(true)
+}

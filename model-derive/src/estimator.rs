@@ -55,7 +55,16 @@ impl FilterSpec {
     /// The filter's poles in s.
     pub fn poles(&self) -> Vec<C64> {
         (0..self.order)
-            .map(|i| C64::new(-if i < 2 { self.cutoff } else { self.extra_cutoff }, 0.0))
+            .map(|i| {
+                C64::new(
+                    -if i < 2 {
+                        self.cutoff
+                    } else {
+                        self.extra_cutoff
+                    },
+                    0.0,
+                )
+            })
             .collect()
     }
     /// DC-unity gain ω_f^min(k,2) · ω_h^(k−2).
@@ -158,7 +167,8 @@ impl SigmaTf {
     pub fn eval_exact(&self, s: C64) -> C64 {
         let sigma = s * s / self.omega2();
         let sp = s.powu(self.s_power as u32);
-        crate::roots::eval_poly_c(&self.num.exact, sigma) / crate::roots::eval_poly_c(&self.den.exact, sigma)
+        crate::roots::eval_poly_c(&self.num.exact, sigma)
+            / crate::roots::eval_poly_c(&self.den.exact, sigma)
             * sp
             * self.scale
     }
@@ -429,7 +439,11 @@ pub fn lumped_plant_response(model: &Model, payload: f64, s: C64) -> C64 {
     let lumped = Lumped::new(n);
     let a = lumped.a_n.to_f64();
     let k = ei / l.powi(3);
-    let mb = if n >= 2 { model.beam.mass / (n as f64 - 1.0) } else { 0.0 };
+    let mb = if n >= 2 {
+        model.beam.mass / (n as f64 - 1.0)
+    } else {
+        0.0
+    };
     // (M s² + k A) Θ = k A 1 θm with M = diag(mb, …, mb, payload).
     let mut mat = nalgebra::DMatrix::<C64>::zeros(n, n);
     let mut rhs = nalgebra::DVector::<C64>::zeros(n);
@@ -495,7 +509,11 @@ mod tests {
                     let s = C64::new(0.0, w);
                     let a = z.eval(s);
                     let b = p.eval_exact(s);
-                    assert!((a - b).norm() <= 1e-9 * b.norm().max(1e-300), "n={n} {} at {w}: {a} vs {b}", p.name);
+                    assert!(
+                        (a - b).norm() <= 1e-9 * b.norm().max(1e-300),
+                        "n={n} {} at {w}: {a} vs {b}",
+                        p.name
+                    );
                 }
             }
         }

@@ -411,7 +411,10 @@ mod tests {
 
     #[test]
     fn to_f64_handles_huge_fractions() {
-        let big = Q::new(BigInt::from(10).pow(400) + 1, BigInt::from(3) * BigInt::from(10).pow(400));
+        let big = Q::new(
+            BigInt::from(10).pow(400) + 1,
+            BigInt::from(3) * BigInt::from(10).pow(400),
+        );
         assert!((to_f64(&big) - 1.0 / 3.0).abs() < 1e-16);
         assert_eq!(to_f64(&q(-7, 2)), -3.5);
     }

@@ -96,7 +96,11 @@ impl Lumped {
         let a1: Vec<Q> = (0..m)
             .map(|i| (0..m).fold(Q::zero(), |s, j| s + a_reduced.get(i, j)))
             .collect();
-        let b = QMat::from_fn(m, 2, |i, j| if j == 0 { a1[i].clone() } else { -p[i].clone() });
+        let b = QMat::from_fn(
+            m,
+            2,
+            |i, j| if j == 0 { a1[i].clone() } else { -p[i].clone() },
+        );
         let lam_a: Vec<Q> = (0..m)
             .map(|j| (0..m).fold(Q::zero(), |s, i| s + &lambda[i] * a_reduced.get(i, j)))
             .collect();

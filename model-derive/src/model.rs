@@ -184,6 +184,7 @@ struct RawEstimator {
     method: Option<Method>,
     forgetting: Option<f64>,
     min_excitation: Option<f64>,
+    relative_limit: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -259,6 +260,9 @@ pub struct Estimator {
     pub form: Form,
     /// Ratio or least squares.
     pub method: Method,
+    /// When positive, the window std must also be below this fraction of
+    /// the estimate (default 10⁻³; 0 gives the paper's absolute rule alone).
+    pub relative_limit: f64,
     /// Forgetting factor per sample of the least-squares sums (0 < λ ≤ 1).
     pub forgetting: f64,
     /// The rule is armed only once the window energy of D̃ (mean of D̃² over
@@ -383,7 +387,10 @@ fn find_key(text: &str, section: &str, key: &str) -> Option<Location> {
             if let Some(rest) = t.strip_prefix(key) {
                 if rest.trim_start().starts_with('=') {
                     let column = line.find(key).unwrap_or(0) + 1;
-                    return Some(Location { line: i + 1, column });
+                    return Some(Location {
+                        line: i + 1,
+                        column,
+                    });
                 }
             }
         }
@@ -606,13 +613,19 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     if b.masses < 1 {
         return Err(ck.err(
             "beam.masses",
-            format!("must be at least 1 (n = 1 is the massless beam), got {}", b.masses),
+            format!(
+                "must be at least 1 (n = 1 is the massless beam), got {}",
+                b.masses
+            ),
         ));
     }
     if b.masses as usize > MAX_MASSES {
         return Err(ck.err(
             "beam.masses",
-            format!("{} masses is unreasonably large (at most {MAX_MASSES})", b.masses),
+            format!(
+                "{} masses is unreasonably large (at most {MAX_MASSES})",
+                b.masses
+            ),
         ));
     }
     let masses = b.masses as usize;
@@ -668,10 +681,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
 
     let mass = match (b.mass, b.lambda) {
         (Some(_), Some(_)) => {
-            return Err(ck.err(
-                "beam.lambda",
-                "give one of `mass` and `lambda`, not both",
-            ));
+            return Err(ck.err("beam.lambda", "give one of `mass` and `lambda`, not both"));
         }
         (Some(m), None) => {
             let m = ck.finite("beam.mass", m)?;
@@ -752,7 +762,10 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             }
             let max = 2 * MAX_MASSES + 8;
             if o as usize > max {
-                return Err(ck.err("filter.order", format!("{o} is unreasonably large (at most {max})")));
+                return Err(ck.err(
+                    "filter.order",
+                    format!("{o} is unreasonably large (at most {max})"),
+                ));
             }
             Some(o as usize)
         }
@@ -764,7 +777,9 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             if w >= nyquist {
                 return Err(ck.err(
                     "filter.extra_cutoff",
-                    format!("{w} rad/s is at or above the Nyquist frequency pi/T = {nyquist:.6} rad/s"),
+                    format!(
+                        "{w} rad/s is at or above the Nyquist frequency pi/T = {nyquist:.6} rad/s"
+                    ),
                 ));
             }
             Some(w)
@@ -781,7 +796,10 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     let e = raw.estimator.as_ref();
     let window = e.and_then(|e| e.window).unwrap_or(40);
     if window < 1 {
-        return Err(ck.err("estimator.window", format!("must be at least 1 sample, got {window}")));
+        return Err(ck.err(
+            "estimator.window",
+            format!("must be at least 1 sample, got {window}"),
+        ));
     }
     if window as usize > MAX_WINDOW {
         return Err(ck.err(
@@ -793,7 +811,10 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         "estimator.sigma_limit",
         e.and_then(|e| e.sigma_limit).unwrap_or(1.0e-3),
     )?;
-    let initial = ck.finite("estimator.initial", e.and_then(|e| e.initial).unwrap_or(-2.0))?;
+    let initial = ck.finite(
+        "estimator.initial",
+        e.and_then(|e| e.initial).unwrap_or(-2.0),
+    )?;
     let correction = ck.finite(
         "estimator.beam_mass_correction",
         e.and_then(|e| e.beam_mass_correction).unwrap_or(0.0),
@@ -821,13 +842,24 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("must not be negative, got {min_excitation}"),
         ));
     }
+    let relative_limit = ck.finite(
+        "estimator.relative_limit",
+        e.and_then(|e| e.relative_limit).unwrap_or(1.0e-3),
+    )?;
+    if !(0.0..1.0).contains(&relative_limit) {
+        return Err(ck.err(
+            "estimator.relative_limit",
+            format!("must lie in [0, 1), got {relative_limit}"),
+        ));
+    }
     let estimator = Estimator {
+        relative_limit,
         window: window as usize,
         sigma_limit,
         initial,
         beam_mass_correction: correction,
         form: e.and_then(|e| e.form).unwrap_or(Form::Stable),
-        method: e.and_then(|e| e.method).unwrap_or(Method::Ratio),
+        method: e.and_then(|e| e.method).unwrap_or(Method::Lsq),
         forgetting,
         min_excitation,
     };
@@ -906,31 +938,91 @@ cutoff = 10.0
 
     #[test]
     fn refusals_name_key_and_reason() {
-        expect_err(&GOOD.replace("masses = 2", "masses = 2\ncolour = 1"), Some("colour"), "unknown field");
-        expect_err(&GOOD.replace("length = 0.7\n", ""), Some("length"), "missing key");
-        expect_err(&GOOD.replace("length = 0.7", "length = \"long\""), Some("beam.length"), "invalid type");
-        expect_err(&GOOD.replace("radius", "second_moment = 3e-12\nradius"), Some("beam.radius"), "exactly one");
-        expect_err(&GOOD.replace("radius = 1.4e-3\n", ""), Some("beam.second_moment"), "exactly one");
-        expect_err(&GOOD.replace("length = 0.7", "length = -0.7"), Some("beam.length"), "positive");
-        expect_err(&GOOD.replace("length = 0.7", "length = nan"), Some("beam.length"), "finite");
-        expect_err(&GOOD.replace("masses = 2", "masses = 0"), Some("beam.masses"), "at least 1");
-        expect_err(&GOOD.replace("masses = 2", "masses = 1000"), Some("beam.masses"), "unreasonably large");
-        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 1600.0"), Some("filter.cutoff"), "Nyquist");
-        expect_err(&format!("{GOOD}[estimator]\nwindow = 0\n"), Some("estimator.window"), "at least 1");
+        expect_err(
+            &GOOD.replace("masses = 2", "masses = 2\ncolour = 1"),
+            Some("colour"),
+            "unknown field",
+        );
+        expect_err(
+            &GOOD.replace("length = 0.7\n", ""),
+            Some("length"),
+            "missing key",
+        );
+        expect_err(
+            &GOOD.replace("length = 0.7", "length = \"long\""),
+            Some("beam.length"),
+            "invalid type",
+        );
+        expect_err(
+            &GOOD.replace("radius", "second_moment = 3e-12\nradius"),
+            Some("beam.radius"),
+            "exactly one",
+        );
+        expect_err(
+            &GOOD.replace("radius = 1.4e-3\n", ""),
+            Some("beam.second_moment"),
+            "exactly one",
+        );
+        expect_err(
+            &GOOD.replace("length = 0.7", "length = -0.7"),
+            Some("beam.length"),
+            "positive",
+        );
+        expect_err(
+            &GOOD.replace("length = 0.7", "length = nan"),
+            Some("beam.length"),
+            "finite",
+        );
+        expect_err(
+            &GOOD.replace("masses = 2", "masses = 0"),
+            Some("beam.masses"),
+            "at least 1",
+        );
+        expect_err(
+            &GOOD.replace("masses = 2", "masses = 1000"),
+            Some("beam.masses"),
+            "unreasonably large",
+        );
+        expect_err(
+            &GOOD.replace("cutoff = 10.0", "cutoff = 1600.0"),
+            Some("filter.cutoff"),
+            "Nyquist",
+        );
+        expect_err(
+            &format!("{GOOD}[estimator]\nwindow = 0\n"),
+            Some("estimator.window"),
+            "at least 1",
+        );
         expect_err(
             &format!("{GOOD}[controller]\nnominal_payload = 0.06\npayloads = [0.02, -0.1]\n"),
             Some("controller.payloads"),
             "positive",
         );
-        expect_err(&GOOD.replace("mass = 0.0069", "lambda = 0.1"), Some("beam.lambda"), "nominal_payload");
-        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 10.0\ndiscretization = \"euler\""), Some("filter.discretization"), "unknown variant");
-        expect_err(&GOOD.replace("cutoff = 10.0", "cutoff = 10.0\norder = 2"), Some("filter.order"), "too small");
+        expect_err(
+            &GOOD.replace("mass = 0.0069", "lambda = 0.1"),
+            Some("beam.lambda"),
+            "nominal_payload",
+        );
+        expect_err(
+            &GOOD.replace("cutoff = 10.0", "cutoff = 10.0\ndiscretization = \"euler\""),
+            Some("filter.discretization"),
+            "unknown variant",
+        );
+        expect_err(
+            &GOOD.replace("cutoff = 10.0", "cutoff = 10.0\norder = 2"),
+            Some("filter.order"),
+            "too small",
+        );
         expect_err("this is not toml", None, "");
     }
 
     #[test]
     fn locations_point_at_the_key() {
-        let e = expect_err(&GOOD.replace("length = 0.7", "length = -0.7"), Some("beam.length"), "positive");
+        let e = expect_err(
+            &GOOD.replace("length = 0.7", "length = -0.7"),
+            Some("beam.length"),
+            "positive",
+        );
         assert_eq!(e.location, Some(Location { line: 3, column: 1 }));
     }
 

@@ -39,7 +39,10 @@ impl SigmaPoly {
         let mut r: Vec<C64> = match &self.matrix {
             Some(m) if m.rows == deg => {
                 if self.symmetric {
-                    sym_eigenvalues(m).into_iter().map(|x| C64::new(x, 0.0)).collect()
+                    sym_eigenvalues(m)
+                        .into_iter()
+                        .map(|x| C64::new(x, 0.0))
+                        .collect()
                 } else {
                     eigenvalues(m)
                 }

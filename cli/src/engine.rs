@@ -1,0 +1,213 @@
+//! Which filters run a model: the generated code when the model is built into
+//! the runtime with exactly these coefficients, the interpreter otherwise.
+//!
+//! Both run the same Direct Form II transposed equations in the same order
+//! (`runtime::sos::df2t`), so the choice changes speed, never the numbers;
+//! reports say which one ran (`"engine"`).
+
+use estimator_codegen::Discretized;
+use runtime::filters::EstimatorFilters;
+use runtime::real::Real;
+use runtime::sos::df2t;
+use runtime::{Config, Estimator, Method};
+
+/// f32 or f64 and the generated registry for that type.
+pub trait Sample: Real {
+    /// The generated registry enum.
+    type Any: EstimatorFilters<Self> + Copy + std::fmt::Debug;
+    /// The built-in model `name`'s filters.
+    fn generated(name: &str) -> Option<Self::Any>;
+    /// Its coefficients.
+    fn generated_sections(any: &Self::Any) -> &'static [&'static [[Self; 5]]; 4];
+}
+
+impl Sample for f64 {
+    type Any = runtime::models::AnyF64;
+    fn generated(name: &str) -> Option<Self::Any> {
+        runtime::models::AnyF64::by_name(name)
+    }
+    fn generated_sections(any: &Self::Any) -> &'static [&'static [[f64; 5]]; 4] {
+        any.sections()
+    }
+}
+
+impl Sample for f32 {
+    type Any = runtime::models::AnyF32;
+    fn generated(name: &str) -> Option<Self::Any> {
+        runtime::models::AnyF32::by_name(name)
+    }
+    fn generated_sections(any: &Self::Any) -> &'static [&'static [[f32; 5]]; 4] {
+        any.sections()
+    }
+}
+
+/// The interpreter with owned storage (host side).
+#[derive(Clone, Debug)]
+pub struct OwnedFilters<T> {
+    coefficients: [Vec<[T; 5]>; 4],
+    state: [Vec<[T; 2]>; 4],
+}
+
+impl<T: Real> OwnedFilters<T> {
+    /// From sections `[b0, b1, b2, a0, a1, a2]` (f64), rounded to `T`.
+    pub fn from_sections(secs: &[Vec<[f64; 6]>; 4]) -> Self {
+        let coefficients = secs.clone().map(|p| {
+            p.iter()
+                .map(|s| [s[0], s[1], s[2], s[4], s[5]].map(T::from_f64))
+                .collect::<Vec<_>>()
+        });
+        let state = coefficients.clone().map(|p| vec![[T::ZERO; 2]; p.len()]);
+        Self {
+            coefficients,
+            state,
+        }
+    }
+    /// The rounded coefficients.
+    pub fn coefficients(&self) -> &[Vec<[T; 5]>; 4] {
+        &self.coefficients
+    }
+    fn path(&mut self, i: usize, x: T) -> T {
+        let c = &self.coefficients[i];
+        if c.is_empty() {
+            return T::ZERO;
+        }
+        let mut y = x;
+        for (c, s) in c.iter().zip(self.state[i].iter_mut()) {
+            y = df2t(c, s, y);
+        }
+        y
+    }
+}
+
+impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
+    fn update(&mut self, theta_m: T, gamma_c: T) -> (T, T) {
+        let n_theta = self.path(0, theta_m);
+        let n_gamma = self.path(1, gamma_c);
+        let d_theta = self.path(2, theta_m);
+        let d_gamma = self.path(3, gamma_c);
+        let n = if self.coefficients[0].is_empty() {
+            n_gamma
+        } else if self.coefficients[1].is_empty() {
+            n_theta
+        } else {
+            n_theta + n_gamma
+        };
+        let d = if self.coefficients[2].is_empty() {
+            d_gamma
+        } else if self.coefficients[3].is_empty() {
+            d_theta
+        } else {
+            d_theta + d_gamma
+        };
+        (n, d)
+    }
+    fn reset(&mut self) {
+        for p in self.state.iter_mut() {
+            for s in p.iter_mut() {
+                *s = [T::ZERO; 2];
+            }
+        }
+    }
+    fn is_finite(&self) -> bool {
+        self.state
+            .iter()
+            .all(|p| p.iter().all(|s| s[0].is_finite() && s[1].is_finite()))
+    }
+}
+
+/// Generated or interpreted filters.
+#[derive(Clone, Debug)]
+pub enum Filters<T: Sample> {
+    /// The runtime's generated code for a built-in model.
+    Generated(T::Any),
+    /// The interpreter.
+    Interpreted(OwnedFilters<T>),
+}
+
+impl<T: Sample> EstimatorFilters<T> for Filters<T> {
+    #[inline]
+    fn update(&mut self, theta_m: T, gamma_c: T) -> (T, T) {
+        match self {
+            Filters::Generated(f) => f.update(theta_m, gamma_c),
+            Filters::Interpreted(f) => f.update(theta_m, gamma_c),
+        }
+    }
+    fn reset(&mut self) {
+        match self {
+            Filters::Generated(f) => f.reset(),
+            Filters::Interpreted(f) => f.reset(),
+        }
+    }
+    fn is_finite(&self) -> bool {
+        match self {
+            Filters::Generated(f) => f.is_finite(),
+            Filters::Interpreted(f) => f.is_finite(),
+        }
+    }
+}
+
+impl<T: Sample> Filters<T> {
+    /// "generated" or "interpreted".
+    pub fn engine(&self) -> &'static str {
+        match self {
+            Filters::Generated(_) => "generated",
+            Filters::Interpreted(_) => "interpreted",
+        }
+    }
+}
+
+/// The filters for a discretised model: generated when the runtime has a
+/// model of that name whose coefficients are identical, else interpreted.
+pub fn filters_for<T: Sample>(d: &Discretized) -> Filters<T> {
+    let owned = OwnedFilters::<T>::from_sections(&d.sections);
+    if let Some(any) = T::generated(&d.model.name) {
+        let gen_secs = T::generated_sections(&any);
+        let same = (0..4).all(|i| {
+            gen_secs[i].len() == owned.coefficients[i].len()
+                && gen_secs[i]
+                    .iter()
+                    .zip(&owned.coefficients[i])
+                    .all(|(a, b)| {
+                        a.iter()
+                            .zip(b)
+                            .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
+                    })
+        });
+        if same {
+            return Filters::Generated(any);
+        }
+    }
+    Filters::Interpreted(owned)
+}
+
+/// Estimator settings in `T` from a model (with an optional method override).
+pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T> {
+    let e = &d.model.estimator;
+    let m = method.unwrap_or(match e.method {
+        model_derive::Method::Ratio => Method::Ratio,
+        model_derive::Method::Lsq => Method::Lsq,
+    });
+    Config {
+        method: m,
+        sigma_limit: T::from_f64(e.sigma_limit),
+        relative_limit: T::from_f64(e.relative_limit),
+        initial: T::from_f64(e.initial),
+        correction: T::from_f64(e.beam_mass_correction * d.model.beam.mass),
+        forgetting: T::from_f64(e.forgetting),
+        min_excitation: T::from_f64(e.min_excitation),
+        period: d.model.period,
+    }
+}
+
+/// A host-side estimator with the window length from the model file.
+pub type HostEstimator<T> = Estimator<T, Filters<T>, Vec<T>>;
+
+/// Builds the estimator of a discretised model.
+pub fn estimator_for<T: Sample>(d: &Discretized, method: Option<Method>) -> HostEstimator<T> {
+    let cfg = config_for::<T>(d, method);
+    Estimator::new(
+        filters_for::<T>(d),
+        vec![cfg.initial; d.model.estimator.window],
+        cfg,
+    )
+}

@@ -1,0 +1,8 @@
+//! # flexid (host library and CLI)
+//!
+//! The std side of flexid: model files in, derivation reports, simulations
+//! with the runtime's estimator in the loop, and the reproduction of the
+//! paper's tables.
+
+pub mod engine;
+pub mod scenario;

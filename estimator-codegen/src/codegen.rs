@@ -1,0 +1,475 @@
+//! Rust source for one model: `const` coefficients and specialised
+//! difference equations (syn, quote, proc-macro2; formatted by prettyplease).
+//!
+//! The code is generated twice, once for f64 and once for f32, rather than
+//! made generic: each type gets its own rounded literals, zero and unit
+//! coefficients are elided *after* rounding for that type, and the f32 pole
+//! check applies to exactly the literals that are emitted. The arithmetic of
+//! every section is Direct Form II transposed, in the same operation order as
+//! the runtime's interpreter (`runtime::sos::df2t`), so the generated filters
+//! and the interpreter give bit-identical results on finite inputs.
+
+use crate::Discretized;
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+/// Which float type to generate for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FloatType {
+    /// f32
+    F32,
+    /// f64
+    F64,
+}
+
+impl FloatType {
+    fn ident(self) -> Ident {
+        match self {
+            FloatType::F32 => format_ident!("f32"),
+            FloatType::F64 => format_ident!("f64"),
+        }
+    }
+    fn round(self, v: f64) -> f64 {
+        match self {
+            FloatType::F32 => v as f32 as f64,
+            FloatType::F64 => v,
+        }
+    }
+    fn lit(self, v: f64) -> TokenStream {
+        let mag = v.abs();
+        let l = match self {
+            FloatType::F32 => Literal::f32_suffixed(mag as f32),
+            FloatType::F64 => Literal::f64_suffixed(mag),
+        };
+        if v.is_sign_negative() {
+            quote!(-#l)
+        } else {
+            quote!(#l)
+        }
+    }
+    fn lit_abs(self, v: f64) -> TokenStream {
+        match self {
+            FloatType::F32 => {
+                let l = Literal::f32_suffixed(v.abs() as f32);
+                quote!(#l)
+            }
+            FloatType::F64 => {
+                let l = Literal::f64_suffixed(v.abs());
+                quote!(#l)
+            }
+        }
+    }
+}
+
+fn f64_lit(v: f64) -> TokenStream {
+    FloatType::F64.lit(v)
+}
+
+/// A signed product term `coef · var` (coef = None: the bare variable).
+struct Term {
+    negative: bool,
+    coef: Option<f64>,
+    var: TokenStream,
+}
+
+fn term(ft: FloatType, c: f64, var: TokenStream) -> Option<Term> {
+    let c = ft.round(c);
+    if c == 0.0 {
+        return None;
+    }
+    Some(Term {
+        negative: c < 0.0,
+        coef: if c.abs() == 1.0 { None } else { Some(c.abs()) },
+        var,
+    })
+}
+
+fn product(ft: FloatType, t: &Term) -> TokenStream {
+    let v = &t.var;
+    match t.coef {
+        None => quote!(#v),
+        Some(c) => {
+            let l = ft.lit_abs(c);
+            quote!(#l * #v)
+        }
+    }
+}
+
+/// `t0 ± t1 ± … (+ tail)`, left to right, as the interpreter evaluates it.
+fn sum(ft: FloatType, terms: &[Term], tail: Option<TokenStream>) -> TokenStream {
+    let mut out: Option<TokenStream> = None;
+    for t in terms {
+        let p = product(ft, t);
+        out = Some(match (out, t.negative) {
+            (None, false) => p,
+            (None, true) => quote!(-(#p)),
+            (Some(acc), false) => quote!(#acc + #p),
+            (Some(acc), true) => quote!(#acc - #p),
+        });
+    }
+    match (out, tail) {
+        (None, None) => {
+            let z = ft.lit(0.0);
+            quote!(#z)
+        }
+        (None, Some(t)) => t,
+        (Some(acc), None) => acc,
+        (Some(acc), Some(t)) => quote!(#acc + #t),
+    }
+}
+
+/// The statements of one path: returns (statements, output expression).
+fn path_code(
+    ft: FloatType,
+    secs: &[[f64; 6]],
+    base: usize,
+    input: &Ident,
+    out: &Ident,
+) -> TokenStream {
+    if secs.is_empty() {
+        let z = ft.lit(0.0);
+        return quote!(let #out = #z;);
+    }
+    let mut stmts = TokenStream::new();
+    let mut x: TokenStream = quote!(#input);
+    for (k, s) in secs.iter().enumerate() {
+        let i = Literal::usize_unsuffixed(base + k);
+        let y = format_ident!("{}_{}", out, k);
+        let s0 = quote!(self.state[#i][0]);
+        let s1 = quote!(self.state[#i][1]);
+        // y = b0 x + s0
+        let y_expr = sum(
+            ft,
+            &term(ft, s[0], x.clone()).into_iter().collect::<Vec<_>>(),
+            Some(s0.clone()),
+        );
+        // s0 = b1 x − a1 y + s1
+        let t1: Vec<Term> = [term(ft, s[1], x.clone()), term(ft, -s[4], quote!(#y))]
+            .into_iter()
+            .flatten()
+            .collect();
+        let s0_expr = sum(ft, &t1, Some(s1.clone()));
+        // s1 = b2 x − a2 y
+        let t2: Vec<Term> = [term(ft, s[2], x.clone()), term(ft, -s[5], quote!(#y))]
+            .into_iter()
+            .flatten()
+            .collect();
+        let s1_expr = sum(ft, &t2, None);
+        stmts.extend(quote! {
+            let #y = #y_expr;
+            #s0 = #s0_expr;
+            #s1 = #s1_expr;
+        });
+        x = quote!(#y);
+    }
+    stmts.extend(quote!(let #out = #x;));
+    stmts
+}
+
+fn coef_array(ft: FloatType, name: &Ident, secs: &[[f64; 6]], doc: &str) -> TokenStream {
+    let t = ft.ident();
+    let n = Literal::usize_unsuffixed(secs.len());
+    let rows = secs.iter().map(|s| {
+        let c = [s[0], s[1], s[2], s[4], s[5]].map(|v| ft.lit(ft.round(v)));
+        quote!([#(#c),*])
+    });
+    quote! {
+        #[doc = #doc]
+        pub const #name: [[#t; 5]; #n] = [#(#rows),*];
+    }
+}
+
+/// The `f32` or `f64` submodule of a model.
+fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
+    let t = ft.ident();
+    let names = ["n_theta", "n_gamma", "d_theta", "d_gamma"];
+    let mut consts = TokenStream::new();
+    let mut body = TokenStream::new();
+    let mut base = 0usize;
+    let theta = format_ident!("theta_m");
+    let gamma = format_ident!("gamma_c");
+    for (p, name) in names.iter().enumerate() {
+        let secs = &d.sections[p];
+        let cname = format_ident!("{}", name.to_uppercase());
+        let doc = format!(
+            " `{name}`: {} second-order section(s) `[b0, b1, b2, a1, a2]` (a0 = 1), Direct Form II transposed.",
+            secs.len()
+        );
+        consts.extend(coef_array(ft, &cname, secs, &doc));
+        let input = if p % 2 == 0 { &theta } else { &gamma };
+        let out = format_ident!("{}", name);
+        body.extend(path_code(ft, secs, base, input, &out));
+        base += secs.len();
+    }
+    let total = Literal::usize_unsuffixed(base);
+    let zero = ft.lit(0.0);
+    let n_sum = {
+        let (a, b) = (d.sections[0].is_empty(), d.sections[1].is_empty());
+        match (a, b) {
+            (true, true) => quote!(#zero),
+            (true, false) => quote!(n_gamma),
+            (false, true) => quote!(n_theta),
+            (false, false) => quote!(n_theta + n_gamma),
+        }
+    };
+    let d_sum = {
+        let (a, b) = (d.sections[2].is_empty(), d.sections[3].is_empty());
+        match (a, b) {
+            (true, true) => quote!(#zero),
+            (true, false) => quote!(d_gamma),
+            (false, true) => quote!(d_theta),
+            (false, false) => quote!(d_theta + d_gamma),
+        }
+    };
+    // Silence unused bindings of empty paths.
+    let unused: Vec<TokenStream> = names
+        .iter()
+        .enumerate()
+        .filter(|(p, _)| d.sections[*p].is_empty())
+        .map(|(_, n)| {
+            let i = format_ident!("{}", n);
+            quote!(let _ = #i;)
+        })
+        .collect();
+    let mod_doc = format!(" The `{}` estimator filters in `{t}`.", d.model.name);
+    let e = &d.model.estimator;
+    let sigma = ft.lit(ft.round(e.sigma_limit));
+    let rel = ft.lit(ft.round(e.relative_limit));
+    let initial = ft.lit(ft.round(e.initial));
+    let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
+    let forgetting = ft.lit(ft.round(e.forgetting));
+    let min_exc = ft.lit(ft.round(e.min_excitation));
+    let period = f64_lit(d.model.period);
+    let method = match e.method {
+        model_derive::Method::Ratio => quote!(crate::estimator::Method::Ratio),
+        model_derive::Method::Lsq => quote!(crate::estimator::Method::Lsq),
+    };
+    quote! {
+        #[doc = #mod_doc]
+        pub mod #t {
+            #consts
+
+            /// Estimator settings from the model file, in this type.
+            pub const CONFIG: crate::estimator::Config<#t> = crate::estimator::Config {
+                method: #method,
+                sigma_limit: #sigma,
+                relative_limit: #rel,
+                initial: #initial,
+                correction: #corr,
+                forgetting: #forgetting,
+                min_excitation: #min_exc,
+                period: #period,
+            };
+
+            /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).
+            pub const SECTIONS: [&[[#t; 5]]; 4] = [&N_THETA, &N_GAMMA, &D_THETA, &D_GAMMA];
+
+            /// Number of second-order sections, all paths together.
+            pub const TOTAL_SECTIONS: usize = #total;
+
+            /// The four filtered estimator paths of Eqs. 34–35 as difference
+            /// equations: one update per sample (θm, Γc) → (Ñ, D̃).
+            /// State only; the coefficients are compile-time literals.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct Filters {
+                state: [[#t; 2]; #total],
+            }
+
+            impl Filters {
+                /// All states zero.
+                pub const fn new() -> Self {
+                    Self { state: [[#zero; 2]; #total] }
+                }
+
+                /// One sample: motor angle θm (rad) and coupling torque Γc
+                /// (N·m) in; (Ñ, D̃) out, with m = Ñ/D̃ (Eq. 5 filtered).
+                /// No division, no branch, no allocation.
+                #[inline]
+                #[allow(clippy::neg_multiply, clippy::double_neg, unused_variables)]
+                pub fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
+                    #body
+                    #(#unused)*
+                    (#n_sum, #d_sum)
+                }
+
+                /// Back to all states zero.
+                pub fn reset(&mut self) {
+                    *self = Self::new();
+                }
+
+                /// True when every state is finite.
+                pub fn is_finite(&self) -> bool {
+                    self.state.iter().all(|s| s[0].is_finite() && s[1].is_finite())
+                }
+            }
+
+            impl Default for Filters {
+                fn default() -> Self {
+                    Self::new()
+                }
+            }
+
+            impl crate::filters::EstimatorFilters<#t> for Filters {
+                #[inline]
+                fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
+                    Filters::update(self, theta_m, gamma_c)
+                }
+                fn reset(&mut self) {
+                    Filters::reset(self)
+                }
+                fn is_finite(&self) -> bool {
+                    Filters::is_finite(self)
+                }
+            }
+
+            /// The model's estimator: these filters, the on-line estimate and
+            /// the stopping rule, configured from the model file.
+            pub type Estimator = crate::estimator::Estimator<#t, Filters, [#t; super::WINDOW]>;
+
+            /// A fresh estimator with the model's settings.
+            pub const fn estimator() -> Estimator {
+                crate::estimator::Estimator::new(Filters::new(), [CONFIG.initial; super::WINDOW], CONFIG)
+            }
+        }
+    }
+}
+
+/// The whole module of one model.
+pub fn model_module(d: &Discretized) -> TokenStream {
+    let m = &d.model;
+    let name = format_ident!("{}", m.name);
+    let b = &m.beam;
+    let mut doc = vec![
+        format!(" Model `{}` (from `{}`).", m.name, d.source_label),
+        String::new(),
+    ];
+    if let Some(desc) = &m.description {
+        doc.push(format!(" {}", desc.replace('\n', " ")));
+        doc.push(String::new());
+    }
+    doc.extend([
+        format!(" - n = {} lumped mass(es); l = {} m; EI = {} N·m²; c = 3EI/l = {} N·m/rad; m_b = {} kg", b.masses, b.length, b.ei, b.stiffness, b.mass),
+        format!(
+            " - ω² = (n−1)EI/(m_b l³) = {}",
+            d.omega2.map_or("— (massless beam)".to_string(), |w| format!("{w} rad²/s²"))
+        ),
+        format!(" - T = {} s; ω_f = {} rad/s; filter order {} (extra poles at {} rad/s)", m.period, d.filter.cutoff, d.filter.order, d.filter.extra_cutoff),
+        format!(" - form `{}`; discretization `{}`", d.form.as_str(), d.method.as_str()),
+        format!(
+            " - estimator `{}`; window {}; σ_m = {} kg; initial {} kg; beam-mass correction {}·m_b",
+            m.estimator.method.as_str(),
+            m.estimator.window,
+            m.estimator.sigma_limit,
+            m.estimator.initial,
+            m.estimator.beam_mass_correction
+        ),
+    ]);
+    let doc = doc.iter().map(|l| quote!(#[doc = #l]));
+    let name_s = m.name.as_str();
+    let period = f64_lit(m.period);
+    let masses = Literal::usize_unsuffixed(b.masses);
+    let length = f64_lit(b.length);
+    let ei = f64_lit(b.ei);
+    let stiffness = f64_lit(b.stiffness);
+    let beam_mass = f64_lit(b.mass);
+    let window = Literal::usize_unsuffixed(m.estimator.window);
+    let disc = d.method.as_str();
+    let form = d.form.as_str();
+    let f64m = float_module(FloatType::F64, d);
+    let f32m = float_module(FloatType::F32, d);
+    quote! {
+        #(#doc)*
+        pub mod #name {
+            /// The model's name (its module name).
+            pub const NAME: &str = #name_s;
+            /// Sampling period T, s.
+            pub const PERIOD: f64 = #period;
+            /// Number of lumped masses n.
+            pub const MASSES: usize = #masses;
+            /// Beam length l, m.
+            pub const LENGTH: f64 = #length;
+            /// Bending stiffness EI used by the derivation, N·m².
+            pub const EI: f64 = #ei;
+            /// c = 3EI/l, N·m/rad (Eq. 30; θ̂t = θm − Γc/c, Eq. 41).
+            pub const STIFFNESS: f64 = #stiffness;
+            /// Beam mass m_b, kg.
+            pub const BEAM_MASS: f64 = #beam_mass;
+            /// Stopping-rule window, samples.
+            pub const WINDOW: usize = #window;
+            /// Discretization method of the filters.
+            pub const DISCRETIZATION: &str = #disc;
+            /// Algebraic form of the estimator.
+            pub const FORM: &str = #form;
+            #f64m
+            #f32m
+        }
+    }
+}
+
+/// The registry over all models: names and owned, by-name filter sets.
+pub fn registry(ds: &[Discretized]) -> TokenStream {
+    let names: Vec<&str> = ds.iter().map(|d| d.model.name.as_str()).collect();
+    let idents: Vec<Ident> = ds
+        .iter()
+        .map(|d| Ident::new(&d.model.name, Span::call_site()))
+        .collect();
+    let n = Literal::usize_unsuffixed(names.len());
+    let mut out = quote! {
+        /// The names of every model built into this runtime.
+        pub const NAMES: [&str; #n] = [#(#names),*];
+    };
+    for ft in [FloatType::F64, FloatType::F32] {
+        let t = ft.ident();
+        let any = format_ident!("Any{}", t.to_string().to_uppercase());
+        let doc = format!(
+            " The generated `{t}` filters of any built-in model, by value (no allocation)."
+        );
+        out.extend(quote! {
+            #[doc = #doc]
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            #[allow(non_camel_case_types)]
+            pub enum #any {
+                #(
+                    #[doc = concat!(" `", #names, "`")]
+                    #idents(#idents::#t::Filters),
+                )*
+            }
+
+            impl #any {
+                /// Fresh filters of the model `name`; `None` for an unknown name.
+                pub fn by_name(name: &str) -> Option<Self> {
+                    match name {
+                        #(#names => Some(Self::#idents(#idents::#t::Filters::new())),)*
+                        _ => None,
+                    }
+                }
+                /// The model's name.
+                pub fn name(&self) -> &'static str {
+                    match self { #(Self::#idents(_) => #names,)* }
+                }
+                /// The model's coefficients (n_θ, n_Γ, d_θ, d_Γ).
+                pub fn sections(&self) -> &'static [&'static [[#t; 5]]; 4] {
+                    match self { #(Self::#idents(_) => &#idents::#t::SECTIONS,)* }
+                }
+                /// The model's estimator settings.
+                pub fn config(&self) -> crate::estimator::Config<#t> {
+                    match self { #(Self::#idents(_) => #idents::#t::CONFIG,)* }
+                }
+            }
+
+            impl crate::filters::EstimatorFilters<#t> for #any {
+                #[inline]
+                fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
+                    match self { #(Self::#idents(f) => f.update(theta_m, gamma_c),)* }
+                }
+                fn reset(&mut self) {
+                    match self { #(Self::#idents(f) => f.reset(),)* }
+                }
+                fn is_finite(&self) -> bool {
+                    match self { #(Self::#idents(f) => f.is_finite(),)* }
+                }
+            }
+        });
+    }
+    out
+}

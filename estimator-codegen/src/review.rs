@@ -1,0 +1,89 @@
+//! A human-readable dump of one model's estimator: what a reviewer reads in
+//! a snapshot diff when a model file or the derivation changes.
+
+use crate::{Discretized, PATH_NAMES};
+use model_derive::roots::C64;
+use std::fmt::Write;
+
+fn c(z: &C64) -> String {
+    if z.im == 0.0 {
+        format!("{:.9e}", z.re)
+    } else {
+        format!("{:.9e}{:+.9e}j", z.re, z.im)
+    }
+}
+
+/// The review text of one discretised model.
+pub fn review(d: &Discretized) -> String {
+    let m = &d.model;
+    let b = &m.beam;
+    let mut s = String::new();
+    let _ = writeln!(s, "model {} ({})", m.name, d.source_label);
+    let _ = writeln!(
+        s,
+        "n = {}  l = {} m  EI = {:.9e} N m^2  c = {:.9e} N m/rad  m_b = {} kg",
+        b.masses, b.length, b.ei, b.stiffness, b.mass
+    );
+    match d.omega2 {
+        Some(w2) => {
+            let _ = writeln!(s, "omega^2 = {w2:.9e} rad^2/s^2");
+        }
+        None => {
+            let _ = writeln!(s, "omega^2 = none (massless beam)");
+        }
+    }
+    let modes: Vec<String> = d.modes.iter().map(|w| format!("{w:.6}")).collect();
+    let _ = writeln!(s, "unloaded beam modes (rad/s): [{}]", modes.join(", "));
+    let _ = writeln!(
+        s,
+        "T = {} s  omega_f = {} rad/s  order = {}  omega_h = {} rad/s  form = {}  discretization = {}",
+        m.period,
+        d.filter.cutoff,
+        d.filter.order,
+        d.filter.extra_cutoff,
+        d.form.as_str(),
+        d.method.as_str()
+    );
+    let _ = writeln!(
+        s,
+        "f32 pole check: max |z| = {:.9}  max shift = {:.3e}  max shift / (1 - |z|) = {:.3e}",
+        d.f32_check.max_radius, d.f32_check.max_shift, d.f32_check.max_relative_shift
+    );
+    for (i, name) in PATH_NAMES.iter().enumerate() {
+        let _ = writeln!(s, "\n[{name}]");
+        let zs = &d.zpk_s[i];
+        if zs.is_zero() {
+            let _ = writeln!(s, "  identically zero");
+            continue;
+        }
+        let _ = writeln!(s, "  s-plane gain {:.9e}", zs.gain);
+        let _ = writeln!(
+            s,
+            "  s-plane zeros [{}]",
+            zs.zeros.iter().map(c).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "  s-plane poles [{}]",
+            zs.poles.iter().map(c).collect::<Vec<_>>().join(", ")
+        );
+        let zz = &d.zpk_z[i];
+        let _ = writeln!(s, "  z-plane gain {:.9e}", zz.gain);
+        let _ = writeln!(
+            s,
+            "  z-plane zeros [{}]",
+            zz.zeros.iter().map(c).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "  z-plane poles [{}]",
+            zz.poles.iter().map(c).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(s, "  sections [b0, b1, b2, a0, a1, a2]:");
+        for sec in &d.sections[i] {
+            let row: Vec<String> = sec.iter().map(|v| format!("{v:.12e}")).collect();
+            let _ = writeln!(s, "    [{}]", row.join(", "));
+        }
+    }
+    s
+}

@@ -1,0 +1,318 @@
+//! The on-line payload estimator around the generated filters (paper §3.3, §4.1).
+//!
+//! Per sample: the filters give (Ñ, D̃); an instantaneous estimate is formed
+//! — the paper's pointwise ratio Ñ/D̃, or least squares ΣÑD̃/ΣD̃² over an
+//! exponentially forgetting window, which stays bounded where D̃ crosses
+//! zero (Figs. 6–7) — and pushed into a fixed ring buffer of `W` estimates.
+//! The stopping rule of §4.1: the mean and standard deviation of the last `W`
+//! estimates; converged when the std falls below σ_m; the payload is that
+//! mean minus the beam-mass correction (§4.2.1).
+//!
+//! **Defined on every input.** A sample with a NaN or infinite θm or Γc is
+//! rejected (the filters are not touched, the sample is counted as a fault).
+//! If the filters' outputs or states stop being finite (huge inputs), they are
+//! reset and the window restarts. A non-finite instantaneous estimate is not
+//! pushed. A converged estimate is always finite. No operation panics:
+//! indices are reduced modulo the window length, and an empty window never converges.
+//!
+//! **Deterministic cost.** Every update does the same work: the filters, one
+//! division, and two passes over the `W`-sample window (the two-pass mean and
+//! variance is exact where running sums would drift in f32).
+
+use crate::filters::EstimatorFilters;
+use crate::real::Real;
+
+/// How the instantaneous estimate is formed from (Ñ, D̃).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// m = Ñ/D̃ (Eq. 5, filtered).
+    Ratio,
+    /// m = ΣλᵏÑD̃ / ΣλᵏD̃².
+    Lsq,
+}
+
+/// Estimator settings (from the model file's `[estimator]` section).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config<T> {
+    /// Ratio or least squares.
+    pub method: Method,
+    /// σ_m, kg: the window std must fall below it (§4.1).
+    pub sigma_limit: T,
+    /// When positive, the window std must also fall below this fraction of
+    /// the estimate's magnitude (flexid's scale-free addition to §4.1).
+    pub relative_limit: T,
+    /// Initial content of the window, kg (−2 in §4.1).
+    pub initial: T,
+    /// Subtracted from the window mean, kg (`beam_mass_correction`·m_b).
+    pub correction: T,
+    /// Forgetting factor of the least-squares sums.
+    pub forgetting: T,
+    /// The rule is armed only when the running mean of D̃² exceeds this.
+    pub min_excitation: T,
+    /// T, s (for reporting times).
+    pub period: f64,
+}
+
+/// Where the estimator stands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Status<T> {
+    /// Still identifying.
+    Running,
+    /// The stopping rule fired at sample `sample` (0-based) with this payload, kg.
+    Converged {
+        /// The sample index at which it fired.
+        sample: u32,
+        /// The identified payload, kg (window mean minus the correction).
+        estimate: T,
+    },
+}
+
+/// What one update produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step<T> {
+    /// Ñ.
+    pub n: T,
+    /// D̃.
+    pub d: T,
+    /// The instantaneous estimate (NaN when none could be formed).
+    pub instantaneous: T,
+    /// Window mean minus the correction, kg.
+    pub mean: T,
+    /// What the estimator would report now, kg: the window mean (ratio, as
+    /// the paper) or the latest least-squares value (lsq), minus the correction.
+    pub estimate: T,
+    /// Window standard deviation, kg.
+    pub std: T,
+    /// False when the sample was rejected (non-finite input or filter reset).
+    pub accepted: bool,
+    /// The status after this sample.
+    pub status: Status<T>,
+}
+
+/// The estimator: filters, on-line estimate, stopping rule.
+///
+/// `B` is the window's storage: `[T; W]` on a microcontroller (the generated
+/// `Estimator` aliases use the model's window), or any other buffer that
+/// derefs to a slice (a `Vec<T>` on a host whose window comes from a file).
+/// Its length is the window; its initial content is irrelevant (it is filled
+/// with `config.initial` by [`Estimator::new`] callers and by resets).
+#[derive(Clone, Copy, Debug)]
+pub struct Estimator<T, F, B> {
+    filters: F,
+    config: Config<T>,
+    window: B,
+    head: usize,
+    filled: usize,
+    s_nd: T,
+    s_dd: T,
+    excitation: T,
+    samples: u32,
+    faults: u32,
+    status: Status<T>,
+}
+
+impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F, B> {
+    /// A fresh estimator. `window` must hold `config.initial` in every slot
+    /// (the paper's initial condition, §4.1); [`Estimator::reset`] refills it.
+    pub const fn new(filters: F, window: B, config: Config<T>) -> Self {
+        Self {
+            filters,
+            window,
+            head: 0,
+            filled: 0,
+            s_nd: T::ZERO,
+            s_dd: T::ZERO,
+            excitation: T::ZERO,
+            samples: 0,
+            faults: 0,
+            status: Status::Running,
+            config,
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &Config<T> {
+        &self.config
+    }
+
+    /// The status.
+    pub fn status(&self) -> Status<T> {
+        self.status
+    }
+
+    /// The converged payload, if the rule has fired.
+    pub fn estimate(&self) -> Option<T> {
+        match self.status {
+            Status::Converged { estimate, .. } => Some(estimate),
+            Status::Running => None,
+        }
+    }
+
+    /// Samples processed (accepted or not).
+    pub fn samples(&self) -> u32 {
+        self.samples
+    }
+
+    /// Samples rejected or filter resets.
+    pub fn faults(&self) -> u32 {
+        self.faults
+    }
+
+    /// Back to the initial state (filters, window, sums, status).
+    pub fn reset(&mut self) {
+        self.filters.reset();
+        self.restart_window();
+        self.samples = 0;
+        self.faults = 0;
+        self.status = Status::Running;
+    }
+
+    fn restart_window(&mut self) {
+        let init = self.config.initial;
+        for v in self.window.as_mut().iter_mut() {
+            *v = init;
+        }
+        self.head = 0;
+        self.filled = 0;
+        self.s_nd = T::ZERO;
+        self.s_dd = T::ZERO;
+        self.excitation = T::ZERO;
+    }
+
+    /// The window length.
+    pub fn window_len(&self) -> usize {
+        self.window.as_ref().len()
+    }
+
+    fn stats(&self) -> (T, T) {
+        let w = self.window.as_ref();
+        let len = w.len();
+        if len == 0 {
+            return (T::NAN, T::NAN);
+        }
+        let mut sum = T::ZERO;
+        for v in w.iter() {
+            sum = sum + *v;
+        }
+        let n = T::from_u32(len as u32);
+        let mean = sum / n;
+        let mut ss = T::ZERO;
+        for v in w.iter() {
+            let d = *v - mean;
+            ss = ss + d * d;
+        }
+        // Sample standard deviation (N − 1), as MATLAB's `std`.
+        let dof = if len > 1 {
+            T::from_u32(len as u32 - 1)
+        } else {
+            T::ONE
+        };
+        (mean, (ss / dof).sqrt())
+    }
+
+    /// One sample: motor angle θm (rad), coupling torque Γc (N·m).
+    pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
+        let k = self.samples;
+        self.samples = self.samples.saturating_add(1);
+        if !theta_m.is_finite() || !gamma_c.is_finite() {
+            self.faults = self.faults.saturating_add(1);
+            return self.step(T::NAN, T::NAN, T::NAN, false);
+        }
+        let (n, d) = self.filters.update(theta_m, gamma_c);
+        if !n.is_finite() || !d.is_finite() || !self.filters.is_finite() {
+            self.faults = self.faults.saturating_add(1);
+            self.filters.reset();
+            self.restart_window();
+            return self.step(n, d, T::NAN, false);
+        }
+        let inst = match self.config.method {
+            Method::Ratio => n / d,
+            Method::Lsq => {
+                let lam = self.config.forgetting;
+                self.s_nd = lam * self.s_nd + n * d;
+                self.s_dd = lam * self.s_dd + d * d;
+                if !self.s_nd.is_finite() || !self.s_dd.is_finite() {
+                    self.s_nd = T::ZERO;
+                    self.s_dd = T::ZERO;
+                    T::NAN
+                } else {
+                    self.s_nd / self.s_dd
+                }
+            }
+        };
+        // Running mean of D̃² over about W samples: the excitation guard.
+        let len = self.window.as_ref().len();
+        let a = if len > 0 {
+            T::ONE / T::from_u32(len as u32)
+        } else {
+            T::ONE
+        };
+        let e = self.excitation + a * (d * d - self.excitation);
+        self.excitation = if e.is_finite() { e } else { T::ZERO };
+        if inst.is_finite() && len > 0 {
+            let h = self.head % len;
+            if let Some(slot) = self.window.as_mut().get_mut(h) {
+                *slot = inst;
+            }
+            self.head = (h + 1) % len;
+            self.filled = self.filled.saturating_add(1).min(len);
+        }
+        let (mean, std) = self.stats();
+        // The ratio's estimate is the window mean (§4.1). The least-squares
+        // value already averages (weighted by D̃², which discounts the
+        // start-up samples where D̃ is tiny); its window mean would lag it by
+        // half a window, so the latest value is reported.
+        let est = match self.config.method {
+            Method::Ratio => mean,
+            Method::Lsq => inst,
+        } - self.config.correction;
+        if let Status::Running = self.status {
+            if self.filled >= len
+                && len > 0
+                && std < self.config.sigma_limit
+                && (self.config.relative_limit <= T::ZERO
+                    || std < self.config.relative_limit * est.abs())
+                && self.excitation >= self.config.min_excitation
+                && est.is_finite()
+            {
+                self.status = Status::Converged {
+                    sample: k,
+                    estimate: est,
+                };
+            }
+        }
+        Step {
+            n,
+            d,
+            instantaneous: inst,
+            mean: mean - self.config.correction,
+            estimate: est,
+            std,
+            accepted: true,
+            status: self.status,
+        }
+    }
+
+    fn step(&self, n: T, d: T, inst: T, accepted: bool) -> Step<T> {
+        let (mean, std) = self.stats();
+        let mean = mean - self.config.correction;
+        Step {
+            n,
+            d,
+            instantaneous: inst,
+            mean,
+            estimate: match self.status {
+                Status::Converged { estimate, .. } => estimate,
+                Status::Running => mean,
+            },
+            std,
+            accepted,
+            status: self.status,
+        }
+    }
+
+    /// The filters (for inspection).
+    pub fn filters(&self) -> &F {
+        &self.filters
+    }
+}
