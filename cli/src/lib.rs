@@ -4,5 +4,7 @@
 //! with the runtime's estimator in the loop, and the reproduction of the
 //! paper's tables.
 
+pub mod derive_cmd;
 pub mod engine;
+pub mod load;
 pub mod scenario;

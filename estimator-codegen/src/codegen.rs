@@ -285,7 +285,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 /// (N·m) in; (Ñ, D̃) out, with m = Ñ/D̃ (Eq. 5 filtered).
                 /// No division, no branch, no allocation.
                 #[inline]
-                #[allow(clippy::neg_multiply, clippy::double_neg, unused_variables)]
+                #[allow(clippy::neg_multiply, unused_variables)]
                 pub fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
                     #body
                     #(#unused)*
@@ -427,7 +427,7 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
         out.extend(quote! {
             #[doc = #doc]
             #[derive(Clone, Copy, Debug, PartialEq)]
-            #[allow(non_camel_case_types)]
+            #[allow(non_camel_case_types, clippy::large_enum_variant)]
             pub enum #any {
                 #(
                     #[doc = concat!(" `", #names, "`")]

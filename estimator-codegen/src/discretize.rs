@@ -130,9 +130,12 @@ fn paper(path: &Path, zpk: &Zpk, t: f64) -> DiscreteZpk {
     DiscreteZpk { zeros, poles, gain }
 }
 
+/// A single-input single-output state-space system (A, B, C, D).
+pub type StateSpace = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, f64);
+
 /// A real state-space realisation (A, B, C, D) of a proper zpk: a cascade of
 /// first- and second-order real sections in controllable canonical form.
-pub fn state_space(zpk: &Zpk) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, f64), String> {
+pub fn state_space(zpk: &Zpk) -> Result<StateSpace, String> {
     let pg = group(&zpk.poles);
     let mut zg = group(&zpk.zeros);
     if zpk.zeros.len() > zpk.poles.len() {

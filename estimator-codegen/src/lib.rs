@@ -175,7 +175,7 @@ pub fn discretize_model(
                 } else {
                     1.0 - ON_CIRCLE
                 };
-                if !(r.norm() < limit) || !r.norm().is_finite() {
+                if r.norm() >= limit || !r.norm().is_finite() {
                     return Err(CodegenError::Discretize {
                         file: file.clone(),
                         path: p.name.into(),

@@ -204,6 +204,14 @@ pub fn zpk_to_sos(zpk: &DiscreteZpk, gain_freq: f64, period: f64) -> Result<Vec<
     for c in out[0].iter_mut().take(3) {
         *c *= ratio.re;
     }
+    // No negative zeros in the emitted coefficients.
+    for sec in out.iter_mut() {
+        for c in sec.iter_mut() {
+            if *c == 0.0 {
+                *c = 0.0;
+            }
+        }
+    }
     Ok(out)
 }
 

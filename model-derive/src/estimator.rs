@@ -198,6 +198,12 @@ impl SigmaTf {
         for c in num.iter_mut() {
             *c *= self.scale / lead;
         }
+        // No negative zeros in reports.
+        for c in num.iter_mut().chain(den.iter_mut()) {
+            if *c == 0.0 {
+                *c = 0.0;
+            }
+        }
         (num, den)
     }
 }

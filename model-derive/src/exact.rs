@@ -29,13 +29,16 @@ pub fn to_f64(x: &Q) -> f64 {
         return 0.0;
     }
     let (n, d) = (x.numer(), x.denom());
-    if let (Some(a), Some(b)) = (n.to_f64(), d.to_f64()) {
-        if a.is_finite() && b.is_finite() && a != 0.0 && b != 0.0 {
-            let r = a / b;
-            // Accurate when both fit in 53 bits; otherwise fall through.
-            if n.bits() <= 53 && d.bits() <= 53 {
-                return r;
-            }
+    if let (Some(a), Some(b)) = (n.to_f64(), d.to_f64())
+        && a.is_finite()
+        && b.is_finite()
+        && a != 0.0
+        && b != 0.0
+    {
+        let r = a / b;
+        // Accurate when both fit in 53 bits; otherwise fall through.
+        if n.bits() <= 53 && d.bits() <= 53 {
+            return r;
         }
     }
     // Shift so that the quotient carries 64 significant bits, then scale.

@@ -15,11 +15,13 @@
 pub mod error;
 pub mod estimator;
 pub mod exact;
+pub mod gains;
 pub mod lumped;
 pub mod model;
 pub mod report;
 pub mod roots;
 
 pub use error::{DeriveError, ModelError};
+pub use estimator::{Derivation, Path, derive};
 
 pub use model::{Discretization, Form, Method, Model};

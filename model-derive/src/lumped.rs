@@ -208,6 +208,7 @@ impl Default for QPoly {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // matrix indices read best as indices
 mod tests {
     use super::*;
     use crate::exact::q;

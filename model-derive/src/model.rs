@@ -341,18 +341,18 @@ impl Model {
     /// command line, so this is checked where the form is known).
     pub fn check_order(&self, form: Form) -> Result<(), ModelError> {
         let min = self.min_filter_order(form);
-        if let Some(order) = self.filter.order {
-            if order < min {
-                return Err(ModelError::new(
-                    &self.file,
-                    Some("filter.order"),
-                    format!(
-                        "order {order} is too small: the {} form of an n = {} model needs at least {min} to keep every estimator path proper",
-                        form.as_str(),
-                        self.beam.masses
-                    ),
-                ));
-            }
+        if let Some(order) = self.filter.order
+            && order < min
+        {
+            return Err(ModelError::new(
+                &self.file,
+                Some("filter.order"),
+                format!(
+                    "order {order} is too small: the {} form of an n = {} model needs at least {min} to keep every estimator path proper",
+                    form.as_str(),
+                    self.beam.masses
+                ),
+            ));
         }
         Ok(())
     }
@@ -383,16 +383,15 @@ fn find_key(text: &str, section: &str, key: &str) -> Option<Location> {
                 .to_string();
             continue;
         }
-        if current == section {
-            if let Some(rest) = t.strip_prefix(key) {
-                if rest.trim_start().starts_with('=') {
-                    let column = line.find(key).unwrap_or(0) + 1;
-                    return Some(Location {
-                        line: i + 1,
-                        column,
-                    });
-                }
-            }
+        if current == section
+            && let Some(rest) = t.strip_prefix(key)
+            && rest.trim_start().starts_with('=')
+        {
+            let column = line.find(key).unwrap_or(0) + 1;
+            return Some(Location {
+                line: i + 1,
+                column,
+            });
         }
     }
     None

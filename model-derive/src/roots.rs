@@ -102,6 +102,9 @@ pub fn companion_roots(p: &QPoly) -> Vec<C64> {
 
 /// s-plane roots of a σ-root ζ: s = ±ω√ζ (ω² = `omega2`).
 pub fn s_pair(zeta: C64, omega2: f64) -> [C64; 2] {
+    if zeta == C64::new(0.0, 0.0) {
+        return [C64::new(0.0, 0.0); 2];
+    }
     let r = (zeta * omega2).sqrt();
     // Orient each pair so that the first root has a non-negative imaginary part.
     if r.im < 0.0 || (r.im == 0.0 && r.re < 0.0) {

@@ -266,20 +266,19 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             Method::Ratio => mean,
             Method::Lsq => inst,
         } - self.config.correction;
-        if let Status::Running = self.status {
-            if self.filled >= len
-                && len > 0
-                && std < self.config.sigma_limit
-                && (self.config.relative_limit <= T::ZERO
-                    || std < self.config.relative_limit * est.abs())
-                && self.excitation >= self.config.min_excitation
-                && est.is_finite()
-            {
-                self.status = Status::Converged {
-                    sample: k,
-                    estimate: est,
-                };
-            }
+        if let Status::Running = self.status
+            && self.filled >= len
+            && len > 0
+            && std < self.config.sigma_limit
+            && (self.config.relative_limit <= T::ZERO
+                || std < self.config.relative_limit * est.abs())
+            && self.excitation >= self.config.min_excitation
+            && est.is_finite()
+        {
+            self.status = Status::Converged {
+                sample: k,
+                estimate: est,
+            };
         }
         Step {
             n,

@@ -1,0 +1,78 @@
+//! `flexid derive`: the derivation of one model, as text or JSON.
+
+use estimator_codegen::{Discretized, PATH_NAMES};
+use model_derive::estimator::{Derivation, SigmaTf};
+use model_derive::report::{frac, poly_str};
+use serde_json::{Value, json};
+
+fn tf_json(tf: &SigmaTf) -> Value {
+    let (num, den) = tf.polys_s();
+    json!({
+        "num": num,
+        "den": den,
+        "num_sigma_exact": poly_str(&tf.num.exact, "σ"),
+        "den_sigma_exact": poly_str(&tf.den.exact, "σ"),
+        "scale": tf.scale,
+    })
+}
+
+/// The `--json` document (issue 2's fields, issue 3's `"discrete"`, and extras).
+pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
+    let m = &d.model;
+    let n = m.beam.masses;
+    let a_n: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| model_derive::exact::to_f64(d.lumped.a_n.get(i, j)))
+                .collect()
+        })
+        .collect();
+    let a_exact: Vec<Vec<String>> = (0..n)
+        .map(|i| (0..n).map(|j| frac(d.lumped.a_n.get(i, j))).collect())
+        .collect();
+    let mut est = serde_json::Map::new();
+    est.insert("form".into(), json!(d.form.as_str()));
+    est.insert("filter_order".into(), json!(d.filter.order));
+    est.insert("cutoff".into(), json!(d.filter.cutoff));
+    est.insert("extra_cutoff".into(), json!(d.filter.extra_cutoff));
+    for p in &d.paths {
+        let (num, den) = p.polys_s();
+        est.insert(p.name.into(), json!({"num": num, "den": den}));
+    }
+    let mut discrete = serde_json::Map::new();
+    discrete.insert("method".into(), json!(disc.method.as_str()));
+    discrete.insert("period".into(), json!(m.period));
+    for (i, name) in PATH_NAMES.iter().enumerate() {
+        discrete.insert((*name).into(), json!(disc.sections[i]));
+    }
+    discrete.insert(
+        "f32_pole_check".into(),
+        json!({
+            "max_radius": disc.f32_check.max_radius,
+            "max_shift": disc.f32_check.max_shift,
+            "max_relative_shift": disc.f32_check.max_relative_shift,
+        }),
+    );
+    json!({
+        "name": m.name,
+        "file": m.file,
+        "masses": n,
+        "length": m.beam.length,
+        "ei": m.beam.ei,
+        "stiffness": m.beam.stiffness,
+        "beam_mass": m.beam.mass,
+        "omega2": d.omega2,
+        "a_n": a_n,
+        "a_n_exact": a_exact,
+        "modes_rad_s": d.modes,
+        "g": {
+            "g11": tf_json(&d.g[0][0]),
+            "g12": tf_json(&d.g[0][1]),
+            "g21": tf_json(&d.g[1][0]),
+            "g22": tf_json(&d.g[1][1]),
+            "det_g": tf_json(&d.det_g),
+        },
+        "estimator": Value::Object(est),
+        "discrete": Value::Object(discrete),
+    })
+}

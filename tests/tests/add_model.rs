@@ -1,0 +1,118 @@
+//! "Adding a new beam model file to `models/` and rebuilding" (issue 3): a
+//! scratch models folder with one extra, never-seen model is handed to the
+//! runtime's build script (FLEXID_MODELS_DIR), a tiny crate that uses the new
+//! module is built against it, run, and must print the module's estimate.
+//! Also: a broken model file fails the build with the file, key and reason.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexid-add-model-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_probe(dir: &Path, main: &str) -> PathBuf {
+    let krate = dir.join("probe");
+    std::fs::create_dir_all(krate.join("src")).unwrap();
+    std::fs::write(
+        krate.join("Cargo.toml"),
+        format!(
+            "[package]\nname = \"probe\"\nversion = \"0.0.0\"\nedition = \"2024\"\n[workspace]\n[dependencies]\nruntime = {{ path = \"{}\" }}\n",
+            root().join("runtime").display()
+        ),
+    )
+    .unwrap();
+    std::fs::write(krate.join("src/main.rs"), main).unwrap();
+    krate
+}
+
+fn cargo(krate: &Path, models: &Path, target: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO"))
+        .args(args)
+        .arg("--manifest-path")
+        .arg(krate.join("Cargo.toml"))
+        .env("FLEXID_MODELS_DIR", models)
+        .env("CARGO_TARGET_DIR", target)
+        .output()
+        .unwrap()
+}
+
+const EXTRA: &str = r#"
+name = "scratch_arm"
+[beam]
+length = 0.5
+youngs_modulus = 70.0e9
+radius = 1.0e-3
+masses = 3
+mass = 0.004
+[sampling]
+period = 0.001
+[filter]
+cutoff = 12.0
+"#;
+
+#[test]
+fn a_new_model_file_becomes_a_module() {
+    let dir = scratch("ok");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::fs::copy(
+        root().join("models/lab_arm.toml"),
+        models.join("lab_arm.toml"),
+    )
+    .unwrap();
+    std::fs::write(models.join("scratch_arm.toml"), EXTRA).unwrap();
+    let krate = write_probe(
+        &dir,
+        r#"fn main() {
+    use runtime::models::scratch_arm;
+    let mut e = scratch_arm::f32::estimator();
+    let s = e.update(0.0, 0.0);
+    assert!(s.accepted);
+    println!("{} n={} sections={} names={:?}", scratch_arm::NAME, scratch_arm::MASSES, scratch_arm::f64::TOTAL_SECTIONS, runtime::models::NAMES);
+}"#,
+    );
+    let target = std::env::temp_dir().join("flexid-add-model-target");
+    let out = cargo(&krate, &models, &target, &["run", "--quiet"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "build failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("scratch_arm n=3"), "{stdout}");
+    assert!(stdout.contains("\"lab_arm\", \"scratch_arm\""), "{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_broken_model_file_fails_the_build_with_its_name_and_key() {
+    let dir = scratch("bad");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::fs::write(
+        models.join("broken.toml"),
+        EXTRA.replace("radius = 1.0e-3", "radius = -1.0e-3"),
+    )
+    .unwrap();
+    let krate = write_probe(&dir, "fn main() {}");
+    let target = std::env::temp_dir().join("flexid-add-model-target");
+    let out = cargo(&krate, &models, &target, &["build", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("models/broken.toml:6:1: key `beam.radius`: must be positive"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
