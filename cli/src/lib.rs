@@ -4,7 +4,11 @@
 //! with the runtime's estimator in the loop, and the reproduction of the
 //! paper's tables.
 
+pub mod commands;
+pub mod csvout;
 pub mod derive_cmd;
 pub mod engine;
 pub mod load;
+pub mod plot;
+pub mod reproduce;
 pub mod scenario;

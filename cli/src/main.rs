@@ -37,6 +37,71 @@ fn parse_disc(s: &str) -> Result<Discretization, String> {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Rerun the paper's open-loop identification (Tables 2–6) and table 6+,
+    /// our numbers beside the paper's; CSVs and figures into --out.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Tables to run, e.g. 2,4,6+.
+        #[arg(long, default_value = "2,3,4,5,6,6+")]
+        tables: String,
+        /// Simulated time per run, s.
+        #[arg(long, default_value_t = 2.0)]
+        duration: f64,
+        /// One JSON document on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Simulate one maneuver with the model's estimator in the loop.
+    Simulate {
+        /// The model file (TOML).
+        model: PathBuf,
+        #[command(flatten)]
+        common: Common,
+        /// Plant: single | lumped:N | distributed:K.
+        #[arg(long, default_value = "single")]
+        plant: String,
+        /// Tip mass, kg.
+        #[arg(long)]
+        payload: f64,
+        /// ramp:RATE (rad/s) or step:ANGLE (rad).
+        #[arg(long, default_value = "ramp:1")]
+        reference: String,
+        /// Simulated time, s.
+        #[arg(long, default_value_t = 2.0)]
+        duration: f64,
+        /// Variance of white noise on Γc per sample, (N m)².
+        #[arg(long, default_value_t = 0.0)]
+        noise_var: f64,
+        /// Noise seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Encoder step of θm, rad (e.g. 7e-5); none by default.
+        #[arg(long)]
+        encoder_step: Option<f64>,
+        /// Modal damping ratio of the plant.
+        #[arg(long, default_value_t = 0.0)]
+        damping: f64,
+        /// ratio | lsq (default: the model file's).
+        #[arg(long)]
+        estimator: Option<String>,
+        /// open (the outer loops of issue 5 come later).
+        #[arg(long = "loop", default_value = "open")]
+        outer: String,
+        /// Run in f32 instead of f64.
+        #[arg(long)]
+        f32: bool,
+        /// Write every sample to this CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Plot the estimate and its window std (.svg or .png).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// JSON summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
         /// The model file (TOML).
@@ -59,6 +124,52 @@ fn overrides(c: &Common) -> Overrides {
 fn run() -> Result<(), String> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Reproduce {
+            out,
+            tables,
+            duration,
+            json,
+        } => {
+            let tables = flexid::reproduce::parse_tables(&tables)?;
+            flexid::commands::reproduce(&out, &tables, duration, json)?;
+        }
+        Command::Simulate {
+            model,
+            common,
+            plant,
+            payload,
+            reference,
+            duration,
+            noise_var,
+            seed,
+            encoder_step,
+            damping,
+            estimator,
+            outer,
+            f32,
+            csv,
+            plot,
+            json,
+        } => {
+            let m = load(&model, &overrides(&common))?;
+            let args = flexid::commands::SimulateArgs {
+                plant,
+                payload,
+                reference,
+                duration,
+                noise_var,
+                seed,
+                encoder_step,
+                damping,
+                estimator,
+                outer,
+                f32,
+                csv,
+                plot,
+                json,
+            };
+            flexid::commands::simulate(&m, &args)?;
+        }
         Command::Derive {
             model,
             common,

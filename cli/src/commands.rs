@@ -1,0 +1,383 @@
+//! The bodies of `flexid simulate` and `flexid reproduce`.
+
+use crate::plot::{Figure, Panel, Series, render};
+use crate::reproduce::{Recorded, format_tables, run_tables};
+use crate::scenario::{Loop, Outcome, Scenario, run};
+use model_derive::model::Model;
+use serde_json::json;
+use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference};
+use std::path::{Path, PathBuf};
+
+/// `flexid simulate` arguments.
+#[derive(Clone, Debug)]
+pub struct SimulateArgs {
+    /// single | lumped:N | distributed:K
+    pub plant: String,
+    /// kg
+    pub payload: f64,
+    /// ramp:RATE | step:ANGLE
+    pub reference: String,
+    /// s
+    pub duration: f64,
+    /// (N m)²
+    pub noise_var: f64,
+    /// seed
+    pub seed: u64,
+    /// rad
+    pub encoder_step: Option<f64>,
+    /// ζ
+    pub damping: f64,
+    /// ratio | lsq
+    pub estimator: Option<String>,
+    /// open
+    pub outer: String,
+    /// f32 instead of f64
+    pub f32: bool,
+    /// CSV path
+    pub csv: Option<PathBuf>,
+    /// plot path
+    pub plot: Option<PathBuf>,
+    /// JSON summary
+    pub json: bool,
+}
+
+/// Parses `single`, `lumped:N`, `distributed:K`.
+pub fn parse_plant(s: &str) -> Result<PlantKind, String> {
+    let bad = || format!("--plant `{s}`: expected single, lumped:N or distributed:K (N, K ≥ 1)");
+    if s == "single" {
+        return Ok(PlantKind::Single);
+    }
+    let (kind, n) = s.split_once(':').ok_or_else(bad)?;
+    let n: usize = n.parse().map_err(|_| bad())?;
+    if n == 0 {
+        return Err(bad());
+    }
+    match kind {
+        "lumped" => Ok(PlantKind::Lumped(n)),
+        "distributed" => Ok(PlantKind::Distributed(n)),
+        _ => Err(bad()),
+    }
+}
+
+/// Parses `ramp:RATE` and `step:ANGLE`.
+pub fn parse_reference(s: &str) -> Result<Reference, String> {
+    let bad = || format!("--reference `{s}`: expected ramp:RATE (rad/s) or step:ANGLE (rad)");
+    let (kind, v) = s.split_once(':').ok_or_else(bad)?;
+    let v: f64 = v.parse().map_err(|_| bad())?;
+    if !v.is_finite() {
+        return Err(bad());
+    }
+    match kind {
+        "ramp" => Ok(Reference::Ramp { rate: v }),
+        "step" => Ok(Reference::Step { angle: v }),
+        _ => Err(bad()),
+    }
+}
+
+fn check_positive(name: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{name} must be a positive number, got {v}"))
+    }
+}
+
+/// Runs `flexid simulate`.
+pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
+    let plant = parse_plant(&a.plant)?;
+    let reference = parse_reference(&a.reference)?;
+    let payload = check_positive("--payload", a.payload)?;
+    let duration = check_positive("--duration", a.duration)?;
+    if !(a.noise_var.is_finite() && a.noise_var >= 0.0) {
+        return Err(format!(
+            "--noise-var must be a non-negative number, got {}",
+            a.noise_var
+        ));
+    }
+    if a.outer != "open" {
+        return Err(format!(
+            "--loop `{}`: only `open` is available so far",
+            a.outer
+        ));
+    }
+    let method = match a.estimator.as_deref() {
+        None => None,
+        Some("ratio") => Some(runtime::Method::Ratio),
+        Some("lsq") => Some(runtime::Method::Lsq),
+        Some(o) => return Err(format!("--estimator `{o}`: expected ratio or lsq")),
+    };
+    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
+    let mut cfg = PlantConfig::new(
+        Beam {
+            length: m.beam.length,
+            ei: m.beam.ei,
+            beam_mass: m.beam.mass,
+        },
+        payload,
+        plant,
+    );
+    cfg.modal_damping = a.damping;
+    if let Some(c) = &m.controller {
+        cfg.motor_time_constant = c.motor_time_constant;
+    }
+    let sc = Scenario {
+        plant: cfg,
+        reference,
+        duration,
+        measurement: Measurement {
+            noise_variance: a.noise_var,
+            seed: a.seed,
+            encoder_step: a.encoder_step,
+        },
+        outer: Loop::Open,
+        stop_at_convergence: false,
+    };
+    let record = a.csv.is_some() || a.plot.is_some();
+    let o = if a.f32 {
+        run::<f32>(&d, &sc, method, record)?
+    } else {
+        run::<f64>(&d, &sc, method, record)?
+    };
+    if let Some(p) = &a.csv {
+        write_run_csv(p, &o)?;
+    }
+    if let Some(p) = &a.plot {
+        let fig = Figure {
+            title: format!("{} — payload {:.2} g", m.name, payload * 1e3),
+            panels: estimate_panels(&o, payload, "estimate"),
+            columns: 1,
+        };
+        render(&fig, p)?;
+    }
+    let error_pct = 100.0 * (o.estimate_kg - payload) / payload;
+    if a.json {
+        let v = json!({
+            "model": m.name,
+            "payload_kg": payload,
+            "estimate_kg": o.estimate_kg,
+            "error_pct": error_pct,
+            "converged": o.converged,
+            "time_s": o.time_s,
+            "engine": o.engine,
+            "float": if a.f32 { "f32" } else { "f64" },
+            "plant": a.plant,
+            "discretization": d.method.as_str(),
+            "form": d.form.as_str(),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "{}: payload {:.4} kg, estimate {:.6} kg ({:+.4} %), {} ({} engine)",
+            m.name,
+            payload,
+            o.estimate_kg,
+            error_pct,
+            match o.time_s {
+                Some(t) => format!("converged at {t:.3} s"),
+                None => "did not converge".to_string(),
+            },
+            o.engine
+        );
+    }
+    Ok(())
+}
+
+const RUN_HEADER: [&str; 9] = [
+    "t",
+    "theta_m_ref",
+    "theta_m",
+    "theta_t",
+    "gamma_c",
+    "n_tilde",
+    "d_tilde",
+    "estimate",
+    "window_std",
+];
+
+fn write_run_csv(path: &Path, o: &Outcome) -> Result<(), String> {
+    crate::csvout::write_csv(
+        path,
+        &RUN_HEADER,
+        o.rows.iter().map(|r| {
+            vec![
+                r.t,
+                r.theta_m_ref,
+                r.theta_m,
+                r.theta_t,
+                r.gamma_c,
+                r.n,
+                r.d,
+                r.estimate,
+                r.std,
+            ]
+        }),
+    )
+}
+
+fn estimate_panels(o: &Outcome, payload: f64, label: &str) -> Vec<Panel> {
+    let t: Vec<f64> = o.rows.iter().map(|r| r.t).collect();
+    vec![
+        Panel {
+            title: format!("mass estimate (true {:.2} g)", payload * 1e3),
+            x_label: "t (s)".into(),
+            y_label: "kg".into(),
+            series: vec![Series {
+                label: label.into(),
+                x: t.clone(),
+                y: o.rows.iter().map(|r| r.estimate).collect(),
+            }],
+            hlines: vec![("true payload".into(), payload)],
+            y_range: None,
+            log_y: false,
+        },
+        Panel {
+            title: "window standard deviation".into(),
+            x_label: "t (s)".into(),
+            y_label: "kg".into(),
+            series: vec![Series {
+                label: "std".into(),
+                x: t,
+                y: o.rows.iter().map(|r| r.std).collect(),
+            }],
+            hlines: vec![],
+            y_range: None,
+            log_y: true,
+        },
+    ]
+}
+
+/// Runs `flexid reproduce`.
+pub fn reproduce(
+    out: &Path,
+    tables: &[String],
+    duration: f64,
+    json_out: bool,
+) -> Result<(), String> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
+    let total = tables.len() * 5;
+    let mut done = 0usize;
+    let (tabs, recorded) = run_tables(tables, duration, |msg| {
+        done += 1;
+        eprintln!("[{done:>2}/{total}] {msg}");
+    })?;
+    // Per-table CSV and per-run CSVs and figures.
+    for t in &tabs {
+        let rows = t.rows.iter().map(|r| {
+            vec![
+                format!("{}", r.payload_g),
+                r.method.clone(),
+                format!("{}", r.estimate_g),
+                format!("{}", r.error_pct),
+                r.time_s.map_or(String::new(), |v| format!("{v}")),
+                format!("{}", r.converged),
+                r.paper_estimate_g.map_or(String::new(), |v| format!("{v}")),
+                r.paper_error_pct.map_or(String::new(), |v| format!("{v}")),
+            ]
+        });
+        crate::csvout::write_table_csv(
+            &out.join(format!("table{}.csv", t.table.replace('+', "plus"))),
+            &[
+                "payload_g",
+                "method",
+                "estimate_g",
+                "error_pct",
+                "time_s",
+                "converged",
+                "paper_estimate_g",
+                "paper_error_pct",
+            ],
+            rows,
+        )?;
+    }
+    for r in &recorded {
+        let stem = format!(
+            "table{}_{}_{:.2}g",
+            r.table.replace('+', "plus"),
+            r.method,
+            r.payload * 1e3
+        );
+        write_run_csv(&out.join("runs").join(format!("{stem}.csv")), &r.outcome)?;
+    }
+    for t in &tabs {
+        figure_for_table(out, &t.table, &recorded)?;
+    }
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({ "tables": tabs })).map_err(|e| e.to_string())?
+        );
+    } else {
+        print!("{}", format_tables(&tabs));
+        println!("\nCSVs and figures in {}", out.display());
+    }
+    Ok(())
+}
+
+/// The Figs. 5/6 (and 8/9) analogue of one table: estimate and window std
+/// over time for the five payloads, both methods.
+fn figure_for_table(out: &Path, table: &str, recorded: &[Recorded]) -> Result<(), String> {
+    let mut panels = Vec::new();
+    for r in recorded
+        .iter()
+        .filter(|r| r.table == table && r.method == "flexid")
+    {
+        let paper = recorded
+            .iter()
+            .find(|p| p.table == table && p.method == "paper" && p.payload == r.payload);
+        let t: Vec<f64> = r.outcome.rows.iter().map(|x| x.t).collect();
+        let mut est = vec![Series {
+            label: "flexid".into(),
+            x: t.clone(),
+            y: r.outcome.rows.iter().map(|x| x.estimate).collect(),
+        }];
+        let mut std = vec![Series {
+            label: "flexid".into(),
+            x: t,
+            y: r.outcome.rows.iter().map(|x| x.std).collect(),
+        }];
+        if let Some(p) = paper {
+            let tp: Vec<f64> = p.outcome.rows.iter().map(|x| x.t).collect();
+            est.push(Series {
+                label: "paper".into(),
+                x: tp.clone(),
+                y: p.outcome.rows.iter().map(|x| x.estimate).collect(),
+            });
+            std.push(Series {
+                label: "paper".into(),
+                x: tp,
+                y: p.outcome.rows.iter().map(|x| x.std).collect(),
+            });
+        }
+        panels.push(Panel {
+            title: format!("estimate, {:.2} g", r.payload * 1e3),
+            x_label: "t (s)".into(),
+            y_label: "kg".into(),
+            series: est,
+            hlines: vec![("true".into(), r.payload)],
+            y_range: Some((0.0, 2.0 * r.payload)),
+            log_y: false,
+        });
+        panels.push(Panel {
+            title: format!("window std, {:.2} g", r.payload * 1e3),
+            x_label: "t (s)".into(),
+            y_label: "kg".into(),
+            series: std,
+            hlines: vec![],
+            y_range: None,
+            log_y: true,
+        });
+    }
+    let fig = Figure {
+        title: format!("Table {table}: mass identification (cf. the paper's Figs. 5–6, 8–9)"),
+        panels,
+        columns: 2,
+    };
+    render(
+        &fig,
+        &out.join(format!("table{}.svg", table.replace('+', "plus"))),
+    )
+}

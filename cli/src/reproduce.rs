@@ -1,0 +1,347 @@
+//! `flexid reproduce`: the paper's open-loop identification tables (2–6) and
+//! the table "6+" the paper could not make, rerun with the runtime's
+//! estimator in the loop, the paper's numbers printed beside ours.
+//!
+//! Setups (§4.1–4.3): 1 rad/s ramp through the motor loop (α = 0.02 s),
+//! T = 2 ms, window 40, σ_m = 1 g, initial −2 kg, no noise. The lab arm's
+//! beam mass is not given by the paper; 6.9 g is used (a solid carbon-fibre
+//! rod of r = 1.4 mm, l = 0.7 m; see `models/lab_arm.toml` and the notes).
+//!
+//! Two methods per row:
+//! - `paper`: the paper's algorithm as printed — its discretization (Eqs.
+//!   36–37), the pointwise ratio Ñ/D̃, the paper's form of Eq. 5, the
+//!   absolute stopping rule, and the m_b/4 correction wherever the paper
+//!   applied it (Tables 3–6);
+//! - `flexid`: the model file's defaults — Tustin, the stable form,
+//!   least squares with the relative stopping rule; the m_b/4 correction only
+//!   for the single-mass estimator on a plant with beam mass (Tables 3, 5).
+
+use crate::scenario::{Loop, Outcome, Scenario, run};
+use estimator_codegen::Discretized;
+use model_derive::model::{Discretization, Form, Method, Model};
+use serde::Serialize;
+use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
+use std::path::{Path, PathBuf};
+
+/// One row of a reproduced table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// The true payload, g.
+    pub payload_g: f64,
+    /// `paper` or `flexid`.
+    pub method: String,
+    /// Our estimate, g (the converged value, else the last window mean).
+    pub estimate_g: f64,
+    /// 100·(estimate − payload)/payload.
+    pub error_pct: f64,
+    /// When the stopping rule fired, s (null if it did not).
+    pub time_s: Option<f64>,
+    /// Whether it fired.
+    pub converged: bool,
+    /// The paper's estimate, g (null where the paper has none).
+    pub paper_estimate_g: Option<f64>,
+    /// The paper's relative error, % (as printed: unsigned).
+    pub paper_error_pct: Option<f64>,
+    /// `generated` or `interpreted`.
+    pub engine: String,
+}
+
+/// One reproduced table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Table {
+    /// "2" … "6", "6+".
+    pub table: String,
+    /// What it is.
+    pub title: String,
+    /// Rows, payload-major, `paper` before `flexid`.
+    pub rows: Vec<Row>,
+}
+
+/// The paper's Tables 2–6: (estimate g, relative error %), rows by payload.
+const PAPER: [(&str, [(f64, f64); 5]); 5] = [
+    (
+        "2",
+        [
+            (20.66, 3.18),
+            (59.54, 2.10),
+            (98.16, 1.66),
+            (148.16, 1.38),
+            (197.55, 1.19),
+        ],
+    ),
+    (
+        "3",
+        [
+            (23.36, 9.47),
+            (62.40, 2.60),
+            (101.85, 2.03),
+            (151.46, 0.82),
+            (200.07, 0.08),
+        ],
+    ),
+    (
+        "4",
+        [
+            (26.41, 23.76),
+            (66.95, 10.08),
+            (104.34, 4.47),
+            (154.45, 2.81),
+            (205.62, 2.85),
+        ],
+    ),
+    (
+        "5",
+        [
+            (23.75, 11.29),
+            (67.11, 10.34),
+            (109.48, 9.67),
+            (164.13, 9.25),
+            (217.94, 9.01),
+        ],
+    ),
+    (
+        "6",
+        [
+            (23.14, 8.43),
+            (66.27, 8.96),
+            (109.98, 10.18),
+            (162.47, 8.15),
+            (221.16, 10.62),
+        ],
+    ),
+];
+
+/// Which tables to run.
+pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
+    let all = ["2", "3", "4", "5", "6", "6+"];
+    let mut out = Vec::new();
+    for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
+        if !all.contains(&t) {
+            return Err(format!(
+                "unknown table `{t}` (expected some of {})",
+                all.join(",")
+            ));
+        }
+        out.push(t.to_string());
+    }
+    Ok(out)
+}
+
+fn models_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("models")
+}
+
+fn load(name: &str) -> Result<Model, String> {
+    Model::from_path(&models_dir().join(format!("{name}.toml"))).map_err(|e| e.to_string())
+}
+
+/// The paper's algorithm on `m`: its discretization, form, ratio and rule.
+fn paper_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
+    let mut m = m.clone();
+    m.estimator.method = Method::Ratio;
+    m.estimator.relative_limit = 0.0;
+    m.estimator.beam_mass_correction = correction;
+    m.filter.order = None;
+    estimator_codegen::discretize_model(&m, Form::Paper, Discretization::Paper)
+        .map_err(|e| e.to_string())
+}
+
+fn flexid_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
+    let mut m = m.clone();
+    m.estimator.beam_mass_correction = correction;
+    estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())
+}
+
+struct Setup {
+    table: &'static str,
+    title: &'static str,
+    estimator: &'static str,
+    plant: PlantKind,
+    paper_correction: f64,
+    flexid_correction: f64,
+}
+
+const SETUPS: [Setup; 6] = [
+    Setup {
+        table: "2",
+        title: "single-mass plant, single-mass estimator (§4.1)",
+        estimator: "lab_arm",
+        plant: PlantKind::Single,
+        paper_correction: 0.0,
+        flexid_correction: 0.0,
+    },
+    Setup {
+        table: "3",
+        title: "two-mass plant (Eq. 40), single-mass estimator, m_b/4 correction (§4.2.1)",
+        estimator: "lab_arm",
+        plant: PlantKind::Lumped(2),
+        paper_correction: 0.25,
+        flexid_correction: 0.25,
+    },
+    Setup {
+        table: "4",
+        title: "two-mass plant, two-mass estimator (§4.2.2)",
+        estimator: "lab_arm_two_mass",
+        plant: PlantKind::Lumped(2),
+        paper_correction: 0.25,
+        flexid_correction: 0.0,
+    },
+    Setup {
+        table: "5",
+        title: "distributed plant (2 modes), single-mass estimator, m_b/4 correction (§4.3)",
+        estimator: "lab_arm",
+        plant: PlantKind::Distributed(2),
+        paper_correction: 0.25,
+        flexid_correction: 0.25,
+    },
+    Setup {
+        table: "6",
+        title: "distributed plant (2 modes), two-mass estimator (§4.3)",
+        estimator: "lab_arm_two_mass",
+        plant: PlantKind::Distributed(2),
+        paper_correction: 0.25,
+        flexid_correction: 0.0,
+    },
+    Setup {
+        table: "6+",
+        title: "distributed plant (3 modes), eight-mass estimator (new)",
+        estimator: "lab_arm_eight_mass",
+        plant: PlantKind::Distributed(3),
+        paper_correction: 0.0,
+        flexid_correction: 0.0,
+    },
+];
+
+/// The open-loop scenario of §4.1 for a payload on a plant of the lab arm's beam.
+pub fn open_loop(m: &Model, payload: f64, plant: PlantKind, duration: f64) -> Scenario {
+    Scenario {
+        plant: PlantConfig::new(
+            Beam {
+                length: m.beam.length,
+                ei: m.beam.ei,
+                beam_mass: m.beam.mass,
+            },
+            payload,
+            plant,
+        ),
+        reference: Reference::Ramp { rate: 1.0 },
+        duration,
+        measurement: Measurement {
+            noise_variance: 0.0,
+            seed: 0,
+            encoder_step: None,
+        },
+        outer: Loop::Open,
+        stop_at_convergence: false,
+    }
+}
+
+/// A run's samples, for CSV and figures.
+pub struct Recorded {
+    /// Table.
+    pub table: String,
+    /// Method.
+    pub method: String,
+    /// Payload, kg.
+    pub payload: f64,
+    /// The run.
+    pub outcome: Outcome,
+}
+
+/// Runs the selected tables; `progress` is told each finished row.
+pub fn run_tables(
+    tables: &[String],
+    duration: f64,
+    mut progress: impl FnMut(&str),
+) -> Result<(Vec<Table>, Vec<Recorded>), String> {
+    let mut out = Vec::new();
+    let mut recorded = Vec::new();
+    for setup in SETUPS
+        .iter()
+        .filter(|s| tables.iter().any(|t| t == s.table))
+    {
+        let m = load(setup.estimator)?;
+        let variants = [
+            ("paper", paper_variant(&m, setup.paper_correction)?),
+            ("flexid", flexid_variant(&m, setup.flexid_correction)?),
+        ];
+        let paper = PAPER
+            .iter()
+            .find(|(t, _)| *t == setup.table)
+            .map(|(_, r)| r);
+        let mut rows = Vec::new();
+        for (i, &payload) in TABLE1_PAYLOADS.iter().enumerate() {
+            for (method, d) in &variants {
+                let sc = open_loop(&m, payload, setup.plant, duration);
+                let o = run::<f64>(d, &sc, None, true)?;
+                let est_g = o.estimate_kg * 1e3;
+                rows.push(Row {
+                    payload_g: payload * 1e3,
+                    method: (*method).to_string(),
+                    estimate_g: est_g,
+                    error_pct: 100.0 * (o.estimate_kg - payload) / payload,
+                    time_s: o.time_s,
+                    converged: o.converged,
+                    paper_estimate_g: if *method == "paper" {
+                        paper.map(|r| r[i].0)
+                    } else {
+                        None
+                    },
+                    paper_error_pct: if *method == "paper" {
+                        paper.map(|r| r[i].1)
+                    } else {
+                        None
+                    },
+                    engine: o.engine.to_string(),
+                });
+                recorded.push(Recorded {
+                    table: setup.table.to_string(),
+                    method: (*method).to_string(),
+                    payload,
+                    outcome: o,
+                });
+            }
+            progress(&format!(
+                "table {}: {:.2} g done",
+                setup.table,
+                payload * 1e3
+            ));
+        }
+        out.push(Table {
+            table: setup.table.to_string(),
+            title: setup.title.to_string(),
+            rows,
+        });
+    }
+    Ok((out, recorded))
+}
+
+/// The tables as text, the paper's numbers beside ours.
+pub fn format_tables(tables: &[Table]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for t in tables {
+        let _ = writeln!(s, "\nTable {}: {}", t.table, t.title);
+        let _ = writeln!(
+            s,
+            "  payload g | method |  estimate g |  error % | time s | paper estimate g | paper error %"
+        );
+        for r in &t.rows {
+            let pe = r
+                .paper_estimate_g
+                .map_or("           —".into(), |v| format!("{v:12.2}"));
+            let pr = r
+                .paper_error_pct
+                .map_or("      —".into(), |v| format!("{v:7.2}"));
+            let time = r.time_s.map_or("  none".into(), |v| format!("{v:6.3}"));
+            let _ = writeln!(
+                s,
+                "  {:9.2} | {:6} | {:11.3} | {:+8.3} | {} |     {} |   {}",
+                r.payload_g, r.method, r.estimate_g, r.error_pct, time, pe, pr
+            );
+        }
+    }
+    s
+}
