@@ -94,17 +94,14 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             a.noise_var
         ));
     }
-    if a.outer != "open" {
-        return Err(format!(
-            "--loop `{}`: only `open` is available so far",
-            a.outer
-        ));
-    }
+    let outer = Loop::parse(&a.outer)
+        .ok_or_else(|| format!("--loop `{}`: expected open, pd or adaptive", a.outer))?;
     let method = match a.estimator.as_deref() {
         None => None,
         Some("ratio") => Some(runtime::Method::Ratio),
         Some("lsq") => Some(runtime::Method::Lsq),
-        Some(o) => return Err(format!("--estimator `{o}`: expected ratio or lsq")),
+        Some("iv") => Some(runtime::Method::Iv),
+        Some(o) => return Err(format!("--estimator `{o}`: expected ratio, lsq or iv")),
     };
     let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
     let mut cfg = PlantConfig::new(
@@ -129,7 +126,7 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             seed: a.seed,
             encoder_step: a.encoder_step,
         },
-        outer: Loop::Open,
+        outer,
         stop_at_convergence: false,
     };
     let record = a.csv.is_some() || a.plot.is_some();
@@ -163,6 +160,10 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "plant": a.plant,
             "discretization": d.method.as_str(),
             "form": d.form.as_str(),
+            "loop": a.outer,
+            "overshoot_pct": o.overshoot_pct,
+            "settling_s": o.settling_s,
+            "gains": o.gains.map(|(kp, kv)| json!({"kp": kp, "kv": kv, "source": o.gain_source, "switched_at_s": o.switch_s})),
         });
         println!(
             "{}",
@@ -254,11 +255,28 @@ pub fn reproduce(
     out: &Path,
     tables: &[String],
     duration: f64,
+    seeds: usize,
     json_out: bool,
 ) -> Result<(), String> {
     std::fs::create_dir_all(out)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
-    let total = tables.len() * 5;
+    let t7 = if tables.iter().any(|t| t == "7") {
+        crate::reproduce::table7()?
+    } else {
+        vec![]
+    };
+    let t8 = if tables.iter().any(|t| t == "8") {
+        eprintln!("table 8: {seeds} seeds x 5 payloads x 2 methods (closed loop, noise 1e-5)");
+        crate::reproduce::table8(seeds, &|k, n| {
+            eprintln!(
+                "  table 8: {k}/{n} runs ({:.0} %)",
+                100.0 * k as f64 / n as f64
+            )
+        })?
+    } else {
+        vec![]
+    };
+    let total = tables.iter().filter(|t| *t != "7" && *t != "8").count() * 5;
     let mut done = 0usize;
     let (tabs, recorded) = run_tables(tables, duration, |msg| {
         done += 1;
@@ -305,16 +323,170 @@ pub fn reproduce(
     for t in &tabs {
         figure_for_table(out, &t.table, &recorded)?;
     }
+    if !t8.is_empty() {
+        crate::csvout::write_table_csv(
+            &out.join("table8.csv"),
+            &[
+                "payload_g",
+                "method",
+                "runs",
+                "converged_runs",
+                "wrong_runs",
+                "estimate_g_mean",
+                "estimate_g_std",
+                "error_pct",
+                "time_s",
+            ],
+            t8.iter().map(|r| {
+                vec![
+                    format!("{}", r.payload_g),
+                    r.method.clone(),
+                    format!("{}", r.runs),
+                    format!("{}", r.converged_runs),
+                    format!("{}", r.wrong_runs),
+                    format!("{}", r.estimate_g_mean),
+                    format!("{}", r.estimate_g_std),
+                    format!("{}", r.error_pct),
+                    r.time_s.map_or(String::new(), |v| format!("{v}")),
+                ]
+            }),
+        )?;
+    }
+    if !t7.is_empty() {
+        closed_loop_figures(out)?;
+    }
     if json_out {
+        let mut all = serde_json::to_value(&tabs).map_err(|e| e.to_string())?;
+        if let Some(a) = all.as_array_mut() {
+            if !t7.is_empty() {
+                a.push(json!({"table": "7", "title": "PD gains", "rows": t7}));
+            }
+            if !t8.is_empty() {
+                a.push(json!({"table": "8", "title": "closed-loop identification with noise, Monte Carlo", "rows": t8}));
+            }
+        }
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({ "tables": tabs })).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&json!({ "tables": all })).map_err(|e| e.to_string())?
         );
     } else {
         print!("{}", format_tables(&tabs));
+        print!("{}", crate::reproduce::format_closed_loop(&t7, &t8));
         println!("\nCSVs and figures in {}", out.display());
     }
     Ok(())
+}
+
+/// Figs. 11–15 analogues: tip angle with nominal and adaptive gains for the
+/// five payloads, the control signal, and the mass identification (one seed
+/// of the Table 8 setup).
+fn closed_loop_figures(out: &Path) -> Result<(), String> {
+    let m = Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
+        .map_err(|e| e.to_string())?;
+    let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+    let mut tip = [Vec::new(), Vec::new()];
+    let mut control = [Vec::new(), Vec::new()];
+    let mut ident = Vec::new();
+    let mut truth = Vec::new();
+    for &p in simulator::TABLE1_PAYLOADS.iter() {
+        for (i, outer) in [Loop::Pd, Loop::Adaptive].into_iter().enumerate() {
+            let mut sc = crate::reproduce::open_loop(&m, p, PlantKind::Single, 3.0);
+            sc.reference = Reference::Step { angle: 1.0 };
+            sc.outer = outer;
+            sc.measurement.noise_variance = 1e-5;
+            sc.measurement.seed = 1;
+            let o = run::<f64>(&d, &sc, None, true)?;
+            let t: Vec<f64> = o.rows.iter().map(|r| r.t).collect();
+            let label = format!("{:.2} g", p * 1e3);
+            tip[i].push(Series {
+                label: label.clone(),
+                x: t.clone(),
+                y: o.rows.iter().map(|r| r.theta_t).collect(),
+            });
+            control[i].push(Series {
+                label: label.clone(),
+                x: t.clone(),
+                y: o.rows.iter().map(|r| r.theta_m_ref).collect(),
+            });
+            if outer == Loop::Adaptive {
+                ident.push(Series {
+                    label,
+                    x: t,
+                    y: o.rows.iter().map(|r| r.estimate).collect(),
+                });
+                truth.push((format!("{:.2} g", p * 1e3), p));
+            }
+        }
+    }
+    let panel = |title: &str,
+                 y: &str,
+                 series: Vec<Series>,
+                 hlines: Vec<(String, f64)>,
+                 range: Option<(f64, f64)>| Panel {
+        title: title.into(),
+        x_label: "t (s)".into(),
+        y_label: y.into(),
+        series,
+        hlines,
+        y_range: range,
+        log_y: false,
+    };
+    let [tip_nominal, tip_adaptive] = tip;
+    let [u_nominal, u_adaptive] = control;
+    render(
+        &Figure {
+            title: "Tip angle, step of 1 rad (cf. Figs. 11 and 13)".into(),
+            panels: vec![
+                panel(
+                    "nominal PD gains (Fig. 11)",
+                    "θt (rad)",
+                    tip_nominal,
+                    vec![],
+                    None,
+                ),
+                panel(
+                    "adaptive PD gains (Fig. 13)",
+                    "θt (rad)",
+                    tip_adaptive,
+                    vec![],
+                    None,
+                ),
+            ],
+            columns: 1,
+        },
+        &out.join("fig11_13_tip.svg"),
+    )?;
+    render(
+        &Figure {
+            title: "Control signal θm_ref (cf. Figs. 12 and 14)".into(),
+            panels: vec![
+                panel(
+                    "nominal PD gains (Fig. 12)",
+                    "θm_ref (rad)",
+                    u_nominal,
+                    vec![],
+                    None,
+                ),
+                panel(
+                    "adaptive PD gains (Fig. 14)",
+                    "θm_ref (rad)",
+                    u_adaptive,
+                    vec![],
+                    None,
+                ),
+            ],
+            columns: 1,
+        },
+        &out.join("fig12_14_control.svg"),
+    )?;
+    render(
+        &Figure {
+            title: "Mass identification in the adaptive closed loop (cf. Fig. 15)".into(),
+            panels: vec![panel("estimate", "kg", ident, truth, Some((0.0, 0.3)))],
+            columns: 1,
+        },
+        &out.join("fig15_identification.svg"),
+    )
 }
 
 /// The Figs. 5/6 (and 8/9) analogue of one table: estimate and window std

@@ -101,6 +101,14 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
         };
         (n, d)
     }
+    fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
+        [
+            self.path(0, theta_m),
+            self.path(1, gamma_c),
+            self.path(2, theta_m),
+            self.path(3, gamma_c),
+        ]
+    }
     fn reset(&mut self) {
         for p in self.state.iter_mut() {
             for s in p.iter_mut() {
@@ -130,6 +138,12 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
         match self {
             Filters::Generated(f) => f.update(theta_m, gamma_c),
             Filters::Interpreted(f) => f.update(theta_m, gamma_c),
+        }
+    }
+    fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
+        match self {
+            Filters::Generated(f) => f.update_paths(theta_m, gamma_c),
+            Filters::Interpreted(f) => f.update_paths(theta_m, gamma_c),
         }
     }
     fn reset(&mut self) {
@@ -186,6 +200,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
     let m = method.unwrap_or(match e.method {
         model_derive::Method::Ratio => Method::Ratio,
         model_derive::Method::Lsq => Method::Lsq,
+        model_derive::Method::Iv => Method::Iv,
     });
     Config {
         method: m,

@@ -43,9 +43,12 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// Tables to run, e.g. 2,4,6+.
-        #[arg(long, default_value = "2,3,4,5,6,6+")]
+        /// Tables to run, e.g. 2,4,6+,8.
+        #[arg(long, default_value = "2,3,4,5,6,6+,7,8")]
         tables: String,
+        /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
+        #[arg(long, default_value_t = 2000)]
+        seeds: usize,
         /// Simulated time per run, s.
         #[arg(long, default_value_t = 2.0)]
         duration: f64,
@@ -86,7 +89,7 @@ enum Command {
         /// ratio | lsq (default: the model file's).
         #[arg(long)]
         estimator: Option<String>,
-        /// open (the outer loops of issue 5 come later).
+        /// open | pd (nominal gains) | adaptive (Fig. 10); closed loops need a [controller] section.
         #[arg(long = "loop", default_value = "open")]
         outer: String,
         /// Run in f32 instead of f64.
@@ -128,10 +131,14 @@ fn run() -> Result<(), String> {
             out,
             tables,
             duration,
+            seeds,
             json,
         } => {
             let tables = flexid::reproduce::parse_tables(&tables)?;
-            flexid::commands::reproduce(&out, &tables, duration, json)?;
+            if seeds == 0 {
+                return Err("--seeds must be at least 1".into());
+            }
+            flexid::commands::reproduce(&out, &tables, duration, seeds, json)?;
         }
         Command::Simulate {
             model,

@@ -113,7 +113,7 @@ const PAPER: [(&str, [(f64, f64); 5]); 5] = [
 
 /// Which tables to run.
 pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
-    let all = ["2", "3", "4", "5", "6", "6+"];
+    let all = ["2", "3", "4", "5", "6", "6+", "7", "8"];
     let mut out = Vec::new();
     for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
         if !all.contains(&t) {
@@ -340,6 +340,236 @@ pub fn format_tables(tables: &[Table]) -> String {
                 s,
                 "  {:9.2} | {:6} | {:11.3} | {:+8.3} | {} |     {} |   {}",
                 r.payload_g, r.method, r.estimate_g, r.error_pct, time, pe, pr
+            );
+        }
+    }
+    s
+}
+
+/// A row of Table 7: our gains beside the paper's, verified on the exact loop.
+#[derive(Clone, Debug, Serialize)]
+pub struct GainRowOut {
+    /// g
+    pub payload_g: f64,
+    /// ours
+    pub kp: f64,
+    /// ours, s
+    pub kv: f64,
+    /// Table 7
+    pub paper_kp: Option<f64>,
+    /// Table 7, s
+    pub paper_kv: Option<f64>,
+    /// exact closed loop, %
+    pub overshoot_pct: f64,
+    /// 2 % band, s
+    pub settling_s: Option<f64>,
+    /// the nominal gains on this payload: overshoot, % (Fig. 11)
+    pub nominal_overshoot_pct: f64,
+}
+
+const PAPER_TABLE7: [(f64, f64); 5] = [
+    (-0.9227, 0.003248),
+    (-0.7963, 0.07447),
+    (-0.6697, 0.1458),
+    (-0.4780, 0.2538),
+    (-0.3203, 0.3427),
+];
+
+/// Table 7 for the lab arm.
+pub fn table7() -> Result<Vec<GainRowOut>, String> {
+    let m = load("lab_arm")?;
+    let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+    let (Some((rows, nominal)), Some(c)) = (&d.gains, &m.controller) else {
+        return Err("models/lab_arm.toml has no [controller] section".into());
+    };
+    let b = &m.beam;
+    Ok(rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let nom = model_derive::gains::simulate_step(
+                b.stiffness,
+                b.length,
+                r.payload,
+                c.motor_time_constant,
+                *nominal,
+                1.0,
+                4.0 * c.settling_time,
+                1e-3,
+            );
+            let paper =
+                (TABLE1_PAYLOADS.get(i).copied() == Some(r.payload)).then(|| PAPER_TABLE7[i]);
+            GainRowOut {
+                payload_g: r.payload * 1e3,
+                kp: r.gains.kp,
+                kv: r.gains.kv,
+                paper_kp: paper.map(|p| p.0),
+                paper_kv: paper.map(|p| p.1),
+                overshoot_pct: r.overshoot_pct,
+                settling_s: r.settling_s,
+                nominal_overshoot_pct: nom.overshoot_pct,
+            }
+        })
+        .collect())
+}
+
+/// A row of Table 8 (closed loop, noise, Monte Carlo).
+#[derive(Clone, Debug, Serialize)]
+pub struct McRow {
+    /// g
+    pub payload_g: f64,
+    /// `paper` or `flexid`
+    pub method: String,
+    /// runs
+    pub runs: usize,
+    /// runs whose stopping rule fired
+    pub converged_runs: usize,
+    /// converged more than 10 % off
+    pub wrong_runs: usize,
+    /// mean of the converged estimates, g
+    pub estimate_g_mean: f64,
+    /// their std, g
+    pub estimate_g_std: f64,
+    /// error of the mean, %
+    pub error_pct: f64,
+    /// mean stopping time, s
+    pub time_s: Option<f64>,
+    /// Table 8
+    pub paper_estimate_g: Option<f64>,
+    /// Table 8 (unsigned)
+    pub paper_error_pct: Option<f64>,
+}
+
+const PAPER_TABLE8: [(f64, f64); 5] = [
+    (19.60, 8.15),
+    (56.90, 6.44),
+    (93.62, 6.21),
+    (148.60, 1.08),
+    (192.87, 3.53),
+];
+
+/// Table 8: the adaptive closed loop of §4.4 (step of 1 rad, T = 2 ms,
+/// ω_f = 10 rad/s, white noise of variance 10⁻⁵ (N m)² on Γc), `seeds`
+/// runs per payload and method, in parallel.
+pub fn table8(
+    seeds: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<McRow>, String> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let m = load("lab_arm")?;
+    let variants = [
+        ("paper", paper_variant(&m, 0.0)?),
+        ("flexid", flexid_variant(&m, 0.0)?),
+    ];
+    let total = seeds * TABLE1_PAYLOADS.len() * variants.len();
+    let done = AtomicUsize::new(0);
+    let mut out = Vec::new();
+    for (i, &payload) in TABLE1_PAYLOADS.iter().enumerate() {
+        for (method, d) in &variants {
+            let results: Vec<Result<Outcome, String>> = (0..seeds)
+                .into_par_iter()
+                .map(|seed| {
+                    let mut sc = open_loop(&m, payload, PlantKind::Single, 2.0);
+                    sc.reference = Reference::Step { angle: 1.0 };
+                    sc.outer = Loop::Adaptive;
+                    sc.measurement.noise_variance = 1e-5;
+                    sc.measurement.seed = seed as u64 + 1;
+                    sc.stop_at_convergence = true;
+                    let r = run::<f64>(d, &sc, None, false);
+                    let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    if k % (total / 20).max(1) == 0 || k == total {
+                        progress(k, total);
+                    }
+                    r
+                })
+                .collect();
+            let results: Vec<Outcome> = results.into_iter().collect::<Result<_, _>>()?;
+            let conv: Vec<&Outcome> = results.iter().filter(|o| o.converged).collect();
+            let pool: Vec<f64> = if conv.is_empty() {
+                results.iter().map(|o| o.estimate_kg).collect()
+            } else {
+                conv.iter().map(|o| o.estimate_kg).collect()
+            };
+            let finite: Vec<f64> = pool.into_iter().filter(|v| v.is_finite()).collect();
+            let n = finite.len().max(1) as f64;
+            let mean = finite.iter().sum::<f64>() / n;
+            let var = finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            let wrong = conv
+                .iter()
+                .filter(|o| ((o.estimate_kg - payload) / payload).abs() > 0.10)
+                .count();
+            let times: Vec<f64> = conv.iter().filter_map(|o| o.time_s).collect();
+            out.push(McRow {
+                payload_g: payload * 1e3,
+                method: (*method).to_string(),
+                runs: seeds,
+                converged_runs: conv.len(),
+                wrong_runs: wrong,
+                estimate_g_mean: mean * 1e3,
+                estimate_g_std: var.sqrt() * 1e3,
+                error_pct: 100.0 * (mean - payload) / payload,
+                time_s: (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64),
+                paper_estimate_g: (*method == "paper").then_some(PAPER_TABLE8[i].0),
+                paper_error_pct: (*method == "paper").then_some(PAPER_TABLE8[i].1),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Table 7 and Table 8 as text.
+pub fn format_closed_loop(t7: &[GainRowOut], t8: &[McRow]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    if !t7.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nTable 7: PD gains (design: no overshoot, t_s = 1 s; each row verified on the exact closed loop)"
+        );
+        let _ = writeln!(
+            s,
+            "  payload g |      Kp |      Kv | paper Kp | paper Kv | overshoot % | settling s (2 %) | nominal gains: overshoot %"
+        );
+        for r in t7 {
+            let _ = writeln!(
+                s,
+                "  {:9.2} | {:7.4} | {:7.5} | {:>8} | {:>8} | {:11.3} | {:>16} | {:8.2}",
+                r.payload_g,
+                r.kp,
+                r.kv,
+                r.paper_kp.map_or("—".into(), |v| format!("{v:.4}")),
+                r.paper_kv.map_or("—".into(), |v| format!("{v:.5}")),
+                r.overshoot_pct,
+                r.settling_s.map_or("—".into(), |v| format!("{v:.3}")),
+                r.nominal_overshoot_pct
+            );
+        }
+    }
+    if !t8.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nTable 8: closed-loop adaptive identification with noise (variance 1e-5 on Γc), Monte Carlo"
+        );
+        let _ = writeln!(
+            s,
+            "  payload g | method | runs | converged | wrong (>10 %) | mean g | std g | error % | time s | paper g | paper error %"
+        );
+        for r in t8 {
+            let _ = writeln!(
+                s,
+                "  {:9.2} | {:6} | {:4} | {:9} | {:13} | {:6.2} | {:5.2} | {:+7.2} | {:>6} | {:>7} | {:>6}",
+                r.payload_g,
+                r.method,
+                r.runs,
+                r.converged_runs,
+                r.wrong_runs,
+                r.estimate_g_mean,
+                r.estimate_g_std,
+                r.error_pct,
+                r.time_s.map_or("—".into(), |v| format!("{v:.3}")),
+                r.paper_estimate_g.map_or("—".into(), |v| format!("{v:.2}")),
+                r.paper_error_pct.map_or("—".into(), |v| format!("{v:.2}"))
             );
         }
     }

@@ -3,7 +3,7 @@
 
 use crate::engine::{Sample as Real, estimator_for};
 use estimator_codegen::Discretized;
-use runtime::{Method, Status};
+use runtime::{AdaptiveController, GainRow, GainSource, Gains, LoopConfig, Method, Status};
 use simulator::{Measurement, PlantConfig, Reference, Sensor, Simulation};
 
 /// The outer loop around the motor loop.
@@ -11,6 +11,22 @@ use simulator::{Measurement, PlantConfig, Reference, Sensor, Simulation};
 pub enum Loop {
     /// θm_ref is the reference itself (§4.1–4.3).
     Open,
+    /// The PD outer loop on the nominal gains (Fig. 11); the estimator runs.
+    Pd,
+    /// The adaptive PD loop of Fig. 10: gains switched once identified.
+    Adaptive,
+}
+
+impl Loop {
+    /// Parses `open`, `pd`, `adaptive`.
+    pub fn parse(s: &str) -> Option<Loop> {
+        match s {
+            "open" => Some(Loop::Open),
+            "pd" => Some(Loop::Pd),
+            "adaptive" => Some(Loop::Adaptive),
+            _ => None,
+        }
+    }
 }
 
 /// A scenario.
@@ -66,6 +82,16 @@ pub struct Outcome {
     pub engine: &'static str,
     /// Samples, if recorded.
     pub rows: Vec<Row>,
+    /// Closed loop: overshoot of θt over the step, % (None in open loop).
+    pub overshoot_pct: Option<f64>,
+    /// Closed loop: last time θt was outside the 2 % band, s.
+    pub settling_s: Option<f64>,
+    /// Closed loop: the gains in use at the end (Kp, Kv).
+    pub gains: Option<(f64, f64)>,
+    /// Closed loop: "nominal" or "identified".
+    pub gain_source: Option<&'static str>,
+    /// Closed loop: the time the gains were switched, s.
+    pub switch_s: Option<f64>,
 }
 
 /// Runs `scenario` with the estimator of `d` in type `T`.
@@ -78,16 +104,83 @@ pub fn run<T: Real>(
     let t = d.model.period;
     let mut sim = Simulation::new(&sc.plant, t).map_err(|e| e.to_string())?;
     let mut sensor = Sensor::try_new(&sc.measurement).map_err(|e| e.to_string())?;
-    let mut est = estimator_for::<T>(d, method);
+    let est = estimator_for::<T>(d, method);
     let engine = est.filters().engine();
+    let mut controller = match sc.outer {
+        Loop::Open => None,
+        Loop::Pd | Loop::Adaptive => {
+            let (Some((table, nominal)), Some(c)) = (&d.gains, &d.model.controller) else {
+                return Err(format!(
+                    "{}: a closed loop needs the model's [controller] section (the PD gain table)",
+                    d.model.file
+                ));
+            };
+            let rows: Vec<GainRow<T>> = table
+                .iter()
+                .map(|r| GainRow {
+                    payload: T::from_f64(r.payload),
+                    kp: T::from_f64(r.gains.kp),
+                    kv: T::from_f64(r.gains.kv),
+                })
+                .collect();
+            let cfg = LoopConfig {
+                stiffness: T::from_f64(d.model.beam.stiffness),
+                inv_period: T::from_f64(1.0 / t),
+                derivative_gain: T::from_f64(t / (c.derivative_filter + t)),
+                offset_decay: T::from_f64((-t / c.bumpless_time).exp()),
+            };
+            let nominal = Gains {
+                kp: T::from_f64(nominal.kp),
+                kv: T::from_f64(nominal.kv),
+            };
+            Some(AdaptiveController::new(
+                est.clone(),
+                rows,
+                nominal,
+                cfg,
+                sc.outer == Loop::Adaptive,
+            ))
+        }
+    };
+    let mut est = est;
     let steps = (sc.duration / t).round() as usize;
     let mut rows = Vec::with_capacity(if record { steps + 1 } else { 0 });
-    let mut last_mean = f64::NAN;
+    let mut last = f64::NAN;
+    let mut status = Status::Running;
+    let target = match sc.reference {
+        Reference::Step { angle } => angle,
+        Reference::Ramp { .. } => f64::NAN,
+    };
+    let mut peak = f64::NEG_INFINITY;
+    let mut last_outside: Option<f64> = Some(0.0);
+    let mut switch_s = None;
     for k in 0..=steps {
         let s = sim.sample();
         let (theta_m, gamma_c) = sensor.measure(&s);
-        let step = est.update(T::from_f64(theta_m), T::from_f64(gamma_c));
-        last_mean = step.estimate.to_f64();
+        let t_now = k as f64 * t;
+        let (step, u) = match controller.as_mut() {
+            None => {
+                let step = est.update(T::from_f64(theta_m), T::from_f64(gamma_c));
+                (step, None)
+            }
+            Some(ctl) => {
+                let r = T::from_f64(sc.reference.at(t_now));
+                let out = ctl.update(r, T::from_f64(theta_m), T::from_f64(gamma_c));
+                if switch_s.is_none() && matches!(out.source, GainSource::Identified { .. }) {
+                    switch_s = Some(t_now);
+                }
+                (out.step, Some(out.theta_m_ref.to_f64()))
+            }
+        };
+        last = step.estimate.to_f64();
+        status = step.status;
+        if target.is_finite() && target != 0.0 {
+            let y = s.theta_t / target;
+            peak = peak.max(y);
+            if (y - 1.0).abs() > 0.02 {
+                last_outside = Some(t_now);
+            }
+        }
         if record {
             rows.push(Row {
                 t: s.t,
@@ -97,30 +190,50 @@ pub fn run<T: Real>(
                 gamma_c,
                 n: step.n.to_f64(),
                 d: step.d.to_f64(),
-                estimate: last_mean,
+                estimate: last,
                 std: step.std.to_f64(),
             });
         }
-        if sc.stop_at_convergence && matches!(step.status, Status::Converged { .. }) {
+        if sc.stop_at_convergence && matches!(status, Status::Converged { .. }) {
             break;
         }
-        let t_now = k as f64 * t;
-        let (r0, r1) = match sc.outer {
-            Loop::Open => (sc.reference.at(t_now), sc.reference.at(t_now + t)),
-        };
-        sim.advance(r0, r1);
+        match u {
+            None => sim.advance(sc.reference.at(t_now), sc.reference.at(t_now + t)),
+            Some(u) => sim.advance(u, u),
+        }
     }
-    let (estimate_kg, converged, time_s) = match est.status() {
+    let (estimate_kg, converged, time_s) = match status {
         Status::Converged { sample, estimate } => {
             (estimate.to_f64(), true, Some(sample as f64 * t))
         }
-        Status::Running => (last_mean, false, None),
+        Status::Running => (last, false, None),
     };
+    let closed = controller.is_some();
+    let (gains, gain_source) = match controller.as_ref().map(|c| c.gains()) {
+        Some((g, src)) => (
+            Some((g.kp.to_f64(), g.kv.to_f64())),
+            Some(match src {
+                GainSource::Nominal => "nominal",
+                GainSource::Identified { .. } => "identified",
+            }),
+        ),
+        None => (None, None),
+    };
+    let settled = closed && target.is_finite() && target != 0.0;
     Ok(Outcome {
         estimate_kg,
         converged,
         time_s,
         engine,
         rows,
+        overshoot_pct: settled.then(|| (100.0 * (peak - 1.0)).max(0.0)),
+        settling_s: if settled {
+            last_outside.filter(|&v| v < steps as f64 * t)
+        } else {
+            None
+        },
+        gains,
+        gain_source,
+        switch_s,
     })
 }

@@ -243,10 +243,73 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let method = match e.method {
         model_derive::Method::Ratio => quote!(crate::estimator::Method::Ratio),
         model_derive::Method::Lsq => quote!(crate::estimator::Method::Lsq),
+        model_derive::Method::Iv => quote!(crate::estimator::Method::Iv),
+    };
+    let controller = match (&d.gains, &d.model.controller) {
+        (Some((table, nominal)), Some(c)) => {
+            let n = Literal::usize_unsuffixed(table.len());
+            let rows = table.iter().map(|r| {
+                let (p, kp, kv) = (
+                    ft.lit(ft.round(r.payload)),
+                    ft.lit(ft.round(r.gains.kp)),
+                    ft.lit(ft.round(r.gains.kv)),
+                );
+                quote!(crate::gains::GainRow { payload: #p, kp: #kp, kv: #kv })
+            });
+            let docs = table.iter().map(|r| {
+                let s = format!(
+                    " - {:.2} g: Kp = {:.6}, Kv = {:.6} s; exact closed loop: overshoot {:.3} %, 2 % settling {} s",
+                    r.payload * 1e3,
+                    r.gains.kp,
+                    r.gains.kv,
+                    r.overshoot_pct,
+                    r.settling_s.map_or("—".to_string(), |v| format!("{v:.3}"))
+                );
+                quote!(#[doc = #s])
+            });
+            let (nkp, nkv) = (ft.lit(ft.round(nominal.kp)), ft.lit(ft.round(nominal.kv)));
+            let period = d.model.period;
+            let stiff = ft.lit(ft.round(d.model.beam.stiffness));
+            let inv = ft.lit(ft.round(1.0 / period));
+            let dg = ft.lit(ft.round(period / (c.derivative_filter + period)));
+            let decay = ft.lit(ft.round((-period / c.bumpless_time).exp()));
+            let nom_doc = format!(
+                " Nominal gains, designed at {} kg (§4.4).",
+                c.nominal_payload
+            );
+            quote! {
+                /// The PD gain table (§4.4, Table 7), each row designed for no
+                /// overshoot and verified on the exact closed loop at build time:
+                #(#docs)*
+                pub const GAINS: [crate::gains::GainRow<#t>; #n] = [#(#rows),*];
+                #[doc = #nom_doc]
+                pub const NOMINAL: crate::gains::Gains<#t> = crate::gains::Gains { kp: #nkp, kv: #nkv };
+                /// The outer loop's constants.
+                pub const LOOP: crate::adaptive::LoopConfig<#t> = crate::adaptive::LoopConfig {
+                    stiffness: #stiff,
+                    inv_period: #inv,
+                    derivative_gain: #dg,
+                    offset_decay: #decay,
+                };
+                /// The adaptive controller of Fig. 10 for this model.
+                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], [crate::gains::GainRow<#t>; #n]>;
+                /// Starts on the nominal gains, switches once the payload is identified.
+                pub const fn adaptive() -> Adaptive {
+                    crate::adaptive::AdaptiveController::new(estimator(), GAINS, NOMINAL, LOOP, true)
+                }
+                /// The fixed nominal PD loop (Fig. 11), estimator running.
+                pub const fn nominal_pd() -> Adaptive {
+                    crate::adaptive::AdaptiveController::new(estimator(), GAINS, NOMINAL, LOOP, false)
+                }
+            }
+        }
+        _ => TokenStream::new(),
     };
     quote! {
         #[doc = #mod_doc]
         pub mod #t {
+            #controller
+
             #consts
 
             /// Estimator settings from the model file, in this type.
@@ -292,6 +355,14 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                     (#n_sum, #d_sum)
                 }
 
+                /// One sample, the four paths separately: [n_θ·θm, n_Γ·Γc, d_θ·θm, d_Γ·Γc].
+                #[inline]
+                #[allow(clippy::neg_multiply, unused_variables)]
+                pub fn update_paths(&mut self, theta_m: #t, gamma_c: #t) -> [#t; 4] {
+                    #body
+                    [n_theta, n_gamma, d_theta, d_gamma]
+                }
+
                 /// Back to all states zero.
                 pub fn reset(&mut self) {
                     *self = Self::new();
@@ -313,6 +384,10 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 #[inline]
                 fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
                     Filters::update(self, theta_m, gamma_c)
+                }
+                #[inline]
+                fn update_paths(&mut self, theta_m: #t, gamma_c: #t) -> [#t; 4] {
+                    Filters::update_paths(self, theta_m, gamma_c)
                 }
                 fn reset(&mut self) {
                     Filters::reset(self)
@@ -461,6 +536,10 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 #[inline]
                 fn update(&mut self, theta_m: #t, gamma_c: #t) -> (#t, #t) {
                     match self { #(Self::#idents(f) => f.update(theta_m, gamma_c),)* }
+                }
+                #[inline]
+                fn update_paths(&mut self, theta_m: #t, gamma_c: #t) -> [#t; 4] {
+                    match self { #(Self::#idents(f) => f.update_paths(theta_m, gamma_c),)* }
                 }
                 fn reset(&mut self) {
                     match self { #(Self::#idents(f) => f.reset(),)* }

@@ -56,6 +56,13 @@ pub enum CodegenError {
         /// Why.
         reason: String,
     },
+    /// The `[controller]` gain table cannot meet its specification.
+    Gains {
+        /// The model file.
+        file: String,
+        /// Why.
+        reason: String,
+    },
     /// Two model files give the same module name.
     Duplicate {
         /// The module name.
@@ -83,6 +90,9 @@ impl fmt::Display for CodegenError {
             CodegenError::Derive { file, error } => write!(f, "{file}: {error}"),
             CodegenError::Discretize { file, path, reason } => {
                 write!(f, "{file}: estimator path `{path}`: {reason}")
+            }
+            CodegenError::Gains { file, reason } => {
+                write!(f, "{file}: section [controller]: {reason}")
             }
             CodegenError::Duplicate {
                 name,
@@ -127,6 +137,11 @@ pub struct Discretized {
     pub f32_check: sos::PoleCheck,
     /// Natural frequencies of the unloaded beam, rad/s.
     pub modes: Vec<f64>,
+    /// The verified gain table and the nominal gains, when the model has a `[controller]`.
+    pub gains: Option<(
+        Vec<model_derive::gains::GainRow>,
+        model_derive::gains::Gains,
+    )>,
 }
 
 /// Path names in order.
@@ -211,6 +226,33 @@ pub fn discretize_model(
         sections.push(secs);
     }
     let f32_check = sos::check_f32_poles(&all, ON_CIRCLE);
+    let gains = match &model.controller {
+        None => None,
+        Some(c) => {
+            let err = |e: model_derive::gains::GainError| CodegenError::Gains {
+                file: file.clone(),
+                reason: e.to_string(),
+            };
+            let b = &model.beam;
+            let table = model_derive::gains::gain_table(
+                b.stiffness,
+                b.length,
+                c.motor_time_constant,
+                c.settling_time,
+                &c.payloads,
+            )
+            .map_err(err)?;
+            let nominal = model_derive::gains::design(
+                b.stiffness,
+                b.length,
+                c.nominal_payload,
+                c.motor_time_constant,
+                c.settling_time,
+            )
+            .map_err(err)?;
+            Some((table, nominal))
+        }
+    };
     Ok(Discretized {
         model: model.clone(),
         source_label: file,
@@ -223,6 +265,7 @@ pub fn discretize_model(
         sections: to4(sections),
         f32_check,
         modes: d.modes.clone(),
+        gains,
     })
 }
 

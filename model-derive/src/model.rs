@@ -111,6 +111,9 @@ pub enum Method {
     /// Least squares over an exponentially forgetting window:
     /// m = ΣÑD̃ / ΣD̃², which does not blow up where D̃ crosses zero.
     Lsq,
+    /// Instrumental variables: m = ΣÑz / ΣD̃z with the noise-free
+    /// instrument z = d_θ·θm; unbiased where noise on Γc enters both Ñ and D̃.
+    Iv,
 }
 
 impl Method {
@@ -119,6 +122,7 @@ impl Method {
         match self {
             Method::Ratio => "ratio",
             Method::Lsq => "lsq",
+            Method::Iv => "iv",
         }
     }
     /// Parses `ratio` or `lsq`.
@@ -126,6 +130,7 @@ impl Method {
         match s {
             "ratio" => Some(Self::Ratio),
             "lsq" => Some(Self::Lsq),
+            "iv" => Some(Self::Iv),
             _ => None,
         }
     }
@@ -194,6 +199,8 @@ struct RawController {
     settling_time: Option<f64>,
     nominal_payload: Option<f64>,
     payloads: Option<Vec<f64>>,
+    derivative_filter: Option<f64>,
+    bumpless_time: Option<f64>,
 }
 
 // ---------------------------------------------------------------- validated
@@ -281,6 +288,10 @@ pub struct Controller {
     pub nominal_payload: f64,
     /// The gain table's grid, kg, strictly increasing.
     pub payloads: Vec<f64>,
+    /// τ, s, of the first-order low-pass on dθ̂t/dt (default 0.01).
+    pub derivative_filter: f64,
+    /// τ_b, s, of the decaying offset that makes a gain switch bumpless (default 0.05).
+    pub bumpless_time: f64,
 }
 
 /// A validated beam model.
@@ -669,7 +680,17 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
                     ));
                 }
             }
+            let tau = c.derivative_filter.unwrap_or(0.01);
+            if !tau.is_finite() || tau < 0.0 {
+                return Err(ck.err(
+                    "controller.derivative_filter",
+                    format!("must be a non-negative time in s, got {tau}"),
+                ));
+            }
+            let tb = ck.positive("controller.bumpless_time", c.bumpless_time.unwrap_or(0.05))?;
             Some(Controller {
+                derivative_filter: tau,
+                bumpless_time: tb,
                 motor_time_constant: alpha,
                 settling_time: ts,
                 nominal_payload: nominal,
@@ -858,7 +879,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         initial,
         beam_mass_correction: correction,
         form: e.and_then(|e| e.form).unwrap_or(Form::Stable),
-        method: e.and_then(|e| e.method).unwrap_or(Method::Lsq),
+        method: e.and_then(|e| e.method).unwrap_or(Method::Iv),
         forgetting,
         min_excitation,
     };

@@ -29,6 +29,8 @@ pub enum Method {
     Ratio,
     /// m = ΣλᵏÑD̃ / ΣλᵏD̃².
     Lsq,
+    /// m = ΣλᵏÑz / ΣλᵏD̃z, z = d_θ·θm (instrumental variables).
+    Iv,
 }
 
 /// Estimator settings (from the model file's `[estimator]` section).
@@ -218,7 +220,16 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.faults = self.faults.saturating_add(1);
             return self.step(T::NAN, T::NAN, T::NAN, false);
         }
-        let (n, d) = self.filters.update(theta_m, gamma_c);
+        let (n, d, z) = match self.config.method {
+            Method::Iv => {
+                let p = self.filters.update_paths(theta_m, gamma_c);
+                (p[0] + p[1], p[2] + p[3], p[2])
+            }
+            _ => {
+                let (n, d) = self.filters.update(theta_m, gamma_c);
+                (n, d, d)
+            }
+        };
         if !n.is_finite() || !d.is_finite() || !self.filters.is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
@@ -227,10 +238,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         }
         let inst = match self.config.method {
             Method::Ratio => n / d,
-            Method::Lsq => {
+            Method::Lsq | Method::Iv => {
                 let lam = self.config.forgetting;
-                self.s_nd = lam * self.s_nd + n * d;
-                self.s_dd = lam * self.s_dd + d * d;
+                self.s_nd = lam * self.s_nd + n * z;
+                self.s_dd = lam * self.s_dd + d * z;
                 if !self.s_nd.is_finite() || !self.s_dd.is_finite() {
                     self.s_nd = T::ZERO;
                     self.s_dd = T::ZERO;
@@ -264,7 +275,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // half a window, so the latest value is reported.
         let est = match self.config.method {
             Method::Ratio => mean,
-            Method::Lsq => inst,
+            Method::Lsq | Method::Iv => inst,
         } - self.config.correction;
         if let Status::Running = self.status
             && self.filled >= len

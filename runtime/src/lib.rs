@@ -21,8 +21,10 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod adaptive;
 pub mod estimator;
 pub mod filters;
+pub mod gains;
 pub mod real;
 pub mod sos;
 
@@ -33,5 +35,7 @@ pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 
+pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig};
 pub use estimator::{Config, Estimator, Method, Status, Step};
 pub use filters::EstimatorFilters;
+pub use gains::{GainRow, Gains};

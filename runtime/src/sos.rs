@@ -95,6 +95,15 @@ impl<T: Real> EstimatorFilters<T> for InterpretedFilters<'_, T> {
         let d_gamma = d.update(gamma_c);
         (n_theta + n_gamma, d_theta + d_gamma)
     }
+    fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
+        let [a, b, c, d] = &mut self.paths;
+        [
+            a.update(theta_m),
+            b.update(gamma_c),
+            c.update(theta_m),
+            d.update(gamma_c),
+        ]
+    }
     fn reset(&mut self) {
         for p in self.paths.iter_mut() {
             p.reset();

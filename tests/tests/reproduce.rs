@@ -58,8 +58,55 @@ fn tables_2_4_and_6plus_reach_their_goals() {
 #[test]
 fn unknown_tables_are_refused() {
     assert!(
-        parse_tables("2,7")
+        parse_tables("2,9")
             .unwrap_err()
-            .contains("unknown table `7`")
+            .contains("unknown table `9`")
     );
+}
+
+/// Table 8 on a small Monte Carlo (100 seeds): flexid's default never
+/// converges to a wrong value and its mean error is below the paper's on
+/// every row. (Not every run converges within 2 s: the closing note of issue
+/// 5 gives the measured fractions; this asserts the floor we reach.)
+#[test]
+fn table8_small_monte_carlo() {
+    let rows = flexid::reproduce::table8(100, &|_, _| {}).unwrap();
+    for r in rows.iter().filter(|r| r.method == "flexid") {
+        assert_eq!(r.wrong_runs, 0, "{} g", r.payload_g);
+        assert!(
+            r.converged_runs >= 75,
+            "{} g: {} of 100 converged",
+            r.payload_g,
+            r.converged_runs
+        );
+        let paper = rows
+            .iter()
+            .find(|p| p.method == "paper" && p.payload_g == r.payload_g)
+            .and_then(|p| p.paper_error_pct)
+            .unwrap();
+        assert!(
+            r.error_pct.abs() < paper,
+            "{} g: {} % vs paper {} %",
+            r.payload_g,
+            r.error_pct,
+            paper
+        );
+    }
+}
+
+/// Table 7's nominal row within 1 % of the paper; every row meets the spec.
+#[test]
+fn table7_nominal_row() {
+    let rows = flexid::reproduce::table7().unwrap();
+    let nominal = rows
+        .iter()
+        .find(|r| (r.payload_g - 60.82).abs() < 1e-9)
+        .unwrap();
+    assert!((nominal.kp / nominal.paper_kp.unwrap() - 1.0).abs() < 0.01);
+    assert!((nominal.kv / nominal.paper_kv.unwrap() - 1.0).abs() < 0.01);
+    for r in &rows {
+        assert!(r.overshoot_pct < 0.5);
+    }
+    // With the nominal gains, 200 g overshoots (paper Fig. 11: 14 %).
+    assert!(rows.last().unwrap().nominal_overshoot_pct > 10.0);
 }
