@@ -553,3 +553,58 @@ fn figure_for_table(out: &Path, table: &str, recorded: &[Recorded]) -> Result<()
         &out.join(format!("table{}.svg", table.replace('+', "plus"))),
     )
 }
+
+/// Runs `flexid gains`.
+pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
+    let Some(c) = &m.controller else {
+        return Err(format!(
+            "{}: no [controller] section: nothing to design",
+            m.file
+        ));
+    };
+    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
+    let Some((rows, nominal)) = &d.gains else {
+        return Err(format!("{}: no gain table", m.file));
+    };
+    if json_out {
+        let v = json!({
+            "model": m.name,
+            "stiffness": m.beam.stiffness,
+            "length": m.beam.length,
+            "motor_time_constant": c.motor_time_constant,
+            "settling_time": c.settling_time,
+            "nominal": {"payload_kg": c.nominal_payload, "kp": nominal.kp, "kv": nominal.kv},
+            "rows": rows.iter().map(|r| json!({
+                "payload_kg": r.payload, "kp": r.gains.kp, "kv": r.gains.kv,
+                "overshoot_pct": r.overshoot_pct, "settling_s": r.settling_s,
+            })).collect::<Vec<_>>(),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "{}: PD gains for no overshoot, t_s = {} s (alpha = {} s, c = {} N m/rad); nominal at {} kg: Kp = {:.6}, Kv = {:.6}",
+            m.name,
+            c.settling_time,
+            c.motor_time_constant,
+            m.beam.stiffness,
+            c.nominal_payload,
+            nominal.kp,
+            nominal.kv
+        );
+        println!("  payload kg |        Kp |        Kv | overshoot % | 2 % settling s");
+        for r in rows {
+            println!(
+                "  {:10.5} | {:9.6} | {:9.6} | {:11.4} | {}",
+                r.payload,
+                r.gains.kp,
+                r.gains.kv,
+                r.overshoot_pct,
+                r.settling_s.map_or("—".to_string(), |v| format!("{v:.3}"))
+            );
+        }
+    }
+    Ok(())
+}

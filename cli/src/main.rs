@@ -56,6 +56,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print the PD gain table of a model's [controller] section with each
+    /// row's overshoot and settling time on the exact closed loop.
+    Gains {
+        /// The model file (TOML).
+        model: PathBuf,
+        /// JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate one maneuver with the model's estimator in the loop.
     Simulate {
         /// The model file (TOML).
@@ -139,6 +148,10 @@ fn run() -> Result<(), String> {
                 return Err("--seeds must be at least 1".into());
             }
             flexid::commands::reproduce(&out, &tables, duration, seeds, json)?;
+        }
+        Command::Gains { model, json } => {
+            let m = load(&model, &Overrides::default())?;
+            flexid::commands::gains(&m, json)?;
         }
         Command::Simulate {
             model,
