@@ -32,6 +32,24 @@ pub struct DiscreteZpk {
 }
 
 impl DiscreteZpk {
+    /// ln H(z) (complex logarithm: ln|H| + i·arg H), overflow-free.
+    pub fn ln_eval(&self, z: C64) -> C64 {
+        let mut acc = C64::new(
+            self.gain.abs().ln(),
+            if self.gain < 0.0 {
+                std::f64::consts::PI
+            } else {
+                0.0
+            },
+        );
+        for q in &self.zeros {
+            acc += (z - q).ln();
+        }
+        for p in &self.poles {
+            acc -= (z - p).ln();
+        }
+        acc
+    }
     /// H(z).
     pub fn eval(&self, z: C64) -> C64 {
         let mut h = C64::new(self.gain, 0.0);
@@ -74,12 +92,22 @@ pub fn tustin(zpk: &Zpk, t: f64) -> DiscreteZpk {
     let poles: Vec<C64> = zpk.poles.iter().map(map).collect();
     let excess = poles.len().saturating_sub(zeros.len());
     zeros.extend(std::iter::repeat_n(C64::new(-1.0, 0.0), excess));
-    let num: C64 = zpk.zeros.iter().map(|z| fs2 - z).product();
-    let den: C64 = zpk.poles.iter().map(|p| fs2 - p).product();
+    // Interleave the factors so that high-order paths (n = 32: 60+ roots
+    // far apart in magnitude) neither overflow nor underflow.
+    let mut g = C64::new(zpk.gain, 0.0);
+    let len = zpk.zeros.len().max(zpk.poles.len());
+    for i in 0..len {
+        if let Some(z) = zpk.zeros.get(i) {
+            g *= fs2 - z;
+        }
+        if let Some(p) = zpk.poles.get(i) {
+            g /= fs2 - p;
+        }
+    }
     DiscreteZpk {
         zeros,
         poles,
-        gain: zpk.gain * (num / den).re,
+        gain: g.re,
     }
 }
 

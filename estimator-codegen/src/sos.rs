@@ -193,9 +193,8 @@ pub fn zpk_to_sos(zpk: &DiscreteZpk, gain_freq: f64, period: f64) -> Result<Vec<
     }
     // Overall gain: the ratio of H(zf) to the product of the scaled sections
     // is the real gain left to fold into the first section.
-    let target = zpk.eval(zf);
-    let product = cascade_response(&out, zf);
-    let ratio = target / product;
+    let ln_product: C64 = out.iter().map(|s| section_response(s, zf).ln()).sum();
+    let ratio = (zpk.ln_eval(zf) - ln_product).exp();
     if !(ratio.re.is_finite()) || ratio.im.abs() > 1e-6 * ratio.re.abs() {
         return Err(format!(
             "section gains do not reproduce the path (ratio {ratio})"

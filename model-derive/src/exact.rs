@@ -422,3 +422,112 @@ mod tests {
         assert_eq!(to_f64(&q(-7, 2)), -3.5);
     }
 }
+
+/// The characteristic polynomial det(xI − M) by evaluation and
+/// interpolation: M is scaled to an integer matrix, det(kI − M_int) is taken
+/// at k = 0..n by fraction-free (Bareiss) elimination — exact integer
+/// divisions, entries bounded by Hadamard's bound — and the monic polynomial
+/// is interpolated exactly. Much faster than elimination over ℚ, where every
+/// operation pays a gcd and the fractions grow.
+pub fn charpoly_bareiss(m: &QMat) -> QPoly {
+    use num_integer::Integer;
+    let n = m.rows;
+    if n == 0 {
+        return QPoly::constant(Q::one());
+    }
+    // Common denominator L and M_int = L·M.
+    let mut l = BigInt::one();
+    for v in &m.data {
+        l = l.lcm(v.denom());
+    }
+    let mint: Vec<BigInt> = m
+        .data
+        .iter()
+        .map(|v| (v * Q::from_integer(l.clone())).to_integer())
+        .collect();
+    // det(kI − M_int) for k = 0..n.
+    let mut values: Vec<BigInt> = Vec::with_capacity(n + 1);
+    for k in 0..=n {
+        let kk = BigInt::from(k as i64);
+        let mut a: Vec<BigInt> = (0..n * n)
+            .map(|idx| {
+                let (i, j) = (idx / n, idx % n);
+                let d = if i == j { kk.clone() } else { BigInt::zero() };
+                d - &mint[idx]
+            })
+            .collect();
+        values.push(bareiss_det(&mut a, n));
+    }
+    // Newton interpolation at integer nodes 0..n, exact over ℚ.
+    let mut coef: Vec<Q> = values.iter().map(|v| Q::from_integer(v.clone())).collect();
+    for j in 1..=n {
+        for i in (j..=n).rev() {
+            coef[i] = (&coef[i] - &coef[i - 1]) / Q::from_integer(BigInt::from(j as i64));
+        }
+    }
+    // p(x) = Σ coef[i] Π_{k<i} (x − k)
+    let mut p = QPoly::zero();
+    let mut basis = QPoly::constant(Q::one());
+    for (i, c) in coef.iter().enumerate() {
+        p = p.add(&basis.scale(c));
+        basis = basis.mul(&QPoly(vec![
+            -Q::from_integer(BigInt::from(i as i64)),
+            Q::one(),
+        ]));
+    }
+    // det(σI − M) = L^{−n} p(Lσ): coefficient k scales by L^{k−n}.
+    let lq = Q::from_integer(l);
+    let mut out = Vec::with_capacity(n + 1);
+    let mut scale = Q::one() / num_traits::pow(lq.clone(), n);
+    for k in 0..=n {
+        out.push(p.coef(k) * &scale);
+        scale *= &lq;
+    }
+    QPoly(out).trim_public()
+}
+
+fn bareiss_det(a: &mut [BigInt], n: usize) -> BigInt {
+    let mut sign = BigInt::one();
+    let mut prev = BigInt::one();
+    for k in 0..n {
+        if a[k * n + k].is_zero() {
+            let Some(p) = ((k + 1)..n).find(|&r| !a[r * n + k].is_zero()) else {
+                return BigInt::zero();
+            };
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            sign = -sign;
+        }
+        for i in (k + 1)..n {
+            for j in (k + 1)..n {
+                let v = (&a[i * n + j] * &a[k * n + k] - &a[i * n + k] * &a[k * n + j]) / &prev;
+                a[i * n + j] = v;
+            }
+        }
+        prev = a[k * n + k].clone();
+    }
+    sign * &a[n * n - 1]
+}
+
+impl QPoly {
+    /// Drops trailing zero coefficients.
+    pub fn trim_public(self) -> Self {
+        self.trimmed()
+    }
+}
+
+#[cfg(test)]
+mod bareiss_tests {
+    use super::*;
+
+    #[test]
+    fn bareiss_charpoly_equals_hessenberg() {
+        for n in 1..7 {
+            let m = QMat::from_fn(n, n, |i, j| {
+                q((i * 7 + j * 3) as i64 % 11 - 5, (i + 2 * j + 1) as i64)
+            });
+            assert_eq!(charpoly_bareiss(&m), m.charpoly(), "n = {n}");
+        }
+    }
+}
