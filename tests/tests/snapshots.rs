@@ -16,7 +16,8 @@ fn models_dir() -> PathBuf {
 }
 
 fn model(name: &str) -> Model {
-    Model::from_path(&models_dir().join(format!("{name}.toml"))).unwrap()
+    let text = std::fs::read_to_string(models_dir().join(format!("{name}.toml"))).unwrap();
+    Model::from_str_named(&text, &format!("models/{name}.toml"), name).unwrap()
 }
 
 /// Eqs. 31–32: A_2, A_1 = 24, P_1 = −5 and the four g_ij of the two-mass beam,
@@ -174,7 +175,11 @@ fn every_shipped_model() {
     let files = estimator_codegen::model_files(&models_dir()).unwrap();
     assert!(files.len() >= 3, "ship at least three models");
     for f in files {
-        let m = Model::from_path(&f).unwrap();
+        // A relative label, so that the snapshots do not depend on where the
+        // repository is checked out.
+        let label = format!("models/{}", f.file_name().unwrap().to_string_lossy());
+        let stem = f.file_stem().unwrap().to_string_lossy().to_string();
+        let m = Model::from_str_named(&std::fs::read_to_string(&f).unwrap(), &label, &stem).unwrap();
         let d = model_derive::derive(&m, m.estimator.form).unwrap();
         let disc = estimator_codegen::discretize_default(&m).unwrap();
         let source = estimator_codegen::generate(std::slice::from_ref(&disc)).unwrap();
