@@ -507,7 +507,7 @@ mod tests {
 
     #[test]
     fn zpk_matches_exact_evaluation() {
-        for n in [1, 2, 3, 5, 8, 12] {
+        for n in [1, 2, 3, 5, 8, 12, 16] {
             let d = derive(&model(n, "stable"), Form::Stable).unwrap();
             for p in &d.paths {
                 let z = p.zpk();
