@@ -179,7 +179,8 @@ fn every_shipped_model() {
         // repository is checked out.
         let label = format!("models/{}", f.file_name().unwrap().to_string_lossy());
         let stem = f.file_stem().unwrap().to_string_lossy().to_string();
-        let m = Model::from_str_named(&std::fs::read_to_string(&f).unwrap(), &label, &stem).unwrap();
+        let m =
+            Model::from_str_named(&std::fs::read_to_string(&f).unwrap(), &label, &stem).unwrap();
         let d = model_derive::derive(&m, m.estimator.form).unwrap();
         let disc = estimator_codegen::discretize_default(&m).unwrap();
         let source = estimator_codegen::generate(std::slice::from_ref(&disc)).unwrap();
