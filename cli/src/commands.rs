@@ -39,6 +39,8 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
     /// JSON summary
     pub json: bool,
+    /// spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0 on Γc
+    pub fault: Option<String>,
 }
 
 /// Parses `single`, `lumped:N`, `distributed:K`.
@@ -128,6 +130,10 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         },
         outer,
         stop_at_convergence: false,
+        fault: match &a.fault {
+            None => None,
+            Some(f) => Some(crate::scenario::Fault::parse(f)?),
+        },
     };
     let record = a.csv.is_some() || a.plot.is_some();
     let o = if a.f32 {
@@ -161,6 +167,7 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "discretization": d.method.as_str(),
             "form": d.form.as_str(),
             "loop": a.outer,
+            "fault": a.fault,
             "overshoot_pct": o.overshoot_pct,
             "settling_s": o.settling_s,
             "gains": o.gains.map(|(kp, kv)| json!({"kp": kp, "kv": kv, "source": o.gain_source, "switched_at_s": o.switch_s})),

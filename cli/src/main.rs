@@ -113,6 +113,9 @@ enum Command {
         /// JSON summary on stdout.
         #[arg(long)]
         json: bool,
+        /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0.
+        #[arg(long)]
+        fault: Option<String>,
     },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
@@ -170,6 +173,7 @@ fn run() -> Result<(), String> {
             csv,
             plot,
             json,
+            fault,
         } => {
             let m = load(&model, &overrides(&common))?;
             let args = flexid::commands::SimulateArgs {
@@ -187,6 +191,7 @@ fn run() -> Result<(), String> {
                 csv,
                 plot,
                 json,
+                fault,
             };
             flexid::commands::simulate(&m, &args)?;
         }

@@ -235,6 +235,7 @@ pub fn open_loop(m: &Model, payload: f64, plant: PlantKind, duration: f64) -> Sc
         },
         outer: Loop::Open,
         stop_at_convergence: false,
+        fault: None,
     }
 }
 

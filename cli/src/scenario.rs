@@ -29,6 +29,83 @@ impl Loop {
     }
 }
 
+/// A sensor fault injected on the measured Γc (issue 8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fault {
+    /// One sample at time `t` gets `amplitude` (N m) added.
+    Spike {
+        /// s
+        t: f64,
+        /// N m
+        amplitude: f64,
+    },
+    /// No data between `t0` and `t1`: the samples are NaN (a missing reading).
+    Dropout {
+        /// s
+        t0: f64,
+        /// s
+        t1: f64,
+    },
+    /// From `t0` on the gauge repeats its last value.
+    Stuck {
+        /// s
+        t0: f64,
+    },
+}
+
+impl Fault {
+    /// Parses `spike:T,AMPLITUDE`, `dropout:T0,T1`, `stuck:T0`.
+    pub fn parse(s: &str) -> Result<Fault, String> {
+        let bad =
+            || format!("--fault `{s}`: expected spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0");
+        let (kind, args) = s.split_once(':').ok_or_else(bad)?;
+        let v: Vec<f64> = args
+            .split(',')
+            .map(|x| x.trim().parse::<f64>().map_err(|_| bad()))
+            .collect::<Result<_, _>>()?;
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(bad());
+        }
+        match (kind, v.as_slice()) {
+            ("spike", [t, a]) if *t >= 0.0 => Ok(Fault::Spike {
+                t: *t,
+                amplitude: *a,
+            }),
+            ("dropout", [t0, t1]) if *t0 >= 0.0 && t1 > t0 => {
+                Ok(Fault::Dropout { t0: *t0, t1: *t1 })
+            }
+            ("stuck", [t0]) if *t0 >= 0.0 => Ok(Fault::Stuck { t0: *t0 }),
+            _ => Err(bad()),
+        }
+    }
+
+    fn apply(&self, t: f64, period: f64, gamma_c: f64, held: &mut Option<f64>) -> f64 {
+        match *self {
+            Fault::Spike { t: ts, amplitude } => {
+                if (t - ts).abs() < 0.5 * period {
+                    gamma_c + amplitude
+                } else {
+                    gamma_c
+                }
+            }
+            Fault::Dropout { t0, t1 } => {
+                if t >= t0 && t < t1 {
+                    f64::NAN
+                } else {
+                    gamma_c
+                }
+            }
+            Fault::Stuck { t0 } => {
+                if t >= t0 {
+                    *held.get_or_insert(gamma_c)
+                } else {
+                    gamma_c
+                }
+            }
+        }
+    }
+}
+
 /// A scenario.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -44,6 +121,8 @@ pub struct Scenario {
     pub outer: Loop,
     /// Stop as soon as the estimator converges (Monte Carlo).
     pub stop_at_convergence: bool,
+    /// An optional sensor fault on Γc.
+    pub fault: Option<Fault>,
 }
 
 /// One recorded sample.
@@ -154,10 +233,15 @@ pub fn run<T: Real>(
     let mut peak = f64::NEG_INFINITY;
     let mut last_outside: Option<f64> = Some(0.0);
     let mut switch_s = None;
+    let mut held = None;
     for k in 0..=steps {
         let s = sim.sample();
         let (theta_m, gamma_c) = sensor.measure(&s);
         let t_now = k as f64 * t;
+        let gamma_c = match &sc.fault {
+            Some(f) => f.apply(t_now, t, gamma_c, &mut held),
+            None => gamma_c,
+        };
         let (step, u) = match controller.as_mut() {
             None => {
                 let step = est.update(T::from_f64(theta_m), T::from_f64(gamma_c));

@@ -33,6 +33,7 @@ fn scenario(payload: f64, m: &Model) -> Scenario {
         },
         outer: Loop::Open,
         stop_at_convergence: false,
+        fault: None,
     }
 }
 
