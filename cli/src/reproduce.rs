@@ -479,7 +479,7 @@ pub fn table8(
                     sc.stop_at_convergence = true;
                     let r = run::<f64>(d, &sc, None, false);
                     let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if k % (total / 20).max(1) == 0 || k == total {
+                    if k.is_multiple_of((total / 20).max(1)) || k == total {
                         progress(k, total);
                     }
                     r

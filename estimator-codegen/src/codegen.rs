@@ -235,6 +235,12 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let e = &d.model.estimator;
     let sigma = ft.lit(ft.round(e.sigma_limit));
     let rel = ft.lit(ft.round(e.relative_limit));
+    let gsl = ft.lit(ft.round(e.gamma_step_limit));
+    let blank = Literal::u32_unsuffixed(
+        (4.0 / (d.model.filter.cutoff * d.model.period))
+            .ceil()
+            .min(1e6) as u32,
+    );
     let initial = ft.lit(ft.round(e.initial));
     let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
     let forgetting = ft.lit(ft.round(e.forgetting));
@@ -321,6 +327,8 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 correction: #corr,
                 forgetting: #forgetting,
                 min_excitation: #min_exc,
+                gamma_step_limit: #gsl,
+                fault_blanking: #blank,
                 period: #period,
             };
 

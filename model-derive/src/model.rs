@@ -190,6 +190,7 @@ struct RawEstimator {
     forgetting: Option<f64>,
     min_excitation: Option<f64>,
     relative_limit: Option<f64>,
+    gamma_step_limit: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -270,6 +271,9 @@ pub struct Estimator {
     /// When positive, the window std must also be below this fraction of
     /// the estimate (default 10⁻³; 0 gives the paper's absolute rule alone).
     pub relative_limit: f64,
+    /// Largest plausible |ΔΓc| between samples, N m; larger jumps are
+    /// rejected as sensor spikes. Default 0.02·c (0 disables).
+    pub gamma_step_limit: f64,
     /// Forgetting factor per sample of the least-squares sums (0 < λ ≤ 1).
     pub forgetting: f64,
     /// The rule is armed only once the window energy of D̃ (mean of D̃² over
@@ -872,7 +876,21 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("must lie in [0, 1), got {relative_limit}"),
         ));
     }
+    let gamma_step_limit = match e.and_then(|e| e.gamma_step_limit) {
+        Some(v) => {
+            let v = ck.finite("estimator.gamma_step_limit", v)?;
+            if v < 0.0 {
+                return Err(ck.err(
+                    "estimator.gamma_step_limit",
+                    format!("must not be negative, got {v}"),
+                ));
+            }
+            v
+        }
+        None => 0.02 * stiffness,
+    };
     let estimator = Estimator {
+        gamma_step_limit,
         relative_limit,
         window: window as usize,
         sigma_limit,

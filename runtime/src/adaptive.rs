@@ -130,8 +130,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, G: AsRef<[Gain
         let step = self.estimator.update(theta_m, gamma_c);
         let c = self.config.stiffness;
         let mut theta_hat = theta_m - gamma_c / c;
-        if !theta_hat.is_finite() {
-            // A rejected sample: hold the last estimate of the tip.
+        if !theta_hat.is_finite() || !step.accepted {
+            // A rejected sample (non-finite, or a Γc spike): hold the last estimate of the tip.
             theta_hat = self.prev_theta;
         }
         if self.started {
@@ -141,24 +141,22 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, G: AsRef<[Gain
         }
         self.started = true;
         self.prev_theta = theta_hat;
-        if self.adapt {
-            if let (GainSource::Nominal, Status::Converged { sample, estimate }) =
+        if self.adapt
+            && let (GainSource::Nominal, Status::Converged { sample, estimate }) =
                 (self.source, step.status)
-            {
-                if let Some(g) = interpolate(self.table.as_ref(), estimate) {
-                    let before = self.law(self.gains, theta_t_ref, theta_hat);
-                    let after = self.law(g, theta_t_ref, theta_hat);
-                    let jump = before - after;
-                    if jump.is_finite() {
-                        self.offset = self.offset + jump;
-                    }
-                    self.gains = g;
-                    self.source = GainSource::Identified {
-                        payload: estimate,
-                        sample,
-                    };
-                }
+            && let Some(g) = interpolate(self.table.as_ref(), estimate)
+        {
+            let before = self.law(self.gains, theta_t_ref, theta_hat);
+            let after = self.law(g, theta_t_ref, theta_hat);
+            let jump = before - after;
+            if jump.is_finite() {
+                self.offset = self.offset + jump;
             }
+            self.gains = g;
+            self.source = GainSource::Identified {
+                payload: estimate,
+                sample,
+            };
         }
         let mut u = self.law(self.gains, theta_t_ref, theta_hat) + self.offset;
         self.offset = self.offset * self.config.offset_decay;

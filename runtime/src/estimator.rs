@@ -51,6 +51,13 @@ pub struct Config<T> {
     pub forgetting: T,
     /// The rule is armed only when the running mean of D̃² exceeds this.
     pub min_excitation: T,
+    /// Largest plausible change of Γc between two samples, N m; a larger
+    /// jump is a sensor fault (a spike) and the sample is rejected. 0 = off.
+    pub gamma_step_limit: T,
+    /// Samples after a fault during which the window and sums keep
+    /// restarting (the filters' transient from the fault dies out first):
+    /// 4/(ω_f T), about four time constants of the dominant filter pole.
+    pub fault_blanking: u32,
     /// T, s (for reporting times).
     pub period: f64,
 }
@@ -111,6 +118,9 @@ pub struct Estimator<T, F, B> {
     samples: u32,
     faults: u32,
     status: Status<T>,
+    last_good: Option<(T, T)>,
+    candidate: Option<T>,
+    blank: u32,
 }
 
 impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F, B> {
@@ -128,6 +138,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             samples: 0,
             faults: 0,
             status: Status::Running,
+            last_good: None,
+            candidate: None,
+            blank: 0,
             config,
         }
     }
@@ -167,6 +180,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         self.samples = 0;
         self.faults = 0;
         self.status = Status::Running;
+        self.last_good = None;
+        self.candidate = None;
+        self.blank = 0;
     }
 
     fn restart_window(&mut self) {
@@ -216,10 +232,50 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
         let k = self.samples;
         self.samples = self.samples.saturating_add(1);
-        if !theta_m.is_finite() || !gamma_c.is_finite() {
+        // Sensor faults: a non-finite reading, or a jump of Γc no gauge on a
+        // beam can make in one period. The filters keep their time base on
+        // the last good sample (a missing reading is held), and the window
+        // and sums restart, so no fault-tainted estimate can be accepted.
+        let limit = self.config.gamma_step_limit;
+        let jump = match self.last_good {
+            Some((_, g)) => limit > T::ZERO && (gamma_c - g).abs() > limit,
+            None => false,
+        };
+        // A jump confirmed by the next sample is a new level (e.g. the end of
+        // a dropout), not a spike: accept it, but restart the window.
+        let confirmed = jump && self.candidate.is_some_and(|c| (gamma_c - c).abs() <= limit);
+        self.candidate = if jump && !confirmed {
+            Some(gamma_c)
+        } else {
+            None
+        };
+        if confirmed {
             self.faults = self.faults.saturating_add(1);
-            return self.step(T::NAN, T::NAN, T::NAN, false);
+            self.blank = self.config.fault_blanking;
         }
+        let spike = jump && !confirmed;
+        let mut accepted = !confirmed;
+        let missing = !theta_m.is_finite() || !gamma_c.is_finite();
+        if missing {
+            // Held samples make the filters' input inconsistent with the plant.
+            self.blank = self.config.fault_blanking;
+        }
+        if self.blank > 0 {
+            self.blank -= 1;
+            self.restart_window();
+        }
+        let (theta_m, gamma_c) = if missing || spike {
+            self.faults = self.faults.saturating_add(1);
+            self.restart_window();
+            accepted = false;
+            match self.last_good {
+                Some(good) => good,
+                None => return self.step(T::NAN, T::NAN, T::NAN, false),
+            }
+        } else {
+            self.last_good = Some((theta_m, gamma_c));
+            (theta_m, gamma_c)
+        };
         let (n, d, z) = match self.config.method {
             Method::Iv => {
                 let p = self.filters.update_paths(theta_m, gamma_c);
@@ -298,7 +354,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             mean: mean - self.config.correction,
             estimate: est,
             std,
-            accepted: true,
+            accepted,
             status: self.status,
         }
     }
