@@ -201,17 +201,16 @@ fn run() -> Result<(), String> {
             json,
         } => {
             let m = load(&model, &overrides(&common))?;
-            let d = model_derive::derive(&m, m.estimator.form)
-                .map_err(|e| format!("{}: {e}", m.file))?;
             let disc = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+            let d = &disc.derivation;
             if json {
-                let v = flexid::derive_cmd::derive_json(&d, &disc);
+                let v = flexid::derive_cmd::derive_json(d, &disc);
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
                 );
             } else {
-                print!("{}", model_derive::report::summary(&d));
+                print!("{}", model_derive::report::summary(d));
                 println!("\ndiscrete ({}, T = {} s):", disc.method.as_str(), m.period);
                 print!("{}", estimator_codegen::review::review(&disc));
             }

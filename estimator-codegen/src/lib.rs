@@ -137,6 +137,8 @@ pub struct Discretized {
     pub f32_check: sos::PoleCheck,
     /// Natural frequencies of the unloaded beam, rad/s.
     pub modes: Vec<f64>,
+    /// The continuous derivation the sections came from.
+    pub derivation: model_derive::Derivation,
     /// The verified gain table and the nominal gains, when the model has a `[controller]`.
     pub gains: Option<(
         Vec<model_derive::gains::GainRow>,
@@ -266,6 +268,7 @@ pub fn discretize_model(
         f32_check,
         modes: d.modes.clone(),
         gains,
+        derivation: d,
     })
 }
 

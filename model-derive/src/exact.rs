@@ -458,23 +458,38 @@ pub fn charpoly_bareiss(m: &QMat) -> QPoly {
             .collect();
         values.push(bareiss_det(&mut a, n));
     }
-    // Newton interpolation at integer nodes 0..n, exact over ℚ.
-    let mut coef: Vec<Q> = values.iter().map(|v| Q::from_integer(v.clone())).collect();
-    for j in 1..=n {
-        for i in (j..=n).rev() {
-            coef[i] = (&coef[i] - &coef[i - 1]) / Q::from_integer(BigInt::from(j as i64));
+    // The characteristic polynomial of an integer matrix has integer
+    // coefficients, so its forward differences Δ^i p(0) are divisible by i!
+    // and the Newton form p(x) = Σ c_i x(x−1)…(x−i+1) has integer c_i:
+    // everything below is exact integer arithmetic (no gcds).
+    let mut diff: Vec<BigInt> = values;
+    let mut newton: Vec<BigInt> = Vec::with_capacity(n + 1);
+    let mut fact = BigInt::one();
+    for i in 0..=n {
+        if i > 0 {
+            fact *= BigInt::from(i as i64);
         }
+        newton.push(&diff[0] / &fact);
+        let next: Vec<BigInt> = diff.windows(2).map(|w| &w[1] - &w[0]).collect();
+        diff = next;
     }
-    // p(x) = Σ coef[i] Π_{k<i} (x − k)
-    let mut p = QPoly::zero();
-    let mut basis = QPoly::constant(Q::one());
-    for (i, c) in coef.iter().enumerate() {
-        p = p.add(&basis.scale(c));
-        basis = basis.mul(&QPoly(vec![
-            -Q::from_integer(BigInt::from(i as i64)),
-            Q::one(),
-        ]));
+    // Expand in the monomial basis with integers.
+    let mut coeffs: Vec<BigInt> = vec![BigInt::zero(); n + 1];
+    let mut basis: Vec<BigInt> = vec![BigInt::one()];
+    for (i, c) in newton.iter().enumerate() {
+        for (k, b) in basis.iter().enumerate() {
+            coeffs[k] += c * b;
+        }
+        // basis *= (x − i)
+        let mut nb = vec![BigInt::zero(); basis.len() + 1];
+        let ii = BigInt::from(i as i64);
+        for (k, b) in basis.iter().enumerate() {
+            nb[k + 1] += b;
+            nb[k] -= b * &ii;
+        }
+        basis = nb;
     }
+    let p = QPoly(coeffs.into_iter().map(Q::from_integer).collect());
     // det(σI − M) = L^{−n} p(Lσ): coefficient k scales by L^{k−n}.
     let lq = Q::from_integer(l);
     let mut out = Vec::with_capacity(n + 1);
