@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
 OUT="${OUT:-$CARGO_TARGET_DIR/bench-results}"
 mkdir -p "$OUT"
-{ nproc; grep -m1 "model name" /proc/cpuinfo; rustc --version; valgrind --version; git rev-parse HEAD; } > "$OUT/machine.txt"
+{ nproc; grep -m1 "model name" /proc/cpuinfo; rustc --version; valgrind --version; git rev-parse HEAD 2>/dev/null || cat .source-commit 2>/dev/null || true; } > "$OUT/machine.txt"
 cargo build -q --release -p benches --bin fxbench
 B="$CARGO_TARGET_DIR/release/fxbench"
 "$B" sizes > "$OUT/sizes.md"

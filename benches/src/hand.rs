@@ -16,7 +16,8 @@
 //! - The settings are compile-time constants (IV, no correction, no
 //!   excitation guard: `min_excitation = 0` makes it vacuous); window
 //!   indices are bytes.
-//! - Everything else is the runtime's: the same input and state finiteness
+//! - Everything else is the runtime's: the same fault handling (Γc spike
+//!   rejection, held missing readings, blanking), the same state finiteness
 //!   guards, the same forgetting sums ΣÑz/ΣD̃z with z = d_θ·θm, the same
 //!   window of 40 with the same two-pass mean/std ([`TwoPass`]), the same
 //!   stopping rule, the same [`runtime::Step`] out.
@@ -56,6 +57,10 @@ pub trait SingleMass: Real {
     const REL: Self;
     /// Initial window content, kg.
     const INIT: Self;
+    /// Largest plausible Γc step, N m (spike rejection).
+    const GAMMA_STEP: Self;
+    /// Samples of blanking after a fault.
+    const BLANKING: u32;
 }
 
 macro_rules! single_mass {
@@ -70,6 +75,8 @@ macro_rules! single_mass {
             const SIGMA: $t = lab_arm::$t::CONFIG.sigma_limit;
             const REL: $t = lab_arm::$t::CONFIG.relative_limit;
             const INIT: $t = lab_arm::$t::CONFIG.initial;
+            const GAMMA_STEP: $t = lab_arm::$t::CONFIG.gamma_step_limit;
+            const BLANKING: u32 = lab_arm::$t::CONFIG.fault_blanking;
         }
     };
 }
@@ -196,6 +203,9 @@ pub struct HandSingle<T, S> {
     filled: u8,
     samples: u32,
     faults: u32,
+    blank: u32,
+    last_good: Option<(T, T)>,
+    candidate: Option<T>,
     status: Status<T>,
     stats: S,
 }
@@ -225,6 +235,9 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             filled: 0,
             samples: 0,
             faults: 0,
+            blank: 0,
+            last_good: None,
+            candidate: None,
             status: Status::Running,
             stats: S::new(T::INIT),
         }
@@ -234,6 +247,10 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
         self.sn = [T::ZERO; 2];
         self.sz = [T::ZERO; 2];
         self.sd = [T::ZERO; 2];
+        self.restart_window();
+    }
+
+    fn restart_window(&mut self) {
         self.s_nd = T::ZERO;
         self.s_dd = T::ZERO;
         self.window = [T::INIT; W];
@@ -265,10 +282,45 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
         let k = self.samples;
         self.samples = k.saturating_add(1);
-        if !(theta_m.is_finite() && gamma_c.is_finite()) {
+        // The runtime's fault handling (spikes, missing readings, blanking).
+        let jump = self
+            .last_good
+            .is_some_and(|(_, g)| (gamma_c - g).abs() > T::GAMMA_STEP);
+        let confirmed = jump
+            && self
+                .candidate
+                .is_some_and(|c| (gamma_c - c).abs() <= T::GAMMA_STEP);
+        self.candidate = if jump && !confirmed {
+            Some(gamma_c)
+        } else {
+            None
+        };
+        if confirmed {
             self.faults = self.faults.saturating_add(1);
-            return self.rejected(T::NAN, T::NAN);
+            self.blank = T::BLANKING;
         }
+        let spike = jump && !confirmed;
+        let mut accepted = !confirmed;
+        let missing = !(theta_m.is_finite() && gamma_c.is_finite());
+        if missing {
+            self.blank = T::BLANKING;
+        }
+        if self.blank > 0 {
+            self.blank -= 1;
+            self.restart_window();
+        }
+        let (theta_m, gamma_c) = if missing || spike {
+            self.faults = self.faults.saturating_add(1);
+            self.restart_window();
+            accepted = false;
+            match self.last_good {
+                Some(good) => good,
+                None => return self.rejected(T::NAN, T::NAN),
+            }
+        } else {
+            self.last_good = Some((theta_m, gamma_c));
+            (theta_m, gamma_c)
+        };
         // Ñ = k_n (1 + z⁻¹)²/A(z) Γc
         let x = T::KN * gamma_c;
         let n = x + self.sn[0];
@@ -334,7 +386,7 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             mean,
             estimate: inst,
             std,
-            accepted: true,
+            accepted,
             status: self.status,
         }
     }

@@ -48,7 +48,10 @@ fn scaling_quick_is_accurate() {
 #[test]
 fn throughput_quick() {
     let s = fxbench(&["throughput", "--quick", "--threads", "2"]);
-    assert!(s.contains("| stop at convergence | 20 | 2 |"), "{s}");
+    assert!(
+        s.contains("| at convergence (as Table 8) | 20 | 2 |"),
+        "{s}"
+    );
     assert!(s.contains("per sample"), "{s}");
 }
 
