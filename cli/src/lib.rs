@@ -12,3 +12,4 @@ pub mod load;
 pub mod plot;
 pub mod reproduce;
 pub mod scenario;
+pub mod trace;
