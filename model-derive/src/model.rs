@@ -383,19 +383,25 @@ fn line_col(text: &str, offset: usize) -> Location {
     Location { line, column }
 }
 
+/// The table name of a `[table]` header line, if the (trimmed) line is one.
+fn table_header(t: &str) -> Option<String> {
+    t.starts_with('[').then(|| {
+        t.trim_start_matches('[')
+            .split(']')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string()
+    })
+}
+
 /// Finds `key` in `[section]` (or at the top level for `section = ""`).
 fn find_key(text: &str, section: &str, key: &str) -> Option<Location> {
     let mut current = String::new();
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();
-        if t.starts_with('[') {
-            current = t
-                .trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string();
+        if let Some(name) = table_header(t) {
+            current = name;
             continue;
         }
         if current == section
@@ -417,14 +423,8 @@ fn key_at(text: &str, line_no: usize) -> Option<String> {
     let mut current = String::new();
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();
-        if t.starts_with('[') {
-            current = t
-                .trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string();
+        if let Some(name) = table_header(t) {
+            current = name;
         }
         if i + 1 == line_no {
             let (k, _) = t.split_once('=')?;
