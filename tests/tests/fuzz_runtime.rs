@@ -319,7 +319,7 @@ fn host_checks<T: Sample>(
     spikes: &[(usize, f64)],
 ) -> Result<(), TestCaseError> {
     for d in discretized() {
-        for method in [Method::Lsq, Method::Ratio] {
+        for method in [Method::Lsq, Method::Ratio, Method::Iv] {
             let make = || -> HostEstimator<T> { estimator_for::<T>(d, Some(method)) };
             prop_assert_eq!(make().filters().engine(), "generated", "{}", &d.model.name);
             all_checks(
