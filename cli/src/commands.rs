@@ -98,13 +98,7 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
     }
     let outer = Loop::parse(&a.outer)
         .ok_or_else(|| format!("--loop `{}`: expected open, pd or adaptive", a.outer))?;
-    let method = match a.estimator.as_deref() {
-        None => None,
-        Some("ratio") => Some(runtime::Method::Ratio),
-        Some("lsq") => Some(runtime::Method::Lsq),
-        Some("iv") => Some(runtime::Method::Iv),
-        Some(o) => return Err(format!("--estimator `{o}`: expected ratio, lsq or iv")),
-    };
+    let method = crate::estimate_cmd::parse_method(a.estimator.as_deref())?;
     let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
     let mut cfg = PlantConfig::new(
         Beam {

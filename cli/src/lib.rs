@@ -8,6 +8,7 @@ pub mod commands;
 pub mod csvout;
 pub mod derive_cmd;
 pub mod engine;
+pub mod estimate_cmd;
 pub mod load;
 pub mod plot;
 pub mod reproduce;

@@ -117,6 +117,38 @@ enum Command {
         #[arg(long)]
         fault: Option<String>,
     },
+    /// Identify the payload from a recorded experiment: CSV with columns
+    /// t (s), theta_m (rad), gamma_c (N m) — e.g. what `simulate --csv` writes.
+    Estimate {
+        /// The model file (TOML).
+        model: PathBuf,
+        #[command(flatten)]
+        common: Common,
+        /// The recorded trace (CSV).
+        #[arg(long)]
+        trace: PathBuf,
+        /// ratio | lsq | iv (default: the model file's).
+        #[arg(long)]
+        estimator: Option<String>,
+        /// Run in f32 instead of f64.
+        #[arg(long)]
+        f32: bool,
+        /// Relative tolerance on the trace's mean sampling period against the model's T.
+        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE)]
+        period_tolerance: f64,
+        /// The weighed payload, kg, if known: the report adds the error.
+        #[arg(long)]
+        reference_payload: Option<f64>,
+        /// Write every sample (t, θm, Γc, Ñ, D̃, estimate, window std) to this CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Plot the estimate and its window std (.svg or .png).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// JSON summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
         /// The model file (TOML).
@@ -194,6 +226,31 @@ fn run() -> Result<(), String> {
                 fault,
             };
             flexid::commands::simulate(&m, &args)?;
+        }
+        Command::Estimate {
+            model,
+            common,
+            trace,
+            estimator,
+            f32,
+            period_tolerance,
+            reference_payload,
+            csv,
+            plot,
+            json,
+        } => {
+            let m = load(&model, &overrides(&common))?;
+            let args = flexid::estimate_cmd::EstimateArgs {
+                trace,
+                estimator,
+                f32,
+                period_tolerance,
+                csv,
+                plot,
+                json,
+                reference_payload,
+            };
+            flexid::estimate_cmd::estimate(&m, &args)?;
         }
         Command::Derive {
             model,

@@ -112,3 +112,210 @@ fn simulate_json_contract() {
         assert!(v.get(k).is_some());
     }
 }
+
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("flexid-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Issue 8's "done when": a trace written by `flexid simulate --csv`, read
+/// back by `flexid estimate`, gives the simulation's own estimate — bit for
+/// bit, in f64 and f32, for the default estimator and for an override.
+#[test]
+fn estimate_on_a_simulated_trace_gives_the_simulations_estimate() {
+    let dir = scratch("estimate");
+    let model = root().join("models/lab_arm.toml");
+    for (extra, tag) in [
+        (vec![], "f64"),
+        (vec!["--f32"], "f32"),
+        (vec!["--estimator", "lsq"], "lsq"),
+        (vec!["--estimator", "ratio"], "ratio"),
+    ] {
+        let csv = dir.join(format!("{tag}.csv"));
+        let sim = json_of(
+            &flexid()
+                .arg("simulate")
+                .arg(&model)
+                .args([
+                    "--payload",
+                    "0.09982",
+                    "--noise-var",
+                    "1e-6",
+                    "--seed",
+                    "5",
+                    "--encoder-step",
+                    "7e-5",
+                    "--json",
+                    "--csv",
+                ])
+                .arg(&csv)
+                .args(&extra)
+                .output()
+                .unwrap(),
+        );
+        let est = json_of(
+            &flexid()
+                .arg("estimate")
+                .arg(&model)
+                .arg("--trace")
+                .arg(&csv)
+                .arg("--json")
+                .args(&extra)
+                .output()
+                .unwrap(),
+        );
+        for k in [
+            "estimate_kg",
+            "converged",
+            "time_s",
+            "engine",
+            "float",
+            "discretization",
+            "form",
+        ] {
+            assert_eq!(
+                sim[k], est[k],
+                "{tag}: {k}: simulate {} vs estimate {}",
+                sim[k], est[k]
+            );
+        }
+        assert!(
+            est.get("payload_kg").is_none(),
+            "no payload fields in estimate's JSON"
+        );
+        assert_eq!(est["samples"], 1001);
+        assert!(est["period"]["max_jitter_s"].as_f64().unwrap() < 1e-12);
+        if tag != "ratio" {
+            assert_eq!(est["converged"], true, "{tag}");
+            let e = est["estimate_kg"].as_f64().unwrap();
+            assert!((e - 0.09982).abs() < 0.01 * 0.09982, "{tag}: {e}");
+        }
+    }
+    // The text report: estimate, convergence time and the std over time.
+    let out = flexid()
+        .arg("estimate")
+        .arg(&model)
+        .arg("--trace")
+        .arg(dir.join("f64.csv"))
+        .args(["--reference-payload", "0.09982", "--plot"])
+        .arg(dir.join("e.svg"))
+        .arg("--csv")
+        .arg(dir.join("e.csv"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("converged at t ="), "{text}");
+    assert!(text.contains("window std over time"), "{text}");
+    assert!(std::fs::metadata(dir.join("e.svg")).unwrap().len() > 1000);
+    let back = std::fs::read_to_string(dir.join("e.csv")).unwrap();
+    assert!(back.starts_with("t,theta_m,gamma_c,n_tilde,d_tilde,estimate,window_std"));
+    assert_eq!(back.lines().count(), 1002);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every kind of bad trace is refused with the file, the line and (where it
+/// applies) the column — and the process exits with an error, not a panic.
+#[test]
+fn estimate_refuses_bad_traces_naming_line_and_column() {
+    let dir = scratch("badtrace");
+    let model = root().join("models/lab_arm.toml");
+    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
+        ("empty", vec![], vec!["empty file"]),
+        (
+            "missing_column",
+            b"t,theta_m\n0,0\n".to_vec(),
+            vec![":1", "gamma_c"],
+        ),
+        (
+            "non_numeric",
+            b"t,theta_m,gamma_c\n0,0,0\n0.002,abc,0\n".to_vec(),
+            vec![":3", "theta_m", "abc"],
+        ),
+        (
+            "non_monotonic",
+            b"t,theta_m,gamma_c\n0,0,0\n0.002,0,0\n0.002,0,0\n".to_vec(),
+            vec![":4", "`t`"],
+        ),
+        (
+            "nan",
+            b"t,theta_m,gamma_c\n0,0,0\n0.002,0,nan\n".to_vec(),
+            vec![":3", "gamma_c"],
+        ),
+        (
+            "not_csv",
+            vec![0x7f, b'E', b'L', b'F', 0, 0, 0xff, 0xfe, 1, 2, 3],
+            vec!["not a CSV"],
+        ),
+        (
+            "ragged",
+            b"t,theta_m,gamma_c\n0,0,0\n0.002,0\n".to_vec(),
+            vec![":3"],
+        ),
+        (
+            "wrong_period",
+            format!(
+                "t,theta_m,gamma_c\n{}",
+                (0..50)
+                    .map(|k| format!("{},0,0\n", k as f64 * 0.001))
+                    .collect::<String>()
+            )
+            .into_bytes(),
+            vec!["period", "0.001 s", "0.002 s"],
+        ),
+    ];
+    for (name, bytes, parts) in cases {
+        let f = dir.join(format!("{name}.csv"));
+        std::fs::write(&f, bytes).unwrap();
+        let out = flexid()
+            .arg("estimate")
+            .arg(&model)
+            .arg("--trace")
+            .arg(&f)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}: accepted");
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(
+            err.contains(&format!("{name}.csv")),
+            "{name}: no file in {err}"
+        );
+        for p in parts {
+            assert!(err.contains(p), "{name}: `{p}` not in {err}");
+        }
+    }
+    // A good file with jitter within tolerance is accepted and the jitter reported.
+    let f = dir.join("jitter.csv");
+    let jittered: String = (0..200)
+        .map(|k| {
+            let t = k as f64 * 0.002 + if k % 2 == 1 { 1e-4 } else { 0.0 };
+            format!("{t},{},{}\n", k as f64 * 1e-3, 1e-4)
+        })
+        .collect();
+    std::fs::write(&f, format!("t,theta_m,gamma_c\n{jittered}")).unwrap();
+    let v = json_of(
+        &flexid()
+            .arg("estimate")
+            .arg(&model)
+            .arg("--trace")
+            .arg(&f)
+            .arg("--json")
+            .output()
+            .unwrap(),
+    );
+    let j = v["period"]["max_jitter_s"].as_f64().unwrap();
+    assert!((j - 1e-4).abs() < 2e-6, "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
