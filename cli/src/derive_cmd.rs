@@ -35,6 +35,17 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
     est.insert("filter_order".into(), json!(d.filter.order));
     est.insert("cutoff".into(), json!(d.filter.cutoff));
     est.insert("extra_cutoff".into(), json!(d.filter.extra_cutoff));
+    est.insert(
+        "extra_poles".into(),
+        json!(
+            d.filter
+                .poles()
+                .iter()
+                .skip(2)
+                .map(|p| -p.re)
+                .collect::<Vec<f64>>()
+        ),
+    );
     for p in &d.paths {
         let (num, den) = p.polys_s();
         est.insert(p.name.into(), json!({"num": num, "den": den}));

@@ -210,6 +210,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         correction: T::from_f64(e.beam_mass_correction * d.model.beam.mass),
         forgetting: T::from_f64(e.forgetting),
         min_excitation: T::from_f64(e.min_excitation),
+        min_correlation: T::from_f64(e.min_correlation),
         gamma_step_limit: T::from_f64(e.gamma_step_limit),
         fault_blanking: (4.0 / (d.model.filter.cutoff * d.model.period))
             .ceil()

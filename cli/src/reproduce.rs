@@ -142,6 +142,7 @@ fn paper_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
     let mut m = m.clone();
     m.estimator.method = Method::Ratio;
     m.estimator.relative_limit = 0.0;
+    m.estimator.min_correlation = 0.0;
     m.estimator.beam_mass_correction = correction;
     m.filter.order = None;
     estimator_codegen::discretize_model(&m, Form::Paper, Discretization::Paper)

@@ -245,6 +245,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
     let forgetting = ft.lit(ft.round(e.forgetting));
     let min_exc = ft.lit(ft.round(e.min_excitation));
+    let min_corr = ft.lit(ft.round(e.min_correlation));
     let period = f64_lit(d.model.period);
     let method = match e.method {
         model_derive::Method::Ratio => quote!(crate::estimator::Method::Ratio),
@@ -327,6 +328,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 correction: #corr,
                 forgetting: #forgetting,
                 min_excitation: #min_exc,
+                min_correlation: #min_corr,
                 gamma_step_limit: #gsl,
                 fault_blanking: #blank,
                 period: #period,
@@ -436,7 +438,7 @@ pub fn model_module(d: &Discretized) -> TokenStream {
             " - ω² = (n−1)EI/(m_b l³) = {}",
             d.omega2.map_or("— (massless beam)".to_string(), |w| format!("{w} rad²/s²"))
         ),
-        format!(" - T = {} s; ω_f = {} rad/s; filter order {} (extra poles at {} rad/s)", m.period, d.filter.cutoff, d.filter.order, d.filter.extra_cutoff),
+        format!(" - T = {} s; ω_f = {} rad/s; filter order {} (extra poles: {})", m.period, d.filter.cutoff, d.filter.order, d.filter.extra_poles_text()),
         format!(" - form `{}`; discretization `{}`", d.form.as_str(), d.method.as_str()),
         format!(
             " - estimator `{}`; window {}; σ_m = {} kg; initial {} kg; beam-mass correction {}·m_b",

@@ -77,11 +77,24 @@ pub fn discretize(path: &Path, method: Discretization, t: f64) -> Result<Discret
     if zpk.is_zero() {
         return Ok(DiscreteZpk::zero());
     }
-    match method {
-        Discretization::Tustin => Ok(tustin(&zpk, t)),
-        Discretization::Paper => Ok(paper(path, &zpk, t)),
-        Discretization::Zoh => zoh(&zpk, t),
+    let finite = |c: &C64| c.re.is_finite() && c.im.is_finite();
+    if !(zpk.zeros.iter().all(finite) && zpk.poles.iter().all(finite) && zpk.gain.is_finite()) {
+        return Err(
+            "the continuous path has non-finite zeros, poles or gain (the eigenvalue solvers did not converge on this beam, or its numbers overflow f64): check the beam's values"
+                    .to_string());
     }
+    let z = match method {
+        Discretization::Tustin => tustin(&zpk, t),
+        Discretization::Paper => paper(path, &zpk, t),
+        Discretization::Zoh => zoh(&zpk, t)?,
+    };
+    if !(z.zeros.iter().all(finite) && z.poles.iter().all(finite) && z.gain.is_finite()) {
+        return Err(format!(
+            "the {} discretisation gives non-finite zeros, poles or gain (the eigenvalue solvers did not converge on this beam, or its numbers overflow f64); try discretization = \"tustin\"",
+            method.as_str()
+        ));
+    }
+    Ok(z)
 }
 
 /// Bilinear transform of a zpk (scipy.signal.bilinear_zpk).
@@ -164,29 +177,43 @@ pub type StateSpace = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, f64);
 /// A real state-space realisation (A, B, C, D) of a proper zpk: a cascade of
 /// first- and second-order real sections in controllable canonical form.
 pub fn state_space(zpk: &Zpk) -> Result<StateSpace, String> {
-    let pg = group(&zpk.poles);
-    let mut zg = group(&zpk.zeros);
     if zpk.zeros.len() > zpk.poles.len() {
         return Err("path is improper: more zeros than poles".into());
     }
-    // Sections: each pole group with zeros of at most its order.
-    let mut sections: Vec<(Vec<f64>, Vec<f64>)> = Vec::new(); // (num, den) ascending? highest first
-    for p in &pg {
-        let den = real_poly(p);
-        let order = p.len();
-        // Take zero groups up to `order` roots.
-        let mut taken: Vec<C64> = Vec::new();
-        while let Some(pos) = zg.iter().position(|g| taken.len() + g.len() <= order) {
-            let g = zg.remove(pos);
-            taken.extend(g);
+    // Pole groups of order two where possible (complex pairs, and real
+    // poles two by two), so that a complex zero pair always finds a section
+    // (the stable form's imaginary-axis zeros over the filter's real poles).
+    let mut pg: Vec<Vec<C64>> = Vec::new();
+    let mut single: Option<C64> = None;
+    for g in group(&zpk.poles) {
+        if g.len() == 2 {
+            pg.push(g);
+        } else if let Some(r) = single.take() {
+            pg.push(vec![r, g[0]]);
+        } else {
+            single = Some(g[0]);
         }
-        let num = real_poly(&taken);
-        sections.push((num, den));
     }
-    if !zg.is_empty() {
-        // Real zeros were stranded behind complex pairs: re-pair greedily.
-        return Err("could not build a proper cascade for the zoh realisation".into());
+    if let Some(r) = single {
+        pg.push(vec![r]);
     }
+    // Zeros: complex pairs first into the order-two sections, then the real
+    // zeros wherever there is room.
+    let mut zg = group(&zpk.zeros);
+    zg.sort_by_key(|g| std::cmp::Reverse(g.len()));
+    let mut taken: Vec<Vec<C64>> = vec![Vec::new(); pg.len()];
+    for g in zg {
+        let slot = (0..pg.len()).find(|&i| taken[i].len() + g.len() <= pg[i].len());
+        match slot {
+            Some(i) => taken[i].extend(g),
+            None => return Err("could not build a proper cascade for the zoh realisation".into()),
+        }
+    }
+    let sections: Vec<(Vec<f64>, Vec<f64>)> = pg
+        .iter()
+        .zip(&taken)
+        .map(|(p, z)| (real_poly(z), real_poly(p)))
+        .collect();
     // Series connection.
     let nx: usize = sections.iter().map(|(_, d)| d.len() - 1).sum();
     let mut a = DMatrix::<f64>::zeros(nx, nx);
@@ -342,12 +369,5 @@ fn zoh(zpk: &Zpk, t: f64) -> Result<DiscreteZpk, String> {
 }
 
 fn eig(m: &DMatrix<f64>) -> Vec<C64> {
-    if m.nrows() == 0 {
-        return vec![];
-    }
-    let fm = faer::Mat::<f64>::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)]);
-    match fm.eigenvalues() {
-        Ok(v) => v.into_iter().map(|c| C64::new(c.re, c.im)).collect(),
-        Err(_) => m.complex_eigenvalues().iter().copied().collect(),
-    }
+    model_derive::roots::general_eigenvalues(m)
 }

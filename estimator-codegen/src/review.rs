@@ -36,11 +36,11 @@ pub fn review(d: &Discretized) -> String {
     let _ = writeln!(s, "unloaded beam modes (rad/s): [{}]", modes.join(", "));
     let _ = writeln!(
         s,
-        "T = {} s  omega_f = {} rad/s  order = {}  omega_h = {} rad/s  form = {}  discretization = {}",
+        "T = {} s  omega_f = {} rad/s  order = {}  extra poles: {}  form = {}  discretization = {}",
         m.period,
         d.filter.cutoff,
         d.filter.order,
-        d.filter.extra_cutoff,
+        d.filter.extra_poles_text(),
         d.form.as_str(),
         d.method.as_str()
     );

@@ -49,6 +49,10 @@ pub struct FilterSpec {
     pub extra_cutoff: f64,
     /// k.
     pub order: usize,
+    /// The locations (rad/s) of poles 3..k when they are not all at
+    /// `extra_cutoff` (the default tracks the unloaded modes, see
+    /// [`default_extra_poles`]); empty: all at `extra_cutoff`.
+    pub extra_poles: Vec<f64>,
 }
 
 impl FilterSpec {
@@ -60,12 +64,29 @@ impl FilterSpec {
                     -if i < 2 {
                         self.cutoff
                     } else {
-                        self.extra_cutoff
+                        self.extra_poles
+                            .get(i - 2)
+                            .copied()
+                            .unwrap_or(self.extra_cutoff)
                     },
                     0.0,
                 )
             })
             .collect()
+    }
+    /// Where poles 3..k are, for reports: `ω_h = 300 rad/s` when all sit at
+    /// ω_h, else the list (`61.374793, 61.374793 rad/s (min(ω_uk, ω_h = 300))`).
+    pub fn extra_poles_text(&self) -> String {
+        if self.extra_poles.is_empty() {
+            format!("ω_h = {} rad/s", self.extra_cutoff)
+        } else {
+            let v: Vec<String> = self.extra_poles.iter().map(|p| format!("{p:.6}")).collect();
+            format!(
+                "{} rad/s (min(ω_uk, ω_h = {}))",
+                v.join(", "),
+                self.extra_cutoff
+            )
+        }
     }
     /// DC-unity gain ω_f^min(k,2) · ω_h^(k−2).
     pub fn gain(&self) -> f64 {
@@ -79,6 +100,29 @@ impl FilterSpec {
         }
         p
     }
+}
+
+/// The default locations of the filter's poles 3..k in the stable form.
+///
+/// The stable form multiplies every path by d(σ)/d(0), whose roots are the
+/// unloaded beam's modes ω_u1 < … < ω_u(n−1) (imaginary-axis zero pairs at
+/// ±jω_uk). Pole pair k of the filter sits at p_k = min(ω_uk, ω_h): each
+/// factor (1 + s²/ω_uk²)·(p_k/(s + p_k))² then has magnitude ≤ 1 at every
+/// frequency (a notch at ω_uk when p_k = ω_uk, a notch and a roll-off when
+/// p_k = ω_h < ω_uk), so the filtered paths never amplify what the
+/// second-order filter at ω_f lets through. Placing all of them at
+/// ω_h (the previous default) amplifies everything between ω_u1 and ω_h by up
+/// to Π(ω_h/ω_uk)², which on a very flexible arm (ω_u1 below ω_f) buries the
+/// payload's signal under the start-up transient and the higher modes (issue
+/// 8, property tests: converged errors up to +1300 %). Poles beyond 2n are at
+/// ω_h.
+pub fn default_extra_poles(order: usize, omega_h: f64, modes: &[f64]) -> Vec<f64> {
+    (0..order.saturating_sub(2))
+        .map(|i| match modes.get(i / 2) {
+            Some(&w) if w.is_finite() && w > 0.0 => w.min(omega_h),
+            _ => omega_h,
+        })
+        .collect()
 }
 
 /// One estimator path: a [`SigmaTf`] times the filter.
@@ -283,10 +327,15 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
     let transfer = lumped.transfer();
     let omega2 = if n >= 2 {
         let w2 = (n as f64 - 1.0) * ei / (model.beam.mass * l.powi(3));
-        if !w2.is_finite() || w2 <= 0.0 {
+        // ω is the scale of every mode: outside 1e-6..1e12 rad/s the model
+        // is not a beam anyone samples (and f64 eigen-solvers lose it).
+        if !w2.is_finite() || !(1e-12..=1e24).contains(&w2) {
             return Err(DeriveError {
                 model: model.name.clone(),
-                reason: format!("ω² = (n−1)EI/(m_b l³) = {w2} is not usable"),
+                reason: format!(
+                    "keys `beam.mass`, `beam.length`, `beam.youngs_modulus`/`beam.second_moment`: ω = √((n−1)EI/(m_b l³)) = {:e} rad/s is outside 1e-6 … 1e12 rad/s; check the units (kg, m, Pa, m⁴)",
+                    w2.sqrt()
+                ),
             });
         }
         Some(w2)
@@ -334,11 +383,28 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
     let det_poly = poly(transfer.det_num.clone(), lumped.det_zero_matrix(), false);
     let det_g = tf(l, 0, det_poly.clone(), den.clone());
 
+    let modes = match omega2 {
+        Some(w2) => {
+            let mut m: Vec<f64> = crate::roots::sym_eigenvalues(&lumped.symmetric)
+                .into_iter()
+                .map(|lam| (lam * w2).sqrt())
+                .collect();
+            m.sort_by(f64::total_cmp);
+            m
+        }
+        None => vec![],
+    };
+
     let order = model.filter_order(form);
+    let extra_cutoff = model.filter.extra_cutoff_or_default(model.period);
     let filter = FilterSpec {
         cutoff: model.filter.cutoff,
-        extra_cutoff: model.filter.extra_cutoff_or_default(model.period),
+        extra_cutoff,
         order,
+        extra_poles: match (form, model.filter.extra_cutoff) {
+            (Form::Stable, None) => default_extra_poles(order, extra_cutoff, &modes),
+            _ => vec![],
+        },
     };
 
     // Ñ = F(Γc − g21 θm), D̃ = −F l s² (det G θm + g12 Γc).
@@ -374,18 +440,6 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
     let n_theta = mk("n_theta", -(ei / l) * norm, 0, g[1][0].num.clone());
     let d_theta = mk("d_theta", -l * l * norm, 2, det_poly.clone());
     let d_gamma = mk("d_gamma", -(l * l * l / ei) * norm, 2, g[0][1].num.clone());
-
-    let modes = match omega2 {
-        Some(w2) => {
-            let mut m: Vec<f64> = crate::roots::sym_eigenvalues(&lumped.symmetric)
-                .into_iter()
-                .map(|lam| (lam * w2).sqrt())
-                .collect();
-            m.sort_by(f64::total_cmp);
-            m
-        }
-        None => vec![],
-    };
 
     Ok(Derivation {
         model: model.clone(),

@@ -316,7 +316,8 @@ pub fn closed_loop_poles(
     let Some((a, _)) = closed_loop(c, length, payload, alpha, gains) else {
         return Vec::new();
     };
-    let mut poles: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
+    let a = nalgebra::DMatrix::from_fn(4, 4, |i, j| a[(i, j)]);
+    let mut poles: Vec<Complex<f64>> = crate::roots::general_eigenvalues(&a);
     poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
     poles
 }

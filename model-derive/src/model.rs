@@ -191,6 +191,7 @@ struct RawEstimator {
     min_excitation: Option<f64>,
     relative_limit: Option<f64>,
     gamma_step_limit: Option<f64>,
+    min_correlation: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -244,7 +245,9 @@ impl Filter {
     /// kept at least 10·ω_f (300 rad/s at T = 2 ms). The extra poles only
     /// make the stable form proper; they sit well above the payload's modes so
     /// that the estimate is as fast as the paper's second-order filter (see
-    /// the notes: a 2n-th order filter all at ω_f lags by ≈ 2n/ω_f).
+    /// the notes: a 2n-th order filter all at ω_f lags by ≈ 2n/ω_f). Without
+    /// a file value, ω_h is only the upper limit: the derivation puts pole
+    /// pair k at min(ω_uk, ω_h) (`estimator::default_extra_poles`).
     pub fn extra_cutoff_or_default(&self, period: f64) -> f64 {
         self.extra_cutoff.unwrap_or_else(|| {
             let nyq = std::f64::consts::PI / period;
@@ -279,6 +282,12 @@ pub struct Estimator {
     /// The rule is armed only once the window energy of D̃ (mean of D̃² over
     /// the window, in (m² rad/s²)²) exceeds this. 0 disables the guard.
     pub min_excitation: f64,
+    /// The rule is armed only while the squared correlation of Ñ and D̃
+    /// over the forgetting window, ρ² = (ΣÑD̃)²/(ΣÑ²·ΣD̃²), is at least this
+    /// (default 0.9; 0 disables): m·D̃ = Ñ holds on consistent data (ρ² → 1
+    /// noise-free), so a low ρ² says the data do not carry the payload (no
+    /// motion, a strain-gauge offset, a sensor that is not the model's).
+    pub min_correlation: f64,
 }
 
 /// The PD gain table's design inputs (§4.4, issue 5).
@@ -876,6 +885,16 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("must lie in [0, 1), got {relative_limit}"),
         ));
     }
+    let min_correlation = ck.finite(
+        "estimator.min_correlation",
+        e.and_then(|e| e.min_correlation).unwrap_or(0.9),
+    )?;
+    if !(0.0..=1.0).contains(&min_correlation) {
+        return Err(ck.err(
+            "estimator.min_correlation",
+            format!("is a squared correlation and must lie in [0, 1], got {min_correlation}"),
+        ));
+    }
     let gamma_step_limit = match e.and_then(|e| e.gamma_step_limit) {
         Some(v) => {
             let v = ck.finite("estimator.gamma_step_limit", v)?;
@@ -900,6 +919,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         method: e.and_then(|e| e.method).unwrap_or(Method::Iv),
         forgetting,
         min_excitation,
+        min_correlation,
     };
 
     let model = Model {

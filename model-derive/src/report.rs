@@ -139,11 +139,11 @@ pub fn summary(d: &Derivation) -> String {
     );
     let _ = writeln!(
         s,
-        "F(s) = (ω_f/(s+ω_f))^{} · (ω_h/(s+ω_h))^{}, ω_f = {} rad/s, ω_h = {} rad/s (order {})",
+        "F(s) = (ω_f/(s+ω_f))^{} · Π p_i/(s+p_i) (i = 3..{}), ω_f = {} rad/s, p_i: {} (order {})",
         f.order.min(2),
-        f.order.saturating_sub(2),
+        f.order,
         f.cutoff,
-        f.extra_cutoff,
+        f.extra_poles_text(),
         f.order
     );
     for p in &d.paths {

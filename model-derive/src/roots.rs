@@ -68,15 +68,37 @@ pub fn sym_eigenvalues(m: &QMat) -> Vec<f64> {
 
 /// Eigenvalues of a general rational matrix (faer, real Schur form).
 pub fn eigenvalues(m: &QMat) -> Vec<C64> {
-    let vals = m.to_f64();
-    let a = faer::Mat::<f64>::from_fn(m.rows, m.cols, |i, j| vals[i * m.cols + j]);
-    match a.eigenvalues() {
-        Ok(ev) => ev.into_iter().map(|c| C64::new(c.re, c.im)).collect(),
-        Err(_) => {
-            // faer did not converge: nalgebra's Schur as a second opinion.
-            let a = DMatrix::from_row_slice(m.rows, m.cols, &vals);
-            a.complex_eigenvalues().iter().copied().collect()
+    general_eigenvalues(&DMatrix::from_row_slice(m.rows, m.cols, &m.to_f64()))
+}
+
+/// Eigenvalues of a square real matrix: faer's real Schur form, nalgebra's
+/// Schur iteration (bounded to 1000·n sweeps) as a second opinion. Never
+/// hangs and never panics: a matrix with non-finite entries, or one on which
+/// both solvers fail to converge, gives NaN eigenvalues, which every caller
+/// refuses with an error naming the model (a derivation must not hang a
+/// build on an absurd but finite model file: issue 8).
+pub fn general_eigenvalues(a: &DMatrix<f64>) -> Vec<C64> {
+    let n = a.nrows();
+    let nan = || vec![C64::new(f64::NAN, f64::NAN); n];
+    if n == 0 || n != a.ncols() {
+        return if n == 0 { Vec::new() } else { nan() };
+    }
+    if a.iter().any(|x| !x.is_finite()) {
+        return nan();
+    }
+    let f = faer::Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+    if let Ok(ev) = f.eigenvalues() {
+        let v: Vec<C64> = ev.into_iter().map(|c| C64::new(c.re, c.im)).collect();
+        if v.len() == n && v.iter().all(|c| c.re.is_finite() && c.im.is_finite()) {
+            return v;
         }
+    }
+    match a.clone().try_schur(f64::EPSILON, 1000 * n) {
+        Some(s) => {
+            let v: Vec<C64> = s.complex_eigenvalues().iter().copied().collect();
+            if v.len() == n { v } else { nan() }
+        }
+        None => nan(),
     }
 }
 
@@ -97,7 +119,7 @@ pub fn companion_roots(p: &QPoly) -> Vec<C64> {
     for i in 1..deg {
         m[(i, i - 1)] = 1.0;
     }
-    m.complex_eigenvalues().iter().copied().collect()
+    general_eigenvalues(&m)
 }
 
 /// s-plane roots of a σ-root ζ: s = ±ω√ζ (ω² = `omega2`).

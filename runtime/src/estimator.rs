@@ -51,6 +51,9 @@ pub struct Config<T> {
     pub forgetting: T,
     /// The rule is armed only when the running mean of D̃² exceeds this.
     pub min_excitation: T,
+    /// The rule is armed only while ρ² = (ΣλᵏÑD̃)²/(ΣλᵏÑ²·ΣλᵏD̃²) is at
+    /// least this (0 = off): Ñ = m·D̃ on data that carry the payload.
+    pub min_correlation: T,
     /// Largest plausible change of Γc between two samples, N m; a larger
     /// jump is a sensor fault (a spike) and the sample is rejected. 0 = off.
     pub gamma_step_limit: T,
@@ -115,6 +118,12 @@ pub struct Estimator<T, F, B> {
     s_nd: T,
     s_dd: T,
     excitation: T,
+    /// ΣλᵏÑ², ΣλᵏD̃², ΣλᵏÑD̃: the correlation guard.
+    c_nn: T,
+    c_dd: T,
+    c_nd: T,
+    /// The first finite θm: the encoder's zero (see [`Estimator::update`]).
+    theta_zero: Option<T>,
     samples: u32,
     faults: u32,
     status: Status<T>,
@@ -135,6 +144,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             s_nd: T::ZERO,
             s_dd: T::ZERO,
             excitation: T::ZERO,
+            c_nn: T::ZERO,
+            c_dd: T::ZERO,
+            c_nd: T::ZERO,
+            theta_zero: None,
             samples: 0,
             faults: 0,
             status: Status::Running,
@@ -183,6 +196,12 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         self.last_good = None;
         self.candidate = None;
         self.blank = 0;
+        self.theta_zero = None;
+    }
+
+    /// ρ² of Ñ and D̃ over the forgetting window (NaN before any excitation).
+    pub fn correlation(&self) -> T {
+        (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd)
     }
 
     fn restart_window(&mut self) {
@@ -195,6 +214,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         self.s_nd = T::ZERO;
         self.s_dd = T::ZERO;
         self.excitation = T::ZERO;
+        self.c_nn = T::ZERO;
+        self.c_dd = T::ZERO;
+        self.c_nd = T::ZERO;
     }
 
     /// The window length.
@@ -229,9 +251,24 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
     }
 
     /// One sample: motor angle θm (rad), coupling torque Γc (N·m).
+    ///
+    /// θm is taken relative to the first finite reading since the start
+    /// (or [`Estimator::reset`]): the arm is at rest when identification
+    /// starts, and the estimator must not depend on where the encoder's zero
+    /// is. (Γc's paths have no zero at s = 0 (n_Γ = F), so an absolute
+    /// encoder reading of 1 rad would otherwise enter the filters as a step
+    /// at t = 0, whose transient converges to a meaningless payload.) A
+    /// simulation that starts at θm = 0 is unchanged to the bit.
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
         let k = self.samples;
         self.samples = self.samples.saturating_add(1);
+        if self.theta_zero.is_none() && theta_m.is_finite() && gamma_c.is_finite() {
+            self.theta_zero = Some(theta_m);
+        }
+        let theta_m = match self.theta_zero {
+            Some(z) => theta_m - z,
+            None => theta_m,
+        };
         // Sensor faults: a non-finite reading, or a jump of Γc no gauge on a
         // beam can make in one period. The filters keep their time base on
         // the last good sample (a missing reading is held), and the window
@@ -257,7 +294,11 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         let mut accepted = !confirmed;
         let missing = !theta_m.is_finite() || !gamma_c.is_finite();
         if missing {
-            // Held samples make the filters' input inconsistent with the plant.
+            // Held samples make the filters' input inconsistent with the
+            // plant: the window restarts after the filters' transient. A
+            // single rejected spike is not blanked: the filters see the held
+            // previous reading instead, an error of one sample's change of
+            // Γc (below the noise), and the window restarts at once.
             self.blank = self.config.fault_blanking;
         }
         if self.blank > 0 {
@@ -316,6 +357,21 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         };
         let e = self.excitation + a * (d * d - self.excitation);
         self.excitation = if e.is_finite() { e } else { T::ZERO };
+        // The correlation guard's sums (same forgetting as the estimate's).
+        let lam = self.config.forgetting;
+        self.c_nn = lam * self.c_nn + n * n;
+        self.c_dd = lam * self.c_dd + d * d;
+        self.c_nd = lam * self.c_nd + n * d;
+        if !(self.c_nn.is_finite() && self.c_dd.is_finite() && self.c_nd.is_finite()) {
+            self.c_nn = T::ZERO;
+            self.c_dd = T::ZERO;
+            self.c_nd = T::ZERO;
+        }
+        // ρ² as (ΣÑD̃/ΣÑ²)·(ΣÑD̃/ΣD̃²): each factor is bounded by Cauchy–
+        // Schwarz, so nothing overflows that the sums did not; NaN (zero
+        // sums) compares false.
+        let correlated = self.config.min_correlation <= T::ZERO
+            || (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd) >= self.config.min_correlation;
         if inst.is_finite() && len > 0 {
             let h = self.head % len;
             if let Some(slot) = self.window.as_mut().get_mut(h) {
@@ -340,6 +396,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             && (self.config.relative_limit <= T::ZERO
                 || std < self.config.relative_limit * est.abs())
             && self.excitation >= self.config.min_excitation
+            && correlated
             && est.is_finite()
         {
             self.status = Status::Converged {

@@ -393,29 +393,65 @@ fn the_fuzz_reaches_convergence_and_every_model() {
 
 /// Found by this fuzz (issue 8 report): with no motion at all — θm held at
 /// a constant (a non-zero encoder reading when the estimator starts, which
-/// the filters see as a step) and Γc constant (a strain-gauge offset) — the
-/// stopping rule still fires, on a meaningless payload: `aluminium_strip`
-/// (lsq) converges at sample 57 to 2.26e-5 kg on (θm, Γc) = (0.1, 0) and
-/// (1, 0.01), at sample 157 on (0, 0.01); `lab_arm` (iv) at sample 757 to
-/// −1.15e-3 kg (a negative payload) on (1, 0.01). The default
-/// `min_excitation = 0` arms the rule without excitation. Ignored because
-/// it fails today.
+/// the filters saw as a step) and Γc constant (a strain-gauge offset) — the
+/// stopping rule fired on a meaningless payload: `aluminium_strip` (lsq)
+/// converged at sample 57 to 2.26e-5 kg on (θm, Γc) = (0.1, 0) and (1,
+/// 0.01), at sample 157 on (0, 0.01); `lab_arm` (iv) at sample 757 to
+/// −1.15e-3 kg on (1, 0.01). Fixed by taking θm relative to its first
+/// reading (the encoder's zero must not matter) and by the correlation guard
+/// (`[estimator].min_correlation`, default 0.9: a constant Γc offset gives a
+/// constant Ñ against a decaying D̃, ρ² → 0). Every built-in model, f64 and
+/// f32, on a grid of constants including the three above.
 #[test]
-#[ignore = "known estimator failure (issue 8 report): converges without excitation"]
 fn no_convergence_without_motion() {
-    let mut failures = Vec::new();
-    for (theta, gamma) in [(0.1, 0.0), (1.0, 0.01), (0.0, 0.01)] {
-        let mut a = runtime::models::aluminium_strip::f64::estimator();
-        let mut l = runtime::models::lab_arm::f64::estimator();
-        for _ in 0..3000 {
-            a.update(theta, gamma);
-            l.update(theta, gamma);
-        }
-        for (name, s) in [("aluminium_strip", a.status()), ("lab_arm", l.status())] {
-            if s != Status::Running {
-                failures.push(format!("{name} on constant ({theta}, {gamma}): {s:?}"));
+    macro_rules! run_models {
+        ($theta:expr, $gamma:expr, $failures:expr; $($m:ident),*) => {$(
+            {
+                let mut e64 = runtime::models::$m::f64::estimator();
+                let mut e32 = runtime::models::$m::f32::estimator();
+                for _ in 0..3000 {
+                    e64.update($theta, $gamma);
+                    e32.update($theta as f32, $gamma as f32);
+                }
+                if e64.status() != Status::Running {
+                    $failures.push(format!("{} f64 on constant ({}, {}): {:?}", stringify!($m), $theta, $gamma, e64.status()));
+                }
+                if e32.status() != Status::Running {
+                    $failures.push(format!("{} f32 on constant ({}, {}): {:?}", stringify!($m), $theta, $gamma, e32.status()));
+                }
             }
+        )*};
+    }
+    let mut failures: Vec<String> = Vec::new();
+    for theta in [0.0f64, 0.1, 1.0, -3.0, 100.0] {
+        for gamma in [0.0f64, 0.01, -0.01, 1.0, 1e-6] {
+            run_models!(theta, gamma, failures; aluminium_strip, lab_arm, lab_arm_eight_mass, lab_arm_two_mass);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The encoder's zero does not matter: the §4.1 maneuver with θm offset by
+/// a constant gives the same converged estimate (to rounding of the offset
+/// subtraction) as without it.
+#[test]
+fn an_encoder_offset_changes_nothing() {
+    let base = {
+        let mut e = runtime::models::lab_arm::f64::estimator();
+        for &(t, g) in maneuver() {
+            e.update(t, g);
+        }
+        e.estimate().expect("the maneuver converges")
+    };
+    for offset in [0.5f64, -2.0, 31.4] {
+        let mut e = runtime::models::lab_arm::f64::estimator();
+        for &(t, g) in maneuver() {
+            e.update(t + offset, g);
+        }
+        let m = e.estimate().expect("converges with an offset");
+        assert!(
+            ((m - base) / base).abs() < 1e-6,
+            "offset {offset}: {m} vs {base}"
+        );
+    }
 }

@@ -32,57 +32,49 @@
 //! The model's own estimator: `method` is the default (`iv`), or `lsq`
 //! (`FLEXID_PROP_METHOD=lsq`). |error| of the converged estimate and of the
 //! running estimate at the end of the 4 s run, relative to the payload.
+//! ω₁: the loaded arm's first mode; ω_u1: the unloaded beam's first mode.
 //!
-//! | filter, method | arms | converged | converged: > 1 % / > 10 % / max | end of run: max |
+//! | filter, method | arms | converged | converged: max over ω₁ < 0.5 / 0.5–1 / 1–2 / ≥ 2 rad/s | end of run: max |
 //! |---|---|---|---|---|
-//! | default (`extra_cutoff` = 0.6/T), iv | all 2000 | 1988 | 70 / **24** / **13.0** | 12.7 |
-//! | default, lsq | all 2000 | 1933 | 7 / 3 / 1.0 | 0.94 |
-//! | default, iv | n = 1 or ω_u1 ≥ 1.5 ω_f (1663) | all | 0 / 0 / 3.1e-3 | **0.72** |
-//! | default, lsq | n = 1 or ω_u1 ≥ 1.5 ω_f (1663) | all | 0 / 0 / 8.6e-3 | 5.8e-3 |
-//! | `extra_cutoff` = ω_f, iv | all 2000 | all | 15 / 0 / 4.1e-2 | 5.3e-3 |
-//! | `extra_cutoff` = ω_f, lsq | all 2000 | all | 31 / 0 / 4.0e-2 | 2.6e-3 |
+//! | default, iv | 2000 | 2000 | 3.0e-2 / 1.2e-2 / 3.3e-3 / 1.0e-3 | 5.3e-3 |
+//! | default, lsq | 2000 | 2000 | 3.7e-2 / 1.5e-2 / 7.3e-3 / 2.8e-3 | 5.8e-3 (2.5e-3 without an aliased mode) |
+//! | `extra_cutoff` = ω_f, iv | 2000 | 2000 | max 4.1e-2 | 5.3e-3 |
+//! | `extra_cutoff` = ω_f, lsq | 2000 | 2000 | max 4.0e-2 | 2.6e-3 |
 //!
-//! (ω_u1: the unloaded beam's first mode, `Discretized::modes[0]`.)
-//!
-//! **Failure 1 (the default filter, n ≥ 2, ω_u1 ≲ ω_f).** With the extra
-//! 2n − 2 filter poles at their default 0.6/T (≈ 300–600 rad/s), the stable
-//! form's factor d(σ)/d(0) — whose roots are the unloaded beam's modes —
-//! amplifies everything between ω_u1 and 0.6/T by up to (ω/ω_u1)^(2n−2).
-//! Ñ and D̃ are then dominated by the start-up transient and the ringing
-//! higher modes, where Ñ/D̃ is a small difference of huge terms and the
-//! Tustin mismatch against the exactly sampled plant is amplified. With lsq
-//! the estimate collapses towards 0: mostly no convergence (67 of 2000),
-//! sometimes a *false convergence* at ≈ 0 kg after one window (3). With iv
-//! (the default since fd6c621) it converges instead, often on a wrong value
-//! (24 arms > 10 % off, up to +1300 %). By ω_u1 (n ≥ 2, iv): 24 of 26 arms
-//! below 5 rad/s fail, 56 of 77 at 5–8, 2 of 60 at 8–10, none above. Not a
-//! discretisation error: the same arm fails at T = 0.2 ms, with zoh and
-//! paper discretisations alike, and is identified once every filter pole is
-//! at ω_f. Reproducers: [`default_filter_on_a_very_flexible_arm`] (ignored:
-//! it fails today).
+//! **Fixed: failure 1 (the default filter on very flexible arms).** The
+//! first measurement (before the fix) had the extra 2n − 2 filter poles all at
+//! 0.6/T (≈ 300–600 rad/s): the stable form's factor d(σ)/d(0), whose roots
+//! are the unloaded beam's modes, then amplified everything between ω_u1 and
+//! 0.6/T by up to (ω/ω_u1)^(2n−2), and on arms with ω_u1 ≲ ω_f (n ≥ 2) Ñ and
+//! D̃ were dominated by the start-up transient and the ringing higher modes:
+//! with iv 24 of 2000 arms converged more than 10 % off (up to +1300 %), with
+//! lsq 67 did not converge and 3 converged falsely at ≈ 0 kg. The default
+//! now puts pole pair k at min(ω_uk, 0.6/T)
+//! (`model_derive::estimator::default_extra_poles`): every factor
+//! (1 + s²/ω_uk²)(p_k/(s + p_k))² has magnitude ≤ 1, so nothing is amplified,
+//! and every arm is identified (table above; the old reproducers are
+//! [`default_filter_on_a_very_flexible_arm`]). The Tables 2–6 results of the
+//! shipped models moved by ≤ 0.02 points (Table 6, 21.34 g: +3.40 → +3.38 %).
 //!
 //! **Failure 2 (iv's running estimate after the excitation).** The
 //! instrument z = d_θ·θm vanishes once the ramp runs at constant speed, the
 //! forgetting sums ΣÑz and ΣD̃z decay to nothing, and the running estimate
-//! jumps: an arm identified to 1e-7 at 3 s reads −72 % at 4 s (ω_u1 = 20
-//! rad/s, inside the valid region; lsq: −1.9e-4). The converged value is
-//! frozen before that in the valid region, so only the running estimate is
-//! affected there; outside it, iv converges late, on such values (failure 1).
+//! can drift (end-of-run errors up to 5.3e-3 where lsq ends within 2.5e-3).
+//! The converged value is frozen before that, so only the running estimate
+//! after convergence is affected; it is not asserted.
 //!
-//! **Failure 3 (the stopping rule fires early on slow arms).** With every
-//! pole at ω_f the end-of-run estimate is within 5.3e-3 for all arms, yet the
-//! converged value is off by up to 4 %: the rule (window std below 1e-3 of
-//! the estimate over 40 samples, 40–80 ms) fires while the estimate still
-//! drifts on arms whose first mode has a period of seconds (ω₁ ≈ 0.6–1.5
-//! rad/s).
+//! **Failure 3 (the stopping rule fires early on slow arms).** Converged
+//! errors above 1 % occur only for ω₁ < 1 rad/s (a loaded first mode with a
+//! period of 6–18 s, payloads up to 30 × m_b): the rule (window std below
+//! 1e-3 of the estimate over 40 samples, 40–80 ms) fires while the estimate
+//! still drifts slowly, though it ends within 1e-4 of the payload.
 //!
 //! ## Tolerances asserted
 //!
-//! - Default filter and method, where it is valid (n = 1 or ω_u1 ≥ 1.5 ω_f;
-//!   the bound is the measured edge of failure 1 with margin): converged
-//!   within the run and |converged error| < 2 % (6.5 × the measured
-//!   maximum 3.1e-3; 2.3 × lsq's 8.6e-3). The running estimate at the end
-//!   is not asserted (failure 2).
+//! - Default filter and method, every arm: converged within the run, with
+//!   |converged error| < 5 % (1.7 × the measured maximum 3.0 %, failure 3
+//!   sets it), and < 1 % where ω₁ ≥ 1 rad/s (3 × the measured 3.3e-3; lsq's
+//!   7.3e-3 fits too).
 //! - Every arm with every pole at ω_f: converged within the run with
 //!   |converged error| < 10 % (2.4 × the measured 4.1e-2; failure 3 sets
 //!   this one), and, when no plant mode lies above the Nyquist frequency
@@ -292,16 +284,19 @@ fn seeded(cases: u32, default_seed: u64) -> Config {
 proptest! {
     #![proptest_config(seeded(192, 0x00F1_E71D))]
 
-    /// The default filter, where it is valid (module docs: failure 1).
+    /// The default filter and method on every arm (module docs).
     #[test]
     fn default_filter_identifies_its_own_plant(a in arm()) {
         let r = identify(&a, CUTOFF, Poles::Default, DURATION, None);
         prop_assert!(r.is_ok(), "{a:?}: {r:?}");
         let r = r.unwrap();
-        prop_assume!(r.unloaded1.is_none_or(|u| u >= 1.5 * CUTOFF));
         let e = r.rel_error;
         prop_assert!(e.is_some(), "did not converge: {a:?} {r:?}");
-        prop_assert!(e.unwrap().abs() < 0.02, "converged error: {a:?} {r:?}");
+        let e = e.unwrap().abs();
+        prop_assert!(e < 0.05, "converged error: {a:?} {r:?}");
+        if r.omega1 >= 1.0 {
+            prop_assert!(e < 0.01, "converged error (ω₁ ≥ 1 rad/s): {a:?} {r:?}");
+        }
     }
 
     /// Every arm, with all 2n filter poles at the cutoff.
@@ -325,7 +320,7 @@ proptest! {
     }
 }
 
-/// Failure 1 of the module docs, reproduced (10 s runs, default method iv):
+/// Failure 1 of the module docs (fixed), reproduced (10 s runs, default method iv):
 /// (1) a 1.42 m, 0.59 mm-radius rod (E = 60.7 GPa, m_b = 4.57 g, ω_u1 =
 /// 2.55 rad/s, below the 10 rad/s cutoff), n = 6, payload 71.2 g (15.6 m_b),
 /// T = 1.104 ms: converges after 64 ms to 1.3e-6 kg (−100 %), iv and lsq
@@ -334,9 +329,9 @@ proptest! {
 /// E = 133.1 GPa, r = 0.575 mm, l = 1.225 m, ω_u1 = 5.4 rad/s, payload
 /// 17.3 m_b, T = 1.98 ms: iv converges at 2.54 s to +1300 %, lsq does not
 /// converge. With `extra_cutoff = cutoff` all three converge within 5 %.
-/// Ignored because it fails today: run with `--ignored` once it is fixed.
+/// All three are identified within 2 % since the default extra poles track
+/// the unloaded modes.
 #[test]
-#[ignore = "known estimator failure (issue 8 report): default extra_cutoff on arms whose unloaded first mode is below the cutoff"]
 fn default_filter_on_a_very_flexible_arm() {
     let arms = [
         Arm {
@@ -518,18 +513,36 @@ fn discretize_within(m: &Model, limit: std::time::Duration) -> Option<Result<(),
 /// `estimator_codegen::discretize::eig` calls nalgebra's
 /// `complex_eigenvalues`, whose Schur iteration has no iteration limit and
 /// does not converge on that matrix. `flexid derive` and the runtime's build
-/// script would hang the same way. Ignored because it fails today (after 20 s).
+/// script hung the same way. Fixed: `model_derive::roots::general_eigenvalues`
+/// bounds nalgebra's iteration (NaN eigenvalues on failure, refused with an
+/// error), and such a beam is refused up front (ω outside 1e-6…1e12 rad/s,
+/// naming the keys).
 #[test]
-#[ignore = "known failure (issue 8 report): zoh discretisation hangs on huge masses"]
 fn zoh_discretization_terminates_on_a_huge_mass() {
     let text = "[beam]\nlength = 0.7\nyoungs_modulus = 123.0e9\nradius = 1.4e-3\nmasses = 3\n\
                 mass = 1e187\n[sampling]\nperiod = 0.002\n[filter]\ncutoff = 10.0\n\
                 discretization = \"zoh\"\n";
     let m = Model::from_str_named(text, "zoh_hang.toml", "zoh_hang").unwrap();
+    let r = discretize_within(&m, DISCRETIZE_TIMEOUT);
     assert!(
-        discretize_within(&m, DISCRETIZE_TIMEOUT).is_some(),
+        r.is_some(),
         "discretize_default did not return within {DISCRETIZE_TIMEOUT:?}"
     );
+    let e = r.unwrap().unwrap_err();
+    assert!(
+        e.starts_with("zoh_hang.toml") && e.contains("beam.mass"),
+        "{e}"
+    );
+    // The shipped models, which failed with zoh for n ≥ 2 (a complex zero
+    // pair found no second-order pole group), now discretise with it.
+    for name in ["lab_arm_two_mass", "lab_arm_eight_mass", "aluminium_strip"] {
+        let mut m = Model::from_path(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../models/{name}.toml")),
+        )
+        .unwrap();
+        m.filter.discretization = model_derive::model::Discretization::Zoh;
+        estimator_codegen::discretize_default(&m).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
 }
 
 fn valid_files() -> Vec<String> {
