@@ -49,7 +49,7 @@ macro_rules! model_benches {
                     b,
                     f32,
                     stringify!($name),
-                    runtime::models::$name::f32::estimator()
+                    runtime::models::$name::f32::estimator_with(runtime::Method::Iv)
                 );
             }
             #[divan::bench]
@@ -58,7 +58,7 @@ macro_rules! model_benches {
                     b,
                     f64,
                     stringify!($name),
-                    runtime::models::$name::f64::estimator()
+                    runtime::models::$name::f64::estimator_with(runtime::Method::Iv)
                 );
             }
             #[divan::bench]

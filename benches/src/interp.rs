@@ -28,8 +28,19 @@ pub fn filters<T: Real>(d: &Discretized) -> InterpretedFilters<'static, T> {
     InterpretedFilters::new(paths)
 }
 
-/// The interpreted estimator of `d` in `T`, configured from the model file.
+/// The interpreted estimator of `d` in `T`, configured from the model file
+/// with the `iv` method (the equation-error estimator the hand-written
+/// reference computes).
 pub fn estimator<T: Real>(d: &Discretized) -> Interpreted<T> {
-    let cfg = flexid::engine::config_for::<T>(d, None);
+    estimator_method(d, Some(runtime::Method::Iv))
+}
+
+/// [`estimator`] with the model's own method (`None`) or another one
+/// (not `Oe`: these filters carry no bank).
+pub fn estimator_method<T: Real>(
+    d: &Discretized,
+    method: Option<runtime::Method>,
+) -> Interpreted<T> {
+    let cfg = flexid::engine::config_for::<T>(d, method);
     Estimator::new(filters(d), vec![cfg.initial; d.model.estimator.window], cfg)
 }

@@ -76,7 +76,7 @@ mod tests {
             ($name:ident) => {{
                 let d = discretized(stringify!($name));
                 let input = inputs::trajectory(&d, 600);
-                let mut g = runtime::models::$name::f32::estimator();
+                let mut g = runtime::models::$name::f32::estimator_with(runtime::Method::Iv);
                 let mut i = interp::estimator::<f32>(&d);
                 for &(t, c) in &input {
                     let (t, c) = (t as f32, c as f32);
@@ -108,15 +108,15 @@ mod tests {
         for s in [&g::D_THETA[0], &g::D_GAMMA[0]] {
             assert!(rel(s[1], -2.0 * s[0]) && rel(s[2], s[0]));
         }
-        assert_eq!(g::CONFIG.method, runtime::Method::Iv);
+        assert_eq!(g::CONFIG.method, runtime::Method::Oe);
         assert_eq!((g::CONFIG.correction, g::CONFIG.min_excitation), (0.0, 0.0));
 
         let d = discretized("lab_arm");
         let input = inputs::trajectory(&d, 1500);
-        let mut gen64 = runtime::models::lab_arm::f64::estimator();
+        let mut gen64 = runtime::models::lab_arm::f64::estimator_with(runtime::Method::Iv);
         let mut hand64 = hand::Hand::<f64>::new();
         let mut fixed64 = hand::HandFixed::<f64>::new();
-        let mut gen32 = runtime::models::lab_arm::f32::estimator();
+        let mut gen32 = runtime::models::lab_arm::f32::estimator_with(runtime::Method::Iv);
         let mut hand32 = hand::Hand::<f32>::new();
         let mut fixed32 = hand::HandFixed::<f32>::new();
         for (k, &(t, c)) in input.iter().enumerate() {

@@ -41,6 +41,9 @@ pub struct SimulateArgs {
     pub json: bool,
     /// spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0 on Γc
     pub fault: Option<String>,
+    /// Run exactly this long and report the running estimate and the bound
+    /// at the end (equal data for every estimator), s.
+    pub horizon: Option<f64>,
 }
 
 /// Parses `single`, `lumped:N`, `distributed:K`.
@@ -89,7 +92,10 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
     let plant = parse_plant(&a.plant)?;
     let reference = parse_reference(&a.reference)?;
     let payload = check_positive("--payload", a.payload)?;
-    let duration = check_positive("--duration", a.duration)?;
+    let duration = match a.horizon {
+        Some(h) => check_positive("--horizon", h)?,
+        None => check_positive("--duration", a.duration)?,
+    };
     if !(a.noise_var.is_finite() && a.noise_var >= 0.0) {
         return Err(format!(
             "--noise-var must be a non-negative number, got {}",
@@ -147,6 +153,18 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         render(&fig, p)?;
     }
     let error_pct = 100.0 * (o.estimate_kg - payload) / payload;
+    // The Cramér–Rao bound from the data the estimator used: up to the
+    // stopping sample, or (fixed horizon, or no convergence) all of them.
+    let upto = match (a.horizon, o.sample) {
+        (None, Some(k)) => k,
+        _ => o.samples.saturating_sub(1),
+    };
+    let crlb = crate::scenario::crlb_std_kg(&sc, m.period, &o, upto)?;
+    let crlb_json = if crlb.is_finite() {
+        json!(crlb)
+    } else {
+        json!(null)
+    };
     if a.json {
         let v = json!({
             "model": m.name,
@@ -165,6 +183,13 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "overshoot_pct": o.overshoot_pct,
             "settling_s": o.settling_s,
             "gains": o.gains.map(|(kp, kv)| json!({"kp": kp, "kv": kv, "source": o.gain_source, "switched_at_s": o.switch_s})),
+            "noise_var": a.noise_var,
+            "crlb_std_kg": crlb_json,
+            "crlb_std_pct": if crlb.is_finite() { json!(100.0 * crlb / payload) } else { json!(null) },
+            "crlb_data_s": upto as f64 * m.period,
+            "horizon_s": a.horizon,
+            "horizon_estimate_kg": a.horizon.map(|_| o.final_estimate_kg),
+            "horizon_error_pct": a.horizon.map(|_| 100.0 * (o.final_estimate_kg - payload) / payload),
         });
         println!(
             "{}",
@@ -183,6 +208,21 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             },
             o.engine
         );
+        if a.noise_var > 0.0 {
+            println!(
+                "  Cramér–Rao bound from the data to {:.3} s: {:.4e} kg ({:.3} % of the payload)",
+                upto as f64 * m.period,
+                crlb,
+                100.0 * crlb / payload
+            );
+        }
+        if a.horizon.is_some() {
+            println!(
+                "  at the horizon: running estimate {:.6} kg ({:+.4} %)",
+                o.final_estimate_kg,
+                100.0 * (o.final_estimate_kg - payload) / payload
+            );
+        }
     }
     Ok(())
 }
@@ -267,7 +307,7 @@ pub fn reproduce(
         vec![]
     };
     let t8 = if tables.iter().any(|t| t == "8") {
-        eprintln!("table 8: {seeds} seeds x 5 payloads x 2 methods (closed loop, noise 1e-5)");
+        eprintln!("table 8: {seeds} seeds x 5 payloads x 3 methods (closed loop, noise 1e-5)");
         crate::reproduce::table8(seeds, &|k, n| {
             eprintln!(
                 "  table 8: {k}/{n} runs ({:.0} %)",
@@ -277,7 +317,24 @@ pub fn reproduce(
     } else {
         vec![]
     };
-    let total = tables.iter().filter(|t| *t != "7" && *t != "8").count() * 5;
+    let t8p = if tables.iter().any(|t| t == "8+") {
+        eprintln!(
+            "table 8+: {seeds} seeds x 5 payloads x 2 scenarios x 5 methods, with the Cramér–Rao bound"
+        );
+        crate::table8plus::table8plus(seeds, &|k, n| {
+            eprintln!(
+                "  table 8+: {k}/{n} runs ({:.0} %)",
+                100.0 * k as f64 / n as f64
+            )
+        })?
+    } else {
+        vec![]
+    };
+    let total = tables
+        .iter()
+        .filter(|t| *t != "7" && *t != "8" && *t != "8+")
+        .count()
+        * 5;
     let mut done = 0usize;
     let (tabs, recorded) = run_tables(tables, duration, |msg| {
         done += 1;
@@ -353,6 +410,40 @@ pub fn reproduce(
             }),
         )?;
     }
+    if !t8p.is_empty() {
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+        crate::csvout::write_table_csv(
+            &out.join("table8plus.csv"),
+            &[
+                "payload_g",
+                "scenario",
+                "method",
+                "runs",
+                "converged_runs",
+                "wrong_runs",
+                "rms_error_pct",
+                "bias_pct",
+                "time_s",
+                "crlb_std_pct",
+                "rms_over_crlb",
+            ],
+            t8p.iter().map(|r| {
+                vec![
+                    format!("{}", r.payload_g),
+                    r.scenario.to_string(),
+                    r.method.clone(),
+                    format!("{}", r.runs),
+                    format!("{}", r.converged_runs),
+                    format!("{}", r.wrong_runs),
+                    opt(r.rms_error_pct),
+                    opt(r.bias_pct),
+                    opt(r.time_s),
+                    opt(r.crlb_std_pct),
+                    opt(r.rms_over_crlb),
+                ]
+            }),
+        )?;
+    }
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
@@ -365,6 +456,9 @@ pub fn reproduce(
             if !t8.is_empty() {
                 a.push(json!({"table": "8", "title": "closed-loop identification with noise, Monte Carlo", "rows": t8}));
             }
+            if !t8p.is_empty() {
+                a.push(json!({"table": "8+", "title": "estimators against the Cramér–Rao bound", "rows": t8p}));
+            }
         }
         println!(
             "{}",
@@ -373,6 +467,7 @@ pub fn reproduce(
     } else {
         print!("{}", format_tables(&tabs));
         print!("{}", crate::reproduce::format_closed_loop(&t7, &t8));
+        print!("{}", crate::table8plus::format(&t8p));
         println!("\nCSVs and figures in {}", out.display());
     }
     Ok(())

@@ -19,6 +19,8 @@ pub trait Sample: Real {
     fn generated(name: &str) -> Option<Self::Any>;
     /// Its coefficients.
     fn generated_sections(any: &Self::Any) -> &'static [&'static [[Self; 5]]; 4];
+    /// Its output-error bank's hypotheses (empty: no bank).
+    fn generated_hypotheses(any: &Self::Any) -> &'static [Self];
 }
 
 impl Sample for f64 {
@@ -28,6 +30,9 @@ impl Sample for f64 {
     }
     fn generated_sections(any: &Self::Any) -> &'static [&'static [[f64; 5]]; 4] {
         any.sections()
+    }
+    fn generated_hypotheses(any: &Self::Any) -> &'static [f64] {
+        any.bank_hypotheses()
     }
 }
 
@@ -39,6 +44,9 @@ impl Sample for f32 {
     fn generated_sections(any: &Self::Any) -> &'static [&'static [[f32; 5]]; 4] {
         any.sections()
     }
+    fn generated_hypotheses(any: &Self::Any) -> &'static [f32] {
+        any.bank_hypotheses()
+    }
 }
 
 /// The interpreter with owned storage (host side).
@@ -46,6 +54,55 @@ impl Sample for f32 {
 pub struct OwnedFilters<T> {
     coefficients: [Vec<[T; 5]>; 4],
     state: [Vec<[T; 2]>; 4],
+    bank: Option<OwnedBank<T>>,
+}
+
+/// The output-error bank with owned storage: the same kernel
+/// (`runtime::bank`) the generated code calls.
+#[derive(Clone, Debug)]
+pub struct OwnedBank<T> {
+    coords: Vec<runtime::bank::Coordinate<T>>,
+    n: usize,
+    modes: Vec<runtime::bank::BankMode<T>>,
+    state: Vec<runtime::bank::ModeState<T>>,
+    sums: Vec<runtime::bank::BankSums<T>>,
+    finite: bool,
+}
+
+impl<T: Real> OwnedBank<T> {
+    /// From a discretised model's bank, rounded to `T` exactly as the
+    /// generated code rounds its literals.
+    pub fn from_bank(b: &estimator_codegen::Bank) -> Self {
+        let mut modes = Vec::with_capacity(b.sections.len());
+        let flat: Vec<_> = b.modes.iter().flatten().collect();
+        for ((p, r), m) in b.sections.iter().zip(flat) {
+            modes.push(runtime::bank::BankMode {
+                gain: T::from_f64(p[0]),
+                resonator_gain: T::from_f64(r[0]),
+                a1: T::from_f64(p[3]),
+                weight_ratio: T::from_f64(m.d_weight / m.weight),
+                d_omega2: T::from_f64(m.d_omega2),
+            });
+        }
+        Self {
+            coords: b
+                .hypotheses
+                .iter()
+                .map(|&h| {
+                    let c = runtime::bank::Coordinate::of(h);
+                    runtime::bank::Coordinate {
+                        u: T::from_f64(c.u),
+                        dm_du: T::from_f64(c.dm_du),
+                    }
+                })
+                .collect(),
+            n: b.modes_per_hypothesis,
+            state: vec![[[T::ZERO; 2]; 2]; modes.len()],
+            sums: vec![[T::ZERO; 3]; b.hypotheses.len()],
+            finite: true,
+            modes,
+        }
+    }
 }
 
 impl<T: Real> OwnedFilters<T> {
@@ -60,7 +117,13 @@ impl<T: Real> OwnedFilters<T> {
         Self {
             coefficients,
             state,
+            bank: None,
         }
+    }
+    /// With an output-error bank.
+    pub fn with_bank(mut self, b: Option<&estimator_codegen::Bank>) -> Self {
+        self.bank = b.map(OwnedBank::from_bank);
+        self
     }
     /// The rounded coefficients.
     pub fn coefficients(&self) -> &[Vec<[T; 5]>; 4] {
@@ -115,16 +178,59 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
                 *s = [T::ZERO; 2];
             }
         }
+        if let Some(b) = &mut self.bank {
+            for s in b.state.iter_mut() {
+                *s = [[T::ZERO; 2]; 2];
+            }
+            for s in b.sums.iter_mut() {
+                *s = [T::ZERO; 3];
+            }
+            b.finite = true;
+        }
     }
     fn is_finite(&self) -> bool {
         self.state
             .iter()
             .all(|p| p.iter().all(|s| s[0].is_finite() && s[1].is_finite()))
+            && self.bank.as_ref().is_none_or(|b| b.finite)
+    }
+    fn has_bank(&self) -> bool {
+        self.bank.is_some()
+    }
+    fn bank_update(
+        &mut self,
+        theta_m: T,
+        gamma_c: T,
+        lambda: T,
+        energy: T,
+    ) -> Option<runtime::bank::BankEstimate<T>> {
+        let b = self.bank.as_mut()?;
+        b.finite = runtime::bank::update(
+            &b.modes,
+            b.n,
+            &mut b.state,
+            &mut b.sums,
+            theta_m,
+            gamma_c,
+            lambda,
+        );
+        runtime::bank::estimate(&b.coords, &b.sums, energy)
+    }
+    fn bank_restart(&mut self) {
+        if let Some(b) = &mut self.bank {
+            for s in b.sums.iter_mut() {
+                *s = [T::ZERO; 3];
+            }
+        }
     }
 }
 
 /// Generated or interpreted filters.
 #[derive(Clone, Debug)]
+// The generated variant holds the registry enum of every built-in model's
+// state (kilobytes with an output-error bank): built once per run and never
+// moved in the sample loop, so boxing it would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 pub enum Filters<T: Sample> {
     /// The runtime's generated code for a built-in model.
     Generated(T::Any),
@@ -158,6 +264,30 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
             Filters::Interpreted(f) => f.is_finite(),
         }
     }
+    fn has_bank(&self) -> bool {
+        match self {
+            Filters::Generated(f) => f.has_bank(),
+            Filters::Interpreted(f) => f.has_bank(),
+        }
+    }
+    fn bank_update(
+        &mut self,
+        theta_m: T,
+        gamma_c: T,
+        lambda: T,
+        energy: T,
+    ) -> Option<runtime::bank::BankEstimate<T>> {
+        match self {
+            Filters::Generated(f) => f.bank_update(theta_m, gamma_c, lambda, energy),
+            Filters::Interpreted(f) => f.bank_update(theta_m, gamma_c, lambda, energy),
+        }
+    }
+    fn bank_restart(&mut self) {
+        match self {
+            Filters::Generated(f) => f.bank_restart(),
+            Filters::Interpreted(f) => f.bank_restart(),
+        }
+    }
 }
 
 impl<T: Sample> Filters<T> {
@@ -173,8 +303,26 @@ impl<T: Sample> Filters<T> {
 /// The filters for a discretised model: generated when the runtime has a
 /// model of that name whose coefficients are identical, else interpreted.
 pub fn filters_for<T: Sample>(d: &Discretized) -> Filters<T> {
-    let owned = OwnedFilters::<T>::from_sections(&d.sections);
+    filters_for_method(d, false)
+}
+
+/// [`filters_for`], with an output-error bank when `bank` (the `oe`
+/// method): the generated code only if it carries the same bank.
+pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> {
+    let mut owned = OwnedFilters::<T>::from_sections(&d.sections);
+    if bank {
+        owned = owned.with_bank(d.bank.as_ref());
+    }
     if let Some(any) = T::generated(&d.model.name) {
+        let gen_h = T::generated_hypotheses(&any);
+        let bank_ok = !bank
+            || d.bank.as_ref().is_some_and(|b| {
+                b.hypotheses.len() == gen_h.len()
+                    && b.hypotheses
+                        .iter()
+                        .zip(gen_h)
+                        .all(|(x, y)| T::from_f64(*x).to_f64().to_bits() == y.to_f64().to_bits())
+            });
         let gen_secs = T::generated_sections(&any);
         let same = (0..4).all(|i| {
             gen_secs[i].len() == owned.coefficients[i].len()
@@ -187,7 +335,7 @@ pub fn filters_for<T: Sample>(d: &Discretized) -> Filters<T> {
                             .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
                     })
         });
-        if same {
+        if same && bank_ok {
             return Filters::Generated(any);
         }
     }
@@ -201,6 +349,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         model_derive::Method::Ratio => Method::Ratio,
         model_derive::Method::Lsq => Method::Lsq,
         model_derive::Method::Iv => Method::Iv,
+        model_derive::Method::Oe => Method::Oe,
     });
     Config {
         method: m,
@@ -209,6 +358,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         initial: T::from_f64(e.initial),
         correction: T::from_f64(e.beam_mass_correction * d.model.beam.mass),
         forgetting: T::from_f64(e.forgetting),
+        bank_forgetting: T::from_f64(e.bank_forgetting),
         min_excitation: T::from_f64(e.min_excitation),
         min_correlation: T::from_f64(e.min_correlation),
         gamma_step_limit: T::from_f64(e.gamma_step_limit),
@@ -219,6 +369,22 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
     }
 }
 
+/// Refuses the `oe` method (the override or the file's) on a model without
+/// a payload range, naming the key.
+pub fn check_method(d: &Discretized, method: Option<Method>) -> Result<(), String> {
+    let oe = match method {
+        Some(m) => m == Method::Oe,
+        None => d.model.estimator.method == model_derive::Method::Oe,
+    };
+    if oe && d.bank.is_none() {
+        return Err(format!(
+            "{}: key `estimator.payload_range`: missing: the oe estimator needs the payload range [lo, hi] (kg) of its hypotheses (or [controller].payloads, or beam.mass)",
+            d.model.file
+        ));
+    }
+    Ok(())
+}
+
 /// A host-side estimator with the window length from the model file.
 pub type HostEstimator<T> = Estimator<T, Filters<T>, Vec<T>>;
 
@@ -226,7 +392,7 @@ pub type HostEstimator<T> = Estimator<T, Filters<T>, Vec<T>>;
 pub fn estimator_for<T: Sample>(d: &Discretized, method: Option<Method>) -> HostEstimator<T> {
     let cfg = config_for::<T>(d, method);
     Estimator::new(
-        filters_for::<T>(d),
+        filters_for_method::<T>(d, cfg.method == Method::Oe),
         vec![cfg.initial; d.model.estimator.window],
         cfg,
     )

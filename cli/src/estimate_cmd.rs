@@ -39,7 +39,8 @@ pub fn parse_method(s: Option<&str>) -> Result<Option<runtime::Method>, String> 
         Some("ratio") => Ok(Some(runtime::Method::Ratio)),
         Some("lsq") => Ok(Some(runtime::Method::Lsq)),
         Some("iv") => Ok(Some(runtime::Method::Iv)),
-        Some(o) => Err(format!("--estimator `{o}`: expected ratio, lsq or iv")),
+        Some("oe") => Ok(Some(runtime::Method::Oe)),
+        Some(o) => Err(format!("--estimator `{o}`: expected ratio, lsq, iv or oe")),
     }
 }
 
@@ -86,6 +87,7 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
     let period =
         check_period(&trace, m.period, a.period_tolerance).map_err(|e| format!("{label}: {e}"))?;
     let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
+    crate::engine::check_method(&d, method)?;
     let o = if a.f32 {
         run_trace::<f32>(&d, &trace, method)
     } else {
@@ -96,6 +98,7 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
         Some(runtime::Method::Ratio) => "ratio",
         Some(runtime::Method::Lsq) => "lsq",
         Some(runtime::Method::Iv) => "iv",
+        Some(runtime::Method::Oe) => "oe",
     };
     if let Some(p) = &a.csv {
         write_estimate_csv(p, &trace, &o)?;

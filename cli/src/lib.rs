@@ -13,4 +13,5 @@ pub mod load;
 pub mod plot;
 pub mod reproduce;
 pub mod scenario;
+pub mod table8plus;
 pub mod trace;

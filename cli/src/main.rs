@@ -44,7 +44,7 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
         /// Tables to run, e.g. 2,4,6+,8.
-        #[arg(long, default_value = "2,3,4,5,6,6+,7,8")]
+        #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+")]
         tables: String,
         /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
         #[arg(long, default_value_t = 2000)]
@@ -116,6 +116,10 @@ enum Command {
         /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0.
         #[arg(long)]
         fault: Option<String>,
+        /// Run exactly S seconds (overrides --duration) and report the running
+        /// estimate and the Cramér–Rao bound at S: estimators compared at equal data.
+        #[arg(long)]
+        horizon: Option<f64>,
     },
     /// Identify the payload from a recorded experiment: CSV with columns
     /// t (s), theta_m (rad), gamma_c (N m) — e.g. what `simulate --csv` writes.
@@ -206,9 +210,11 @@ fn run() -> Result<(), String> {
             plot,
             json,
             fault,
+            horizon,
         } => {
             let m = load(&model, &overrides(&common))?;
             let args = flexid::commands::SimulateArgs {
+                horizon,
                 plant,
                 payload,
                 reference,

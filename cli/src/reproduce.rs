@@ -113,7 +113,7 @@ const PAPER: [(&str, [(f64, f64); 5]); 5] = [
 
 /// Which tables to run.
 pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
-    let all = ["2", "3", "4", "5", "6", "6+", "7", "8"];
+    let all = ["2", "3", "4", "5", "6", "6+", "7", "8", "8+"];
     let mut out = Vec::new();
     for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
         if !all.contains(&t) {
@@ -133,12 +133,13 @@ fn models_dir() -> PathBuf {
         .join("models")
 }
 
-fn load(name: &str) -> Result<Model, String> {
+/// A shipped model by name.
+pub fn load(name: &str) -> Result<Model, String> {
     Model::from_path(&models_dir().join(format!("{name}.toml"))).map_err(|e| e.to_string())
 }
 
 /// The paper's algorithm on `m`: its discretization, form, ratio and rule.
-fn paper_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
+pub fn paper_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
     let mut m = m.clone();
     m.estimator.method = Method::Ratio;
     m.estimator.relative_limit = 0.0;
@@ -149,7 +150,8 @@ fn paper_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
         .map_err(|e| e.to_string())
 }
 
-fn flexid_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
+/// flexid's default estimator on `m` with the beam-mass correction.
+pub fn flexid_variant(m: &Model, correction: f64) -> Result<Discretized, String> {
     let mut m = m.clone();
     m.estimator.beam_mass_correction = correction;
     estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())
@@ -265,9 +267,13 @@ pub fn run_tables(
         .filter(|s| tables.iter().any(|t| t == s.table))
     {
         let m = load(setup.estimator)?;
+        let flexid = flexid_variant(&m, setup.flexid_correction)?;
         let variants = [
-            ("paper", paper_variant(&m, setup.paper_correction)?),
-            ("flexid", flexid_variant(&m, setup.flexid_correction)?),
+            ("paper", paper_variant(&m, setup.paper_correction)?, None),
+            ("flexid", flexid.clone(), None),
+            // flexid's equation-error estimator (the default before the
+            // output-error bank), for comparison.
+            ("iv", flexid, Some(runtime::Method::Iv)),
         ];
         let paper = PAPER
             .iter()
@@ -275,9 +281,9 @@ pub fn run_tables(
             .map(|(_, r)| r);
         let mut rows = Vec::new();
         for (i, &payload) in TABLE1_PAYLOADS.iter().enumerate() {
-            for (method, d) in &variants {
+            for (method, d, over) in &variants {
                 let sc = open_loop(&m, payload, setup.plant, duration);
-                let o = run::<f64>(d, &sc, None, true)?;
+                let o = run::<f64>(d, &sc, *over, true)?;
                 let est_g = o.estimate_kg * 1e3;
                 rows.push(Row {
                     payload_g: payload * 1e3,
@@ -460,15 +466,17 @@ pub fn table8(
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let m = load("lab_arm")?;
+    let flexid = flexid_variant(&m, 0.0)?;
     let variants = [
-        ("paper", paper_variant(&m, 0.0)?),
-        ("flexid", flexid_variant(&m, 0.0)?),
+        ("paper", paper_variant(&m, 0.0)?, None),
+        ("flexid", flexid.clone(), None),
+        ("iv", flexid, Some(runtime::Method::Iv)),
     ];
     let total = seeds * TABLE1_PAYLOADS.len() * variants.len();
     let done = AtomicUsize::new(0);
     let mut out = Vec::new();
     for (i, &payload) in TABLE1_PAYLOADS.iter().enumerate() {
-        for (method, d) in &variants {
+        for (method, d, over) in &variants {
             let results: Vec<Result<Outcome, String>> = (0..seeds)
                 .into_par_iter()
                 .map(|seed| {
@@ -478,7 +486,7 @@ pub fn table8(
                     sc.measurement.noise_variance = 1e-5;
                     sc.measurement.seed = seed as u64 + 1;
                     sc.stop_at_convergence = true;
-                    let r = run::<f64>(d, &sc, None, false);
+                    let r = run::<f64>(d, &sc, *over, false);
                     let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                     if k.is_multiple_of((total / 20).max(1)) || k == total {
                         progress(k, total);

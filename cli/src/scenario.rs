@@ -171,6 +171,28 @@ pub struct Outcome {
     pub gain_source: Option<&'static str>,
     /// Closed loop: the time the gains were switched, s.
     pub switch_s: Option<f64>,
+    /// The estimator's running estimate after the last sample, kg (what a
+    /// fixed-horizon comparison reads, converged or not).
+    pub final_estimate_kg: f64,
+    /// The 0-based sample at which the rule fired.
+    pub sample: Option<usize>,
+    /// Samples processed (the last one is `samples − 1`).
+    pub samples: usize,
+    /// The motor inputs (θm_ref(t_k), θm_ref(t_{k+1})) of every interval
+    /// simulated, for re-running the plant (the Cramér–Rao bound).
+    pub inputs: Vec<(f64, f64)>,
+}
+
+/// The Cramér–Rao bound on the payload, kg, from the Γc samples 0..=`upto`
+/// of a run of `sc` (noise variance `sc.measurement.noise_variance`), the
+/// sensitivities along the motor inputs the run actually applied
+/// ([`simulator::payload_sensitivity`]). 0 for noise-free data.
+pub fn crlb_std_kg(sc: &Scenario, period: f64, o: &Outcome, upto: usize) -> Result<f64, String> {
+    let upto = upto.min(o.inputs.len());
+    let s = simulator::payload_sensitivity(&sc.plant, period, &o.inputs[..upto])
+        .map_err(|e| e.to_string())?;
+    let fi = simulator::cumulative_fisher(&s, sc.measurement.noise_variance);
+    Ok(fi.last().map_or(f64::INFINITY, |&i| simulator::crlb_std(i)))
 }
 
 /// Runs `scenario` with the estimator of `d` in type `T`.
@@ -180,6 +202,7 @@ pub fn run<T: Real>(
     method: Option<Method>,
     record: bool,
 ) -> Result<Outcome, String> {
+    crate::engine::check_method(d, method)?;
     let t = d.model.period;
     let mut sim = Simulation::new(&sc.plant, t).map_err(|e| e.to_string())?;
     let mut sensor = Sensor::try_new(&sc.measurement).map_err(|e| e.to_string())?;
@@ -234,7 +257,10 @@ pub fn run<T: Real>(
     let mut last_outside: Option<f64> = Some(0.0);
     let mut switch_s = None;
     let mut held = None;
+    let mut inputs = Vec::with_capacity(steps);
+    let mut samples = 0usize;
     for k in 0..=steps {
+        samples = k + 1;
         let s = sim.sample();
         let (theta_m, gamma_c) = sensor.measure(&s);
         let t_now = k as f64 * t;
@@ -281,16 +307,24 @@ pub fn run<T: Real>(
         if sc.stop_at_convergence && matches!(status, Status::Converged { .. }) {
             break;
         }
-        match u {
-            None => sim.advance(sc.reference.at(t_now), sc.reference.at(t_now + t)),
-            Some(u) => sim.advance(u, u),
+        if k == steps {
+            break;
         }
+        let (u0, u1) = match u {
+            None => (sc.reference.at(t_now), sc.reference.at(t_now + t)),
+            Some(u) => (u, u),
+        };
+        inputs.push((u0, u1));
+        sim.advance(u0, u1);
     }
-    let (estimate_kg, converged, time_s) = match status {
-        Status::Converged { sample, estimate } => {
-            (estimate.to_f64(), true, Some(sample as f64 * t))
-        }
-        Status::Running => (last, false, None),
+    let (estimate_kg, converged, time_s, sample) = match status {
+        Status::Converged { sample, estimate } => (
+            estimate.to_f64(),
+            true,
+            Some(sample as f64 * t),
+            Some(sample as usize),
+        ),
+        Status::Running => (last, false, None, None),
     };
     let closed = controller.is_some();
     let (gains, gain_source) = match controller.as_ref().map(|c| c.gains()) {
@@ -319,5 +353,9 @@ pub fn run<T: Real>(
         gains,
         gain_source,
         switch_s,
+        final_estimate_kg: last,
+        sample,
+        samples,
+        inputs,
     })
 }

@@ -179,6 +179,105 @@ fn coef_array(ft: FloatType, name: &Ident, secs: &[[f64; 6]], doc: &str) -> Toke
     }
 }
 
+/// (u, dm/du) = (1/√m, −2 m^{3/2}): `runtime::bank::Coordinate::of`, which
+/// this build-time crate cannot call (the runtime depends on it).
+fn runtime_coordinate(m: f64) -> (f64, f64) {
+    (1.0 / m.sqrt(), -2.0 * m * m.sqrt())
+}
+
+/// The pieces of the output-error bank in a float module.
+struct BankCode {
+    consts: TokenStream,
+    fields: TokenStream,
+    new: TokenStream,
+    finite: TokenStream,
+    trait_impl: TokenStream,
+}
+
+/// The bank, generated only for models whose `method` is `oe` (others keep
+/// their filters lean; the host runs a bank for them through the
+/// interpreter). Coefficients are `const`, the state lives in `Filters`, the
+/// kernel is `crate::bank` (one loop over hypotheses and modes: the same
+/// code the interpreter runs, so both stay bit-identical).
+fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
+    let b = d.bank.as_ref()?;
+    if d.model.estimator.method != model_derive::Method::Oe {
+        return None;
+    }
+    let t = ft.ident();
+    let k = Literal::usize_unsuffixed(b.hypotheses.len());
+    let n = Literal::usize_unsuffixed(b.modes_per_hypothesis);
+    let total = Literal::usize_unsuffixed(b.sections.len());
+    let hyps = b.hypotheses.iter().map(|&h| ft.lit(ft.round(h)));
+    let coords = b.hypotheses.iter().map(|&h| {
+        let c = runtime_coordinate(h);
+        let (u, d) = (ft.lit(ft.round(c.0)), ft.lit(ft.round(c.1)));
+        quote!(crate::bank::Coordinate { u: #u, dm_du: #d })
+    });
+    let mut flat = Vec::new();
+    for ms in &b.modes {
+        for m in ms {
+            flat.push(*m);
+        }
+    }
+    let rows = b.sections.iter().zip(&flat).map(|((p, r), m)| {
+        let (g, rg, a1) = (
+            ft.lit(ft.round(p[0])),
+            ft.lit(ft.round(r[0])),
+            ft.lit(ft.round(p[3])),
+        );
+        let ratio = ft.lit(ft.round(m.d_weight / m.weight));
+        let dw = ft.lit(ft.round(m.d_omega2));
+        quote!(crate::bank::BankMode { gain: #g, resonator_gain: #rg, a1: #a1, weight_ratio: #ratio, d_omega2: #dw })
+    });
+    let zero = ft.lit(0.0);
+    let doc_h = format!(
+        " The output-error bank's payload hypotheses, kg: {} log-spaced over [{}, {}] (`estimator.payload_range`).",
+        b.hypotheses.len(),
+        b.hypotheses[0],
+        b.hypotheses[b.hypotheses.len() - 1]
+    );
+    Some(BankCode {
+        consts: quote! {
+            #[doc = #doc_h]
+            pub const HYPOTHESES: [#t; #k] = [#(#hyps),*];
+            /// The hypotheses' interpolation coordinates u = 1/√m, dm/du.
+            pub const BANK_COORDINATES: [crate::bank::Coordinate<#t>; #k] = [#(#coords),*];
+            /// Loaded modes per hypothesis (the model's n).
+            pub const BANK_MODES_PER_HYPOTHESIS: usize = #n;
+            /// Per hypothesis and loaded mode: the predictor s²a/(s² + ω²) and
+            /// the resonator 1/(s² + ω²), Tustin with the pole pre-warped.
+            pub const BANK: [crate::bank::BankMode<#t>; #total] = [#(#rows),*];
+        },
+        fields: quote! {
+            bank_state: [crate::bank::ModeState<#t>; #total],
+            bank_sums: [crate::bank::BankSums<#t>; #k],
+            bank_finite: bool,
+        },
+        new: quote! {
+            bank_state: [[[#zero; 2]; 2]; #total],
+            bank_sums: [[#zero; 3]; #k],
+            bank_finite: true,
+        },
+        finite: quote! {
+            && self.bank_finite
+        },
+        trait_impl: quote! {
+            fn has_bank(&self) -> bool {
+                true
+            }
+            #[inline]
+            fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, theta_m, gamma_c, lambda);
+                crate::bank::estimate(&BANK_COORDINATES, &self.bank_sums, energy)
+            }
+            fn bank_restart(&mut self) {
+                self.bank_sums = [[#zero; 3]; #k];
+            }
+        },
+    })
+}
+
 /// The `f32` or `f64` submodule of a model.
 fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let t = ft.ident();
@@ -244,6 +343,29 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let initial = ft.lit(ft.round(e.initial));
     let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
     let forgetting = ft.lit(ft.round(e.forgetting));
+    let bank_forgetting = ft.lit(ft.round(e.bank_forgetting));
+    let bank = bank_code(ft, d);
+    let bank_hyps = if bank.is_some() {
+        quote!(&HYPOTHESES)
+    } else {
+        quote!(&[])
+    };
+    let (bank_consts, bank_fields, bank_new, bank_finite, bank_impl) = match &bank {
+        Some(b) => (
+            b.consts.clone(),
+            b.fields.clone(),
+            b.new.clone(),
+            b.finite.clone(),
+            b.trait_impl.clone(),
+        ),
+        None => (
+            TokenStream::new(),
+            TokenStream::new(),
+            TokenStream::new(),
+            TokenStream::new(),
+            TokenStream::new(),
+        ),
+    };
     let min_exc = ft.lit(ft.round(e.min_excitation));
     let min_corr = ft.lit(ft.round(e.min_correlation));
     let period = f64_lit(d.model.period);
@@ -251,6 +373,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
         model_derive::Method::Ratio => quote!(crate::estimator::Method::Ratio),
         model_derive::Method::Lsq => quote!(crate::estimator::Method::Lsq),
         model_derive::Method::Iv => quote!(crate::estimator::Method::Iv),
+        model_derive::Method::Oe => quote!(crate::estimator::Method::Oe),
     };
     let controller = match (&d.gains, &d.model.controller) {
         (Some((table, nominal)), Some(c)) => {
@@ -327,6 +450,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 initial: #initial,
                 correction: #corr,
                 forgetting: #forgetting,
+                bank_forgetting: #bank_forgetting,
                 min_excitation: #min_exc,
                 min_correlation: #min_corr,
                 gamma_step_limit: #gsl,
@@ -343,15 +467,20 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             /// The four filtered estimator paths of Eqs. 34–35 as difference
             /// equations: one update per sample (θm, Γc) → (Ñ, D̃).
             /// State only; the coefficients are compile-time literals.
+            #bank_consts
+            /// The output-error bank's hypotheses, kg (empty: no bank generated).
+            pub const BANK_HYPOTHESES: &[#t] = #bank_hyps;
+
             #[derive(Clone, Copy, Debug, PartialEq)]
             pub struct Filters {
                 state: [[#t; 2]; #total],
+                #bank_fields
             }
 
             impl Filters {
                 /// All states zero.
                 pub const fn new() -> Self {
-                    Self { state: [[#zero; 2]; #total] }
+                    Self { state: [[#zero; 2]; #total], #bank_new }
                 }
 
                 /// One sample: motor angle θm (rad) and coupling torque Γc
@@ -380,7 +509,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
 
                 /// True when every state is finite.
                 pub fn is_finite(&self) -> bool {
-                    self.state.iter().all(|s| s[0].is_finite() && s[1].is_finite())
+                    self.state.iter().all(|s| s[0].is_finite() && s[1].is_finite()) #bank_finite
                 }
             }
 
@@ -405,6 +534,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 fn is_finite(&self) -> bool {
                     Filters::is_finite(self)
                 }
+                #bank_impl
             }
 
             /// The model's estimator: these filters, the on-line estimate and
@@ -414,6 +544,17 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             /// A fresh estimator with the model's settings.
             pub const fn estimator() -> Estimator {
                 crate::estimator::Estimator::new(Filters::new(), [CONFIG.initial; super::WINDOW], CONFIG)
+            }
+
+            /// A fresh estimator with the model's settings but another method
+            /// (`Oe` needs the model's bank: generated only when the file's
+            /// method is `oe`; without it, `Oe` never converges).
+            pub const fn estimator_with(method: crate::estimator::Method) -> Estimator {
+                crate::estimator::Estimator::new(
+                    Filters::new(),
+                    [CONFIG.initial; super::WINDOW],
+                    crate::estimator::Config { method, ..CONFIG },
+                )
             }
         }
     }
@@ -540,6 +681,10 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 pub fn config(&self) -> crate::estimator::Config<#t> {
                     match self { #(Self::#idents(_) => #idents::#t::CONFIG,)* }
                 }
+                /// The output-error bank's hypotheses (empty without a bank).
+                pub fn bank_hypotheses(&self) -> &'static [#t] {
+                    match self { #(Self::#idents(_) => #idents::#t::BANK_HYPOTHESES,)* }
+                }
             }
 
             impl crate::filters::EstimatorFilters<#t> for #any {
@@ -556,6 +701,15 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 }
                 fn is_finite(&self) -> bool {
                     match self { #(Self::#idents(f) => f.is_finite(),)* }
+                }
+                fn has_bank(&self) -> bool {
+                    match self { #(Self::#idents(f) => f.has_bank(),)* }
+                }
+                fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_update(theta_m, gamma_c, lambda, energy),)* }
+                }
+                fn bank_restart(&mut self) {
+                    match self { #(Self::#idents(f) => f.bank_restart(),)* }
                 }
             }
         });

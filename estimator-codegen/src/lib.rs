@@ -139,11 +139,68 @@ pub struct Discretized {
     pub modes: Vec<f64>,
     /// The continuous derivation the sections came from.
     pub derivation: model_derive::Derivation,
+    /// The output-error bank (`method = "oe"`), when the model has a payload range.
+    pub bank: Option<Bank>,
     /// The verified gain table and the nominal gains, when the model has a `[controller]`.
     pub gains: Option<(
         Vec<model_derive::gains::GainRow>,
         model_derive::gains::Gains,
     )>,
+}
+
+/// The output-error bank of a model: the loaded modal form at each payload
+/// hypothesis and its discrete sections (`model_derive::output_error`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bank {
+    /// The hypotheses m_j, kg, ascending (log-spaced over the payload range).
+    pub hypotheses: Vec<f64>,
+    /// Modes per hypothesis (n).
+    pub modes_per_hypothesis: usize,
+    /// The loaded modes of each hypothesis.
+    pub modes: Vec<Vec<model_derive::output_error::LoadedMode>>,
+    /// Per hypothesis and mode: (predictor, resonator) sections
+    /// `[b0, b1, b2, a1, a2]`, hypothesis-major.
+    pub sections: Vec<([f64; 5], [f64; 5])>,
+}
+
+/// Builds the bank of `model`, if it has a payload range.
+pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
+    let Some([lo, hi]) = model.estimator.payload_range else {
+        return Ok(None);
+    };
+    let lumped = model_derive::lumped::Lumped::new(model.beam.masses);
+    let hyps = model_derive::output_error::hypotheses(lo, hi, model.estimator.hypotheses);
+    let mut modes = Vec::with_capacity(hyps.len());
+    let mut sections = Vec::new();
+    for &m in &hyps {
+        let ms = model_derive::output_error::loaded_modes(model, &lumped, m).map_err(|reason| {
+            CodegenError::Discretize {
+                file: model.file.clone(),
+                path: "bank".into(),
+                reason: format!("key `estimator.payload_range`: {reason}"),
+            }
+        })?;
+        for md in &ms {
+            sections.push(model_derive::output_error::mode_sections(md, model.period));
+        }
+        modes.push(ms);
+    }
+    if sections
+        .iter()
+        .any(|(p, r)| p.iter().chain(r.iter()).any(|v| !v.is_finite()))
+    {
+        return Err(CodegenError::Discretize {
+            file: model.file.clone(),
+            path: "bank".into(),
+            reason: "key `estimator.payload_range`: the bank's sections are not finite".into(),
+        });
+    }
+    Ok(Some(Bank {
+        hypotheses: hyps,
+        modes_per_hypothesis: model.beam.masses,
+        modes,
+        sections,
+    }))
 }
 
 /// Path names in order.
@@ -267,6 +324,7 @@ pub fn discretize_model(
         sections: to4(sections),
         f32_check,
         modes: d.modes.clone(),
+        bank: bank_for(model)?,
         gains,
         derivation: d,
     })

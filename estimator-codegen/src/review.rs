@@ -85,5 +85,46 @@ pub fn review(d: &Discretized) -> String {
             let _ = writeln!(s, "    [{}]", row.join(", "));
         }
     }
+    match &d.bank {
+        None => {
+            let _ = writeln!(s, "\n[bank] none (no payload range)");
+        }
+        Some(bank) => {
+            let _ = writeln!(
+                s,
+                "\n[bank] {} hypotheses x {} loaded modes, forgetting {} (generated into the runtime: {})",
+                bank.hypotheses.len(),
+                bank.modes_per_hypothesis,
+                m.estimator.bank_forgetting,
+                if m.estimator.method == model_derive::Method::Oe {
+                    "yes, method oe"
+                } else {
+                    "no; the host interprets it for --estimator oe"
+                }
+            );
+            let _ = writeln!(
+                s,
+                "  per mode: omega rad/s, a = gamma^2 omega^2 N m/rad, d(omega^2)/dm, (da/dm)/a; predictor g, resonator r, shared a1"
+            );
+            let n = bank.modes_per_hypothesis.max(1);
+            for (j, (&h, ms)) in bank.hypotheses.iter().zip(&bank.modes).enumerate() {
+                let _ = writeln!(s, "  m = {h:.9e} kg");
+                for (k, md) in ms.iter().enumerate() {
+                    let (p, r) = bank.sections[j * n + k];
+                    let _ = writeln!(
+                        s,
+                        "    {:.9e}  {:.9e}  {:.9e}  {:.9e}  g {:.12e}  r {:.12e}  a1 {:.12e}",
+                        md.omega2.sqrt(),
+                        md.weight,
+                        md.d_omega2,
+                        md.d_weight / md.weight,
+                        p[0],
+                        r[0],
+                        p[3]
+                    );
+                }
+            }
+        }
+    }
     s
 }

@@ -18,6 +18,7 @@ pub mod exact;
 pub mod gains;
 pub mod lumped;
 pub mod model;
+pub mod output_error;
 pub mod report;
 pub mod roots;
 

@@ -32,6 +32,9 @@ pub const MAX_MASSES: usize = 64;
 /// Largest stopping-rule window accepted (samples).
 pub const MAX_WINDOW: usize = 4096;
 
+/// The largest output-error bank accepted.
+pub const MAX_HYPOTHESES: usize = 256;
+
 /// How the continuous estimator paths are turned into difference equations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -114,6 +117,11 @@ pub enum Method {
     /// Instrumental variables: m = ΣÑz / ΣD̃z with the noise-free
     /// instrument z = d_θ·θm; unbiased where noise on Γc enters both Ñ and D̃.
     Iv,
+    /// Output error (maximum likelihood): a bank of predictors Γ̂c(m_j)
+    /// driven by θm over payload hypotheses, the cost Σ(Γc − Γ̂c)² and its
+    /// derivative at each, and the minimum of their cubic Hermite
+    /// interpolant (`crate::output_error`).
+    Oe,
 }
 
 impl Method {
@@ -123,6 +131,7 @@ impl Method {
             Method::Ratio => "ratio",
             Method::Lsq => "lsq",
             Method::Iv => "iv",
+            Method::Oe => "oe",
         }
     }
     /// Parses `ratio` or `lsq`.
@@ -131,6 +140,7 @@ impl Method {
             "ratio" => Some(Self::Ratio),
             "lsq" => Some(Self::Lsq),
             "iv" => Some(Self::Iv),
+            "oe" => Some(Self::Oe),
             _ => None,
         }
     }
@@ -192,6 +202,8 @@ struct RawEstimator {
     relative_limit: Option<f64>,
     gamma_step_limit: Option<f64>,
     min_correlation: Option<f64>,
+    hypotheses: Option<i64>,
+    payload_range: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -288,6 +300,17 @@ pub struct Estimator {
     /// noise-free), so a low ρ² says the data do not carry the payload (no
     /// motion, a strain-gauge offset, a sensor that is not the model's).
     pub min_correlation: f64,
+    /// Forgetting factor of the output-error bank's sums: the file's
+    /// `forgetting`, or 0.999 (the bank is a maximum-likelihood fit: it keeps
+    /// ≈ 2 s of data at T = 2 ms, where lsq/iv's 0.99 keeps 0.2 s).
+    pub bank_forgetting: f64,
+    /// Number K of payload hypotheses of the output-error bank (default 20).
+    pub hypotheses: usize,
+    /// The bank's payload range [lo, hi], kg (log-spaced hypotheses):
+    /// the file's, or [min/2, 2·max] of `[controller].payloads`, or
+    /// [m_b/2, 50·m_b]; `None` when none of these exists (then `oe` is
+    /// refused with this key named).
+    pub payload_range: Option<[f64; 2]>,
 }
 
 /// The PD gain table's design inputs (§4.4, issue 5).
@@ -908,7 +931,49 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         }
         None => 0.02 * stiffness,
     };
+    let hypotheses = e.and_then(|e| e.hypotheses).unwrap_or(20);
+    if !(3..=MAX_HYPOTHESES as i64).contains(&hypotheses) {
+        return Err(ck.err(
+            "estimator.hypotheses",
+            format!("must lie in 3..={MAX_HYPOTHESES}, got {hypotheses}"),
+        ));
+    }
+    let payload_range = match e.and_then(|e| e.payload_range.clone()) {
+        Some(v) => {
+            if v.len() != 2 || !v.iter().all(|x| x.is_finite() && *x > 0.0) || v[0] >= v[1] {
+                return Err(ck.err(
+                    "estimator.payload_range",
+                    format!("must be [lo, hi] in kg with 0 < lo < hi, got {v:?}"),
+                ));
+            }
+            Some([v[0], v[1]])
+        }
+        None => match (&controller, mass) {
+            (Some(c), _) => Some([0.5 * c.payloads[0], 2.0 * c.payloads[c.payloads.len() - 1]]),
+            (None, mb) if mb > 0.0 => Some([0.5 * mb, 50.0 * mb]),
+            _ => None,
+        },
+    };
+    // The default: output error where a payload range is known (issue 9:
+    // at the Cramér–Rao bound), else instrumental variables.
+    let method = e
+        .and_then(|e| e.method)
+        .unwrap_or(if payload_range.is_some() {
+            Method::Oe
+        } else {
+            Method::Iv
+        });
+    if method == Method::Oe && payload_range.is_none() {
+        return Err(ck.err(
+            "estimator.payload_range",
+            "missing: method = \"oe\" needs the payload range [lo, hi] (kg) of its hypotheses (or [controller].payloads, or beam.mass)",
+        ));
+    }
+    let bank_forgetting = e.and_then(|e| e.forgetting).unwrap_or(0.999);
     let estimator = Estimator {
+        bank_forgetting,
+        hypotheses: hypotheses as usize,
+        payload_range,
         gamma_step_limit,
         relative_limit,
         window: window as usize,
@@ -916,7 +981,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         initial,
         beam_mass_correction: correction,
         form: e.and_then(|e| e.form).unwrap_or(Form::Stable),
-        method: e.and_then(|e| e.method).unwrap_or(Method::Iv),
+        method,
         forgetting,
         min_excitation,
         min_correlation,

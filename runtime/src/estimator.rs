@@ -31,6 +31,9 @@ pub enum Method {
     Lsq,
     /// m = ΣλᵏÑz / ΣλᵏD̃z, z = d_θ·θm (instrumental variables).
     Iv,
+    /// Output error: the minimum of the cost of a bank of predictors over
+    /// payload hypotheses ([`crate::bank`]); needs filters with a bank.
+    Oe,
 }
 
 /// Estimator settings (from the model file's `[estimator]` section).
@@ -49,6 +52,8 @@ pub struct Config<T> {
     pub correction: T,
     /// Forgetting factor of the least-squares sums.
     pub forgetting: T,
+    /// Forgetting factor of the output-error bank's sums.
+    pub bank_forgetting: T,
     /// The rule is armed only when the running mean of D̃² exceeds this.
     pub min_excitation: T,
     /// The rule is armed only while ρ² = (ΣλᵏÑD̃)²/(ΣλᵏÑ²·ΣλᵏD̃²) is at
@@ -124,6 +129,9 @@ pub struct Estimator<T, F, B> {
     c_nd: T,
     /// The first finite θm: the encoder's zero (see [`Estimator::update`]).
     theta_zero: Option<T>,
+    /// A θm reading was missing: the output-error bank's predictors no longer
+    /// track the arm (oe never converges until `reset`).
+    bank_broken: bool,
     samples: u32,
     faults: u32,
     status: Status<T>,
@@ -148,6 +156,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             c_dd: T::ZERO,
             c_nd: T::ZERO,
             theta_zero: None,
+            bank_broken: false,
             samples: 0,
             faults: 0,
             status: Status::Running,
@@ -197,6 +206,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         self.candidate = None;
         self.blank = 0;
         self.theta_zero = None;
+        self.bank_broken = false;
     }
 
     /// ρ² of Ñ and D̃ over the forgetting window (NaN before any excitation).
@@ -217,6 +227,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         self.c_nn = T::ZERO;
         self.c_dd = T::ZERO;
         self.c_nd = T::ZERO;
+        self.filters.bank_restart();
     }
 
     /// The window length.
@@ -269,6 +280,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             Some(z) => theta_m - z,
             None => theta_m,
         };
+        let raw_theta = theta_m;
         // Sensor faults: a non-finite reading, or a jump of Γc no gauge on a
         // beam can make in one period. The filters keep their time base on
         // the last good sample (a missing reading is held), and the window
@@ -317,6 +329,22 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.last_good = Some((theta_m, gamma_c));
             (theta_m, gamma_c)
         };
+        if self.config.method == Method::Oe {
+            // The bank's predictors model the arm from rest and never forget
+            // (undamped modes): they must see every real θm. A rejected Γc
+            // only skips the residual; a missing θm corrupts them for good
+            // (until `reset`).
+            if !raw_theta.is_finite() {
+                self.bank_broken = true;
+            }
+            let th = if raw_theta.is_finite() {
+                raw_theta
+            } else {
+                theta_m
+            };
+            let g = if missing || spike { T::NAN } else { gamma_c };
+            return self.update_bank(k, th, g, accepted);
+        }
         let (n, d, z) = match self.config.method {
             Method::Iv => {
                 let p = self.filters.update_paths(theta_m, gamma_c);
@@ -335,7 +363,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         }
         let inst = match self.config.method {
             Method::Ratio => n / d,
-            Method::Lsq | Method::Iv => {
+            _ => {
                 let lam = self.config.forgetting;
                 self.s_nd = lam * self.s_nd + n * z;
                 self.s_dd = lam * self.s_dd + d * z;
@@ -372,6 +400,44 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // sums) compares false.
         let correlated = self.config.min_correlation <= T::ZERO
             || (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd) >= self.config.min_correlation;
+        self.finish(k, n, d, inst, correlated, accepted)
+    }
+
+    /// The output-error path ([`Method::Oe`]): the bank's estimate, its
+    /// information Σŝ² as the excitation, its R² = 1 − J/ΣΓc² as the
+    /// correlation guard. `Step::n` is the cost J at the estimate and
+    /// `Step::d` the information Σŝ² there.
+    fn update_bank(&mut self, k: u32, theta_m: T, gamma_c: T, accepted: bool) -> Step<T> {
+        let lam = self.config.bank_forgetting;
+        if gamma_c.is_finite() {
+            let en = lam * self.c_nn + gamma_c * gamma_c;
+            self.c_nn = if en.is_finite() { en } else { T::ZERO };
+        }
+        let b = self.filters.bank_update(theta_m, gamma_c, lam, self.c_nn);
+        if !self.filters.is_finite() {
+            self.faults = self.faults.saturating_add(1);
+            self.filters.reset();
+            self.restart_window();
+            return self.step(T::NAN, T::NAN, T::NAN, false);
+        }
+        let (n, d, inst, fit) = match b {
+            Some(b) => (
+                b.cost,
+                b.information,
+                b.estimate,
+                T::ONE - b.cost / b.energy,
+            ),
+            None => (T::NAN, T::NAN, T::NAN, T::NAN),
+        };
+        self.excitation = if d.is_finite() { d } else { T::ZERO };
+        let correlated = !self.bank_broken
+            && (self.config.min_correlation <= T::ZERO || fit >= self.config.min_correlation);
+        self.finish(k, n, d, inst, correlated, accepted)
+    }
+
+    /// The window, the stopping rule and the step, common to every method.
+    fn finish(&mut self, k: u32, n: T, d: T, inst: T, correlated: bool, accepted: bool) -> Step<T> {
+        let len = self.window.as_ref().len();
         if inst.is_finite() && len > 0 {
             let h = self.head % len;
             if let Some(slot) = self.window.as_mut().get_mut(h) {
@@ -381,13 +447,12 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.filled = self.filled.saturating_add(1).min(len);
         }
         let (mean, std) = self.stats();
-        // The ratio's estimate is the window mean (§4.1). The least-squares
-        // value already averages (weighted by D̃², which discounts the
-        // start-up samples where D̃ is tiny); its window mean would lag it by
-        // half a window, so the latest value is reported.
+        // The ratio's estimate is the window mean (§4.1). The least-squares,
+        // iv and oe values already average; their window mean would lag them
+        // by half a window, so the latest value is reported.
         let est = match self.config.method {
             Method::Ratio => mean,
-            Method::Lsq | Method::Iv => inst,
+            _ => inst,
         } - self.config.correction;
         if let Status::Running = self.status
             && self.filled >= len

@@ -15,6 +15,24 @@ pub trait EstimatorFilters<T> {
     fn reset(&mut self);
     /// True when every state is finite.
     fn is_finite(&self) -> bool;
+    /// Whether these filters carry an output-error bank ([`crate::bank`]).
+    fn has_bank(&self) -> bool {
+        false
+    }
+    /// One sample through the bank (θm relative to rest, forgetting λ,
+    /// `energy` = the caller's ΣλᵏΓc²) and its estimate; `None` without a
+    /// bank or before the cost has a minimum inside the hypotheses.
+    fn bank_update(
+        &mut self,
+        _theta_m: T,
+        _gamma_c: T,
+        _lambda: T,
+        _energy: T,
+    ) -> Option<crate::bank::BankEstimate<T>> {
+        None
+    }
+    /// Zeroes the bank's sums (its predictors keep running): after a fault.
+    fn bank_restart(&mut self) {}
 }
 
 impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
@@ -29,5 +47,20 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     }
     fn is_finite(&self) -> bool {
         (**self).is_finite()
+    }
+    fn has_bank(&self) -> bool {
+        (**self).has_bank()
+    }
+    fn bank_update(
+        &mut self,
+        theta_m: T,
+        gamma_c: T,
+        lambda: T,
+        energy: T,
+    ) -> Option<crate::bank::BankEstimate<T>> {
+        (**self).bank_update(theta_m, gamma_c, lambda, energy)
+    }
+    fn bank_restart(&mut self) {
+        (**self).bank_restart()
     }
 }

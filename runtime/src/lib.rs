@@ -22,6 +22,7 @@
 #![forbid(unsafe_code)]
 
 pub mod adaptive;
+pub mod bank;
 pub mod estimator;
 pub mod filters;
 pub mod gains;

@@ -39,6 +39,7 @@
 
 mod config;
 mod error;
+mod fisher;
 mod modes;
 mod reference;
 mod response;
@@ -47,6 +48,7 @@ mod sim;
 
 pub use config::{Beam, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
+pub use fisher::{FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity};
 pub use modes::{Mode, clamped_mass_roots, lumped_a_matrix, modes, rigid_inertia};
 pub use reference::Reference;
 pub use response::{BeamResponse, gamma_c_response, natural_frequencies, try_gamma_c_response};

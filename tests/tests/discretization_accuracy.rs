@@ -44,8 +44,10 @@ fn errors(method: Discretization) -> Vec<(f64, Option<f64>, Option<f64>)> {
         .iter()
         .map(|&p| {
             let sc = scenario(p, &m);
-            let e64 = run::<f64>(&d, &sc, None, false).unwrap();
-            let e32 = run::<f32>(&d, &sc, None, false).unwrap();
+            // The equation-error paths are what the discretisation changes
+            // (the oe bank has its own pre-warped sections): measured on iv.
+            let e64 = run::<f64>(&d, &sc, Some(runtime::Method::Iv), false).unwrap();
+            let e32 = run::<f32>(&d, &sc, Some(runtime::Method::Iv), false).unwrap();
             let rel = |o: &flexid::scenario::Outcome| {
                 o.converged.then(|| 100.0 * (o.estimate_kg - p) / p)
             };

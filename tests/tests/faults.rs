@@ -61,11 +61,13 @@ fn faults_never_give_a_wrong_converged_estimate() {
             }
         }
     }
-    // Not a vacuous test: a third of the faulted runs still identify the
-    // payload within 2 s (measured: 34 of 105; stuck gauges never converge,
-    // the others restart after the fault).
+    // Not a vacuous test: most faulted runs still identify the payload
+    // within 2 s (measured with the default oe estimator: 83 of 105 — every
+    // spike and dropout run, errors ≤ 0.44 %; a gauge stuck from 0.05 s
+    // never converges, one stuck from 0.3 s only where the rule fired
+    // before it; with iv before it: 34 of 105).
     assert!(
-        converged >= 25,
+        converged >= 75,
         "only {converged} of 105 faulted runs converged"
     );
 }

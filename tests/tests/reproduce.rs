@@ -40,7 +40,15 @@ fn tables_2_4_and_6plus_reach_their_goals() {
             );
         }
         // Every flexid row beats the paper's printed error where the paper has one.
-        for pair in t.rows.chunks(2) {
+        for pair in t.rows.chunks(3) {
+            assert_eq!(
+                (
+                    pair[0].method.as_str(),
+                    pair[1].method.as_str(),
+                    pair[2].method.as_str()
+                ),
+                ("paper", "flexid", "iv")
+            );
             if let (Some(p), f) = (pair[0].paper_error_pct, &pair[1]) {
                 assert!(
                     f.error_pct.abs() < p,
@@ -109,4 +117,22 @@ fn table7_nominal_row() {
     }
     // With the nominal gains, 200 g overshoots (paper Fig. 11: 14 %).
     assert!(rows.last().unwrap().nominal_overshoot_pct > 10.0);
+}
+
+/// Issue 9's goals for flexid's default estimator, on 200 seeds (the
+/// reproduction runs 2000, the closing note 10,000): converged in every
+/// run, within 0.5 s on average, no wrong convergence, and RMS error within
+/// 2× the Cramér–Rao bound at the stopping time, closed and open loop.
+/// Measured: RMS/CRLB 0.96–1.07, 0.24–0.48 s.
+#[test]
+fn table_8plus_default_estimator_is_at_the_cramer_rao_bound() {
+    let rows = flexid::table8plus::table8plus_methods(200, Some(&["flexid"]), &|_, _| {}).unwrap();
+    assert_eq!(rows.len(), 10);
+    for r in &rows {
+        assert_eq!(r.converged_runs, r.runs, "{r:?}");
+        assert_eq!(r.wrong_runs, 0, "{r:?}");
+        assert!(r.time_s.unwrap() <= 0.5, "{r:?}");
+        let ratio = r.rms_over_crlb.unwrap();
+        assert!((0.5..=2.0).contains(&ratio), "{r:?}");
+    }
 }

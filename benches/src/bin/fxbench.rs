@@ -3,6 +3,7 @@
 //! ```text
 //! fxbench icount VARIANT MODEL f32|f64 ITERS   one workload (run under callgrind); VARIANT:
 //!     empty generated interpreted hand hand-fixed filters-generated filters-interpreted
+//!     generated-oe (the model's default output-error bank) paper (the paper's algorithm, interpreted)
 //! fxbench callgrind [--quick]                  instruction counts per update, via valgrind
 //! fxbench sizes                                size_of table
 //! fxbench throughput [--runs N] [--threads N]  closed/open-loop simulations per second
@@ -111,6 +112,7 @@ fn drive<T: Copy>(input: &[(T, T)], iters: usize, mut f: impl FnMut(T, T)) {
 
 trait Generated: Real {
     fn run_generated(model: &str, input: &[(Self, Self)], iters: usize, filters_only: bool);
+    fn run_generated_oe(model: &str, input: &[(Self, Self)], iters: usize);
 }
 
 macro_rules! generated_impl {
@@ -125,10 +127,30 @@ macro_rules! generated_impl {
                                 drive(input, iters, |a, b| step_filters(&mut f, a, b));
                                 black_box(&f);
                             } else {
-                                let mut e = runtime::models::$name::$t::estimator();
+                                let mut e =
+                                    runtime::models::$name::$t::estimator_with(runtime::Method::Iv);
                                 drive(input, iters, |a, b| step_est(&mut e, a, b));
                                 black_box(&e);
                             }
+                            return;
+                        }
+                    };
+                }
+                with_models!(arm);
+                panic!("unknown model {model}");
+            }
+            fn run_generated_oe(model: &str, input: &[($t, $t)], iters: usize) {
+                macro_rules! arm {
+                    ($name:ident) => {
+                        if model == stringify!($name) {
+                            let mut e = runtime::models::$name::$t::estimator();
+                            assert_eq!(
+                                e.config().method,
+                                runtime::Method::Oe,
+                                "{model} is not an oe model"
+                            );
+                            drive(input, iters, |a, b| step_est(&mut e, a, b));
+                            black_box(&e);
                             return;
                         }
                     };
@@ -155,6 +177,14 @@ fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, 
             black_box(acc);
         }
         "generated" => T::run_generated(model, &input, iters, false),
+        "generated-oe" => T::run_generated_oe(model, &input, iters),
+        "paper" => {
+            let m = flexid::reproduce::load(model).expect("shipped model");
+            let p = flexid::reproduce::paper_variant(&m, 0.0).expect("paper variant");
+            let mut e = interp::estimator_method::<T>(&p, None);
+            drive(&input, iters, |a, b| step_est(&mut e, a, b));
+            black_box(&e);
+        }
         "filters-generated" => T::run_generated(model, &input, iters, true),
         "interpreted" => {
             let mut e = interp::estimator::<T>(&d);
@@ -247,6 +277,33 @@ fn callgrind(quick: bool) {
             );
         }
         println!("\n(`empty` overhead, {ty}: {base:.1} instructions per sample)\n");
+    }
+    // Issue 9: the output-error bank against the paper's estimator.
+    println!(
+        "| model | type | oe (generated, default) | iv (generated) | paper's estimator (interpreted: its form is not generated) | oe / paper | oe / iv |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for ty in types {
+        let base = per_sample(&exe, "empty", "lab_arm", ty);
+        for m in &models {
+            let v = |variant: &str| per_sample(&exe, variant, m, ty) - base;
+            let method = discretized(m).model.estimator.method;
+            if method != model_derive::Method::Oe {
+                println!(
+                    "| {m} | {ty} | — (the file's method is {}) | | | | |",
+                    method.as_str()
+                );
+                continue;
+            }
+            let oe = v("generated-oe");
+            let iv = v("generated");
+            let paper = v("paper");
+            println!(
+                "| {m} | {ty} | {oe:.1} | {iv:.1} | {paper:.1} | {:.2}× | {:.2}× |",
+                oe / paper,
+                oe / iv
+            );
+        }
     }
 }
 

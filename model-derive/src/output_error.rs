@@ -1,0 +1,244 @@
+//! The output-error estimator's model (issue 9): the loaded arm's modal form
+//! θm → Γc at a bank of payload hypotheses, with its derivative in the
+//! payload.
+//!
+//! # Why output error
+//! The equation-error estimators (Eq. 5 filtered: ratio, lsq, iv) see the
+//! strain-gauge noise v through F·(1 + m l s² g12): coloured and amplified,
+//! and in closed loop correlated with θm through the controller. The
+//! residual Γc − Γ̂c(m) of a predictor driven by the (noise-free) encoder
+//! signal is v itself — white, and independent of the past θm even in
+//! closed loop — so least squares on it is the maximum-likelihood estimate,
+//! whose variance approaches the Cramér–Rao bound.
+//!
+//! # The loaded lumped model
+//! Masses m_b/(n−1) at x_i = i·l/n, i < n, and the payload m at the tip
+//! x_n = l (the paper's lumped model, `crate::lumped`: the tip node of G is
+//! massless). In the angles θ_i of the masses seen from the hub,
+//!
+//! M θ̈ + K_θ (θ − θm·1) = 0,  Γc = 1ᵀ M θ̈,
+//!
+//! M = diag(m_i x_i²), K_θ = diag(x) K diag(x) = (EI/l³)·diag(x²)·A_n
+//! (symmetric; K the clamped beam's stiffness). With the M-orthonormal modes
+//! φ_k of the symmetric-definite pencil (K_θ, M), γ_k = φ_kᵀ M 1 and
+//! Σ γ_k² = 1ᵀ M 1:
+//!
+//! Γc/θm = s² Σ_k a_k/(s² + ω_k²),  a_k = γ_k² ω_k²
+//!
+//! (n = 1: c s²/(s² + c/(m l²)), Eqs. 25–26). Each term is one biquad, so the
+//! predictor is a parallel bank: no zeros to find, no high-order polynomial.
+//! The derivative in m: ∂(Γc/θm)/∂m = s² Σ_k [a_k'/(s² + ω_k²) −
+//! a_k (ω_k²)'/(s² + ω_k²)²]: each mode's predictor output y_k, scaled, minus
+//! y_k through one more resonator 1/(s² + ω_k²). a_k' and (ω_k²)' by a central
+//! difference of two eigen-solves (relative step 1e-6; the modes are smooth
+//! and simple in m).
+
+use crate::lumped::Lumped;
+use crate::model::Model;
+use nalgebra::DMatrix;
+
+/// One loaded mode at one payload.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct LoadedMode {
+    /// ω_k², rad²/s².
+    pub omega2: f64,
+    /// a_k = γ_k² ω_k², N m/rad.
+    pub weight: f64,
+    /// ∂ω_k²/∂m, rad²/(s² kg).
+    pub d_omega2: f64,
+    /// ∂a_k/∂m, N m/(rad kg).
+    pub d_weight: f64,
+}
+
+/// The loaded modes (ω_k², a_k), ascending, of the model's lumped beam with
+/// tip mass `payload` (kg, > 0).
+pub fn modal_form(model: &Model, lumped: &Lumped, payload: f64) -> Result<Vec<(f64, f64)>, String> {
+    let n = lumped.n;
+    let l = model.beam.length;
+    let ei = model.beam.ei;
+    if !(payload.is_finite() && payload > 0.0) {
+        return Err(format!(
+            "payload hypothesis {payload} kg is not a positive number"
+        ));
+    }
+    let a = lumped.a_n.to_f64();
+    let x = |i: usize| (i + 1) as f64 * l / n as f64;
+    let mass = |i: usize| {
+        if i + 1 == n {
+            payload
+        } else {
+            model.beam.mass / (n as f64 - 1.0)
+        }
+    };
+    // K_θ = (EI/l³) diag(x²) A_n, symmetrised against rounding.
+    let kt = DMatrix::from_fn(n, n, |i, j| ei / l.powi(3) * x(i) * x(i) * a[i * n + j]);
+    let kt = (&kt + kt.transpose()) * 0.5;
+    // M^{-1/2} K_θ M^{-1/2}.
+    let msq: Vec<f64> = (0..n).map(|i| (mass(i) * x(i) * x(i)).sqrt()).collect();
+    let b = DMatrix::from_fn(n, n, |i, j| kt[(i, j)] / (msq[i] * msq[j]));
+    if b.iter().any(|v| !v.is_finite()) {
+        return Err(format!(
+            "the loaded beam's matrices are not finite at payload {payload} kg"
+        ));
+    }
+    let eig = b.symmetric_eigen();
+    let mut modes: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let psi = eig.eigenvectors.column(k);
+            // γ_k = φ_kᵀ M 1 = ψ_kᵀ M^{1/2} 1.
+            let gamma: f64 = (0..n).map(|i| psi[i] * msq[i]).sum();
+            let w2 = eig.eigenvalues[k];
+            (w2, gamma * gamma * w2)
+        })
+        .collect();
+    modes.sort_by(|p, q| p.0.total_cmp(&q.0));
+    if modes
+        .iter()
+        .any(|&(w2, a)| !(w2.is_finite() && w2 > 0.0 && a.is_finite()))
+    {
+        return Err(format!(
+            "the loaded beam at payload {payload} kg has a non-positive or non-finite mode"
+        ));
+    }
+    Ok(modes)
+}
+
+/// [`modal_form`] with the derivatives in the payload.
+pub fn loaded_modes(
+    model: &Model,
+    lumped: &Lumped,
+    payload: f64,
+) -> Result<Vec<LoadedMode>, String> {
+    let h = 1e-6 * payload;
+    let mid = modal_form(model, lumped, payload)?;
+    let lo = modal_form(model, lumped, payload - h)?;
+    let hi = modal_form(model, lumped, payload + h)?;
+    Ok((0..mid.len())
+        .map(|k| LoadedMode {
+            omega2: mid[k].0,
+            weight: mid[k].1,
+            d_omega2: (hi[k].0 - lo[k].0) / (2.0 * h),
+            d_weight: (hi[k].1 - lo[k].1) / (2.0 * h),
+        })
+        .collect())
+}
+
+/// The discrete predictor of one mode at period T: Tustin with the pole
+/// pre-warped to the mode (the sampled resonance rings at exactly ω_k) and
+/// the numerator rescaled so that the low-frequency behaviour a_k s²/ω_k²
+/// (the rigid-body inertia) is kept exactly: (g, r, a1) with the predictor
+/// g(z − 1)²/(z² + a1 z + 1) of s² a/(s² + ω²) and the resonator
+/// r(z + 1)²/(z² + a1 z + 1) of 1/(s² + ω²).
+pub fn mode_coefficients(mode: &LoadedMode, period: f64) -> [f64; 3] {
+    let (p, r) = mode_sections(mode, period);
+    [p[0], r[0], p[3]]
+}
+
+/// [`mode_coefficients`] as full sections `[b0, b1, b2, a1, a2]` (predictor,
+/// resonator), for reports and tests.
+pub fn mode_sections(mode: &LoadedMode, period: f64) -> ([f64; 5], [f64; 5]) {
+    let k = 2.0 / period;
+    let w = mode.omega2.sqrt();
+    let wp = k * (w * period / 2.0).tan();
+    let wp2 = wp * wp;
+    let den = k * k + wp2;
+    let a1 = 2.0 * (wp2 - k * k) / den;
+    // Predictor: a·(wp²/ω²)·s²/(s² + wp²) → a (wp²/ω²) K² (z−1)²/den.
+    let g = mode.weight * (wp2 / mode.omega2) * k * k / den;
+    // Resonator: (wp²/ω²)/(s² + wp²) (same DC gain 1/ω²) → (z+1)²·(wp²/ω²)/den.
+    let r = (wp2 / mode.omega2) / den;
+    ([g, -2.0 * g, g, a1, 1.0], [r, 2.0 * r, r, a1, 1.0])
+}
+
+/// Log-spaced hypotheses over [lo, hi] (K ≥ 2).
+pub fn hypotheses(lo: f64, hi: f64, k: usize) -> Vec<f64> {
+    let k = k.max(2);
+    let r = (hi / lo).ln();
+    (0..k)
+        .map(|i| lo * (r * i as f64 / (k - 1) as f64).exp())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(n: usize) -> Model {
+        Model::from_str_named(
+            &format!(
+                "[beam]\nlength = 0.7\nyoungs_modulus = 123e9\nsecond_moment = 3.02e-12\nmasses = {n}\nmass = 0.0069\n[sampling]\nperiod = 0.002\n[filter]\ncutoff = 10.0\n"
+            ),
+            "t.toml",
+            "t",
+        )
+        .unwrap()
+    }
+
+    /// n = 1: one mode, ω² = c/(m l²), a = c (Eqs. 25–26).
+    #[test]
+    fn single_mass_is_the_papers_plant() {
+        let m = model(1);
+        let modes = modal_form(&m, &Lumped::new(1), 0.06).unwrap();
+        let c = 3.0 * m.beam.ei / m.beam.length;
+        assert_eq!(modes.len(), 1);
+        assert!((modes[0].0 - c / (0.06 * 0.49)).abs() < 1e-10 * modes[0].0);
+        assert!((modes[0].1 - c).abs() < 1e-12 * c);
+        let d = loaded_modes(&m, &Lumped::new(1), 0.06).unwrap();
+        // ∂ω²/∂m = −ω²/m; a does not depend on m.
+        assert!((d[0].d_omega2 + modes[0].0 / 0.06).abs() < 1e-6 * modes[0].0 / 0.06);
+        assert!(d[0].d_weight.abs() < 1e-6 * c / 0.06);
+    }
+
+    /// The modal form equals Eq. 5 closed at the tip: Γc/θm = (g21 − m l s²
+    /// det G)/(1 + m l s² g12) with the derivation's exact g_ij, at complex s.
+    #[test]
+    fn the_modal_form_is_eq_5_closed_at_the_tip() {
+        use crate::roots::C64;
+        for n in 1..=6 {
+            let m = model(n);
+            let d = crate::estimator::derive(&m, crate::model::Form::Stable).unwrap();
+            let lumped = Lumped::new(n);
+            for p in [0.02, 0.1, 0.3] {
+                let modes = modal_form(&m, &lumped, p).unwrap();
+                for s in [
+                    C64::new(0.3, 2.0),
+                    C64::new(-1.0, 15.0),
+                    C64::new(2.0, 70.0),
+                ] {
+                    let modal: C64 = modes.iter().map(|&(w2, a)| s * s * a / (s * s + w2)).sum();
+                    let l = m.beam.length;
+                    let g12 = d.g[0][1].eval_exact(s);
+                    let g21 = d.g[1][0].eval_exact(s);
+                    let det = d.det_g.eval_exact(s);
+                    let eq5 = (g21 - det * s * s * (p * l))
+                        / (C64::new(1.0, 0.0) + g12 * s * s * (p * l));
+                    assert!(
+                        (modal - eq5).norm() < 1e-8 * eq5.norm(),
+                        "n = {n}, m = {p}, s = {s}: {modal} vs {eq5}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Σ a_k/ω_k² = Σ γ_k² = the inertia about the hub; the lowest loaded
+    /// mode lies below the unloaded beam's first mode.
+    #[test]
+    fn the_modal_form_has_the_inertia_and_the_modes() {
+        for n in 2..=6 {
+            let m = model(n);
+            let lumped = Lumped::new(n);
+            let p = 0.1;
+            let modes = modal_form(&m, &lumped, p).unwrap();
+            let j: f64 = modes.iter().map(|(w2, a)| a / w2).sum();
+            let l = m.beam.length;
+            let exact: f64 = (1..n)
+                .map(|i| m.beam.mass / (n as f64 - 1.0) * (i as f64 * l / n as f64).powi(2))
+                .sum::<f64>()
+                + p * l * l;
+            assert!((j - exact).abs() < 1e-10 * exact, "n = {n}: {j} vs {exact}");
+            let d = crate::estimator::derive(&m, crate::model::Form::Stable).unwrap();
+            assert!(modes[0].0.sqrt() < d.modes[0], "n = {n}");
+        }
+    }
+}

@@ -1,0 +1,325 @@
+//! The output-error estimator (issue 9): a bank of predictors of Γc from θm
+//! over K payload hypotheses, and the maximum-likelihood payload from their
+//! costs.
+//!
+//! For each hypothesis m_j the loaded arm's modal form (built at build time by
+//! `model_derive::output_error`) predicts Γ̂c_j = s² Σ_k a_k/(s² + ω_k²) θm as
+//! a parallel sum of biquads, and its derivative ŝ_j = ∂Γ̂c/∂m as each mode's
+//! output scaled minus the same output through one more resonator. Per
+//! hypothesis the bank keeps (with forgetting λ)
+//!
+//! J_j = Σ r², G_j = Σ r ŝ, H_j = Σ ŝ², r = Γc − Γ̂c_j,
+//!
+//! so that J(m_j) and J'(m_j) = −2 G_j are known *exactly* at every
+//! hypothesis. The estimate is the minimum of the cubic Hermite interpolant
+//! of J (in u = 1/√m, see [`estimate`]) on the interval where J' changes
+//! sign from − to + with the lowest interpolated cost: O(Δ⁴) in the spacing
+//! where a Gauss–Newton step from the nearest hypothesis is O(Δ²) (prototype
+//! on the Table 8 setups, K = 20 over [10, 400] g, 0.5 s of data: RMS error
+//! 0.93–1.30 × the Cramér–Rao bound; a Gauss–Newton step from the best
+//! hypothesis: up to 23 ×).
+//!
+//! Why this structure: the residual r at the true payload is the gauge
+//! noise itself — white, and, θm being the encoder's reading, independent of
+//! the past inputs even in closed loop — so minimising Σ r² is the
+//! maximum-likelihood estimate. Each term is a fixed, build-time-discretised
+//! section (no on-line redesign, no root finding), the work per sample is
+//! fixed (K·n·2 sections, K Hermite checks), nothing allocates.
+//!
+//! **Bounded on every input.** A non-finite state or sum resets the bank
+//! (the caller restarts its window).
+
+use crate::real::Real;
+
+/// One mode of one hypothesis.
+///
+/// Both sections of a mode share their poles — Tustin of s² + ω_p² with
+/// the pole on the unit circle: `[1, a1, 1]` — and their numerators are
+/// `g·[1, −2, 1]` (the predictor's double zero at z = 1) and
+/// `r·[1, 2, 1]` (the resonator's at z = −1), so a mode is five numbers
+/// and four multiplications per section pair (see [`update`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BankMode<T> {
+    /// Predictor gain g: s²a/(s² + ω²) → g (z − 1)²/(z² + a1 z + 1).
+    pub gain: T,
+    /// Resonator gain r: 1/(s² + ω²) → r (z + 1)²/(z² + a1 z + 1).
+    pub resonator_gain: T,
+    /// The shared pole coefficient a1 = 2(ω_p² − K²)/(K² + ω_p²), K = 2/T.
+    pub a1: T,
+    /// ∂a/∂m / a, 1/kg.
+    pub weight_ratio: T,
+    /// ∂ω²/∂m, rad²/(s² kg).
+    pub d_omega2: T,
+}
+
+/// The DF2T states of one mode: predictor, resonator.
+pub type ModeState<T> = [[T; 2]; 2];
+
+/// Per hypothesis: [J, G, H] = [Σr², Σrŝ, Σŝ²].
+pub type BankSums<T> = [T; 3];
+
+/// The bank's reading after one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BankEstimate<T> {
+    /// The payload, kg (minimum of the interpolated cost).
+    pub estimate: T,
+    /// The interpolated cost there, (N m)² (Σ of squared residuals).
+    pub cost: T,
+    /// Σŝ² at the hypothesis nearest the estimate, (N m/kg)²: the Fisher
+    /// information times σ².
+    pub information: T,
+    /// Σ Γc² (the same forgetting): 1 − cost/energy is the fit's R².
+    pub energy: T,
+}
+
+/// One sample through every hypothesis: `modes` holds K·n entries
+/// (hypothesis-major), `state` as many, `sums` K. θm relative to the rest
+/// position (the caller's job). A non-finite Γc (a rejected reading) runs
+/// the predictors on θm but leaves the sums alone.
+///
+/// Returns whether the bank is still finite, in O(1): Σ_j (J_j + H_j) is
+/// finite exactly when every J and H is, and then every G too
+/// (|G| ≤ √(JH)); a non-finite state reaches J through the prediction on the
+/// next sample with a reading.
+#[inline(always)]
+pub fn update<T: Real>(
+    modes: &[BankMode<T>],
+    n: usize,
+    state: &mut [ModeState<T>],
+    sums: &mut [BankSums<T>],
+    theta_m: T,
+    gamma_c: T,
+    lambda: T,
+) -> bool {
+    if n == 0 {
+        return true;
+    }
+    let mut total = T::ZERO;
+    for ((hyp, st), sum) in modes
+        .chunks(n)
+        .zip(state.chunks_mut(n))
+        .zip(sums.iter_mut())
+    {
+        let mut pred = T::ZERO;
+        let mut sens = T::ZERO;
+        for (m, s) in hyp.iter().zip(st.iter_mut()) {
+            // Predictor, Direct Form II transposed with b = g[1, −2, 1],
+            // a = [1, a1, 1]: y = gx + s0, s0' = s1 − 2gx − a1 y, s1' = gx − y.
+            let gx = m.gain * theta_m;
+            let y = gx + s[0][0];
+            s[0][0] = s[0][1] - (gx + gx) - m.a1 * y;
+            s[0][1] = gx - y;
+            // Resonator on y, b = r[1, 2, 1]: z = ry + t0, t0' = t1 + 2ry − a1 z, t1' = ry − z.
+            let ry = m.resonator_gain * y;
+            let z = ry + s[1][0];
+            s[1][0] = s[1][1] + (ry + ry) - m.a1 * z;
+            s[1][1] = ry - z;
+            pred = pred + y;
+            sens = sens + m.weight_ratio * y - m.d_omega2 * z;
+        }
+        if !gamma_c.is_finite() {
+            continue;
+        }
+        let r = gamma_c - pred;
+        sum[0] = lambda * sum[0] + r * r;
+        sum[1] = lambda * sum[1] + r * sens;
+        sum[2] = lambda * sum[2] + sens * sens;
+        total = total + sum[0] + sum[2];
+    }
+    total.is_finite()
+}
+
+/// The interpolation coordinate of each hypothesis: u = 1/√m (∝ the
+/// loaded first mode's frequency) and dm/du = −2 m^{3/2}.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coordinate<T> {
+    /// u_j = 1/√m_j, 1/√kg.
+    pub u: T,
+    /// dm/du at m_j, kg^{3/2}.
+    pub dm_du: T,
+}
+
+impl Coordinate<f64> {
+    /// The coordinate of hypothesis `m` (kg).
+    pub fn of(m: f64) -> Self {
+        Self {
+            u: 1.0 / m.sqrt(),
+            dm_du: -2.0 * m * m.sqrt(),
+        }
+    }
+}
+
+/// The minimum of the cubic Hermite interpolant of J over the hypotheses
+/// (ascending in m; `coords` their [`Coordinate`]s) from `sums`; `None` when
+/// J' has no − to + sign change (the minimum is outside the range, or
+/// nothing has been seen yet) or a sum is not finite.
+///
+/// The interpolation runs in u = 1/√m, not in m: the cost depends on the
+/// payload mostly through the phase ω₁t of the first mode, ω₁ ∝ u, and is
+/// far closer to a cubic in u (noise-free, K = 20 over [10, 400] g on the
+/// §4.1 ramp: converged error ≤ 0.01 % in u, ≤ 0.3 % in m).
+pub fn estimate<T: Real>(
+    coords: &[Coordinate<T>],
+    sums: &[BankSums<T>],
+    energy: T,
+) -> Option<BankEstimate<T>> {
+    let two = T::ONE + T::ONE;
+    let three = two + T::ONE;
+    let six = three + three;
+    let four = two + two;
+    let mut best: Option<BankEstimate<T>> = None;
+    let len = coords.len().min(sums.len());
+    if len < 2 {
+        return None;
+    }
+    // The minimum lies next to the hypothesis with the lowest cost: only
+    // the two intervals around it are interpolated (two Hermite solves per
+    // sample whatever K).
+    let mut low = 0;
+    for j in 1..len {
+        if sums[j][0] < sums[low][0] {
+            low = j;
+        }
+    }
+    let first = low.saturating_sub(1);
+    let last = (low + 1).min(len - 1);
+    for j in first..last {
+        let (ja, jb) = (sums[j][0], sums[j + 1][0]);
+        // J' = −2G, in the coordinate u = 1/√m (∝ the first mode's
+        // frequency): dJ/du = dJ/dm · dm/du, dm/du = −2 m^{3/2}.
+        let (ua, ub) = (coords[j].u, coords[j + 1].u);
+        let da = -two * sums[j][1] * coords[j].dm_du;
+        let db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
+        // u decreases with m: walk the interval from u_b (heavier) to u_a.
+        let (ja, jb, da, db) = (jb, ja, db, da);
+        if !(da <= T::ZERO && db >= T::ZERO) || (da == T::ZERO && db == T::ZERO) {
+            continue;
+        }
+        let h = ua - ub;
+        // p(t) on t ∈ [0, 1]; p'(t) = qa t² + qb t + qc.
+        let qa = six * ja + three * h * da - six * jb + three * h * db;
+        let qb = -six * ja - four * h * da + six * jb - two * h * db;
+        let qc = h * da;
+        // The root of p' in [0, 1] where p' goes from − to +.
+        let t = hermite_root(qa, qb, qc);
+        if !t.is_finite() {
+            continue;
+        }
+
+        let t2 = t * t;
+        let t3 = t2 * t;
+        let cost = (two * t3 - three * t2 + T::ONE) * ja
+            + (t3 - two * t2 + t) * h * da
+            + (three * t2 - two * t3) * jb
+            + (t3 - t2) * h * db;
+        let near = if t < T::ONE / two { j + 1 } else { j };
+        let u = ub + t * h;
+        let cand = BankEstimate {
+            estimate: T::ONE / (u * u),
+            cost,
+            information: sums[near][2],
+            energy,
+        };
+        if cand.estimate.is_finite() && cost.is_finite() && best.is_none_or(|b| cost < b.cost) {
+            best = Some(cand);
+        }
+    }
+    best
+}
+
+/// The root in [0, 1] of qa t² + qb t + qc with qc ≤ 0 ≤ qa + qb + qc, where
+/// the quadratic rises (the interpolant's minimum); NaN if none.
+fn hermite_root<T: Real>(qa: T, qb: T, qc: T) -> T {
+    let two = T::ONE + T::ONE;
+    let four = two + two;
+    let eps = T::from_f64(1e-12);
+    let scale = qa.abs() + qb.abs() + qc.abs();
+    // NaN-aware: a NaN scale or discriminant gives no root.
+    if !scale.is_finite() || scale <= T::ZERO {
+        return T::NAN;
+    }
+    if qa.abs() <= eps * scale {
+        // Linear: qb t + qc = 0.
+        return if qb > T::ZERO {
+            clamp01(-qc / qb)
+        } else {
+            T::NAN
+        };
+    }
+    let disc = qb * qb - four * qa * qc;
+    if !disc.is_finite() || disc < T::ZERO {
+        return T::NAN;
+    }
+    let sq = disc.sqrt();
+    // The root where the derivative 2 qa t + qb > 0: t = (−qb + sq)/(2 qa),
+    // computed without cancellation.
+    let t = if qb >= T::ZERO {
+        // −qb + sq = (sq² − qb²)/(sq + qb) = −4 qa qc/(sq + qb)
+        let den = sq + qb;
+        if den > T::ZERO {
+            -two * qc / den
+        } else {
+            T::ZERO
+        }
+    } else {
+        (-qb + sq) / (two * qa)
+    };
+    clamp01(t)
+}
+
+fn clamp01<T: Real>(t: T) -> T {
+    if !t.is_finite() {
+        T::NAN
+    } else if t < T::ZERO {
+        T::ZERO
+    } else if t > T::ONE {
+        T::ONE
+    } else {
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cost that is a cubic in u = 1/√m is recovered exactly.
+    #[test]
+    fn the_interpolant_finds_a_cubic_minimum() {
+        // J(u) = (u − u*)² (u + 1) with u* = 1/√0.37; J'(m) = J'(u)·du/dm.
+        let us = 1.0 / 0.37f64.sqrt();
+        let ju = |u: f64| (u - us) * (u - us) * (u + 1.0);
+        let dju = |u: f64| 2.0 * (u - us) * (u + 1.0) + (u - us) * (u - us);
+        let f = |m: f64| ju(1.0 / m.sqrt());
+        let df = |m: f64| dju(1.0 / m.sqrt()) * (-0.5 * m.powf(-1.5));
+        let hyps = [0.1, 0.2, 0.3, 0.45, 0.6];
+        let coords = hyps.map(Coordinate::of);
+        let sums = hyps.map(|m| [f(m), -df(m) / 2.0, 1.0]);
+        let e = estimate(&coords, &sums, 1.0).unwrap();
+        assert!((e.estimate - 0.37).abs() < 1e-12, "{e:?}");
+        assert!(e.cost.abs() < 1e-12);
+    }
+
+    /// No sign change: no estimate; non-finite sums: none either.
+    #[test]
+    fn no_minimum_no_estimate() {
+        let hyps = [0.1f64, 0.2, 0.3].map(|m| {
+            let c = Coordinate::of(m);
+            Coordinate {
+                u: c.u as f32,
+                dm_du: c.dm_du as f32,
+            }
+        });
+        assert!(estimate(&hyps, &[[1.0, 1.0, 1.0]; 3], 1.0).is_none());
+        assert!(estimate(&hyps, &[[0.0; 3]; 3], 1.0).is_none());
+        assert!(
+            estimate(
+                &hyps,
+                &[[f32::NAN, -1.0, 1.0], [f32::NAN, 1.0, 1.0], [1.0; 3]],
+                1.0
+            )
+            .is_none()
+        );
+        assert!(estimate::<f64>(&[], &[], 1.0).is_none());
+    }
+}
