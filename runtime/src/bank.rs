@@ -224,7 +224,38 @@ pub fn estimate<T: Real>(
             best = Some(cand);
         }
     }
+    if best.is_none() && low > 0 && low + 1 < len {
+        // The lowest cost is inside the range but J' shows no clean − to +
+        // change next to it: a cost so flat that rounding decides the signs
+        // (noise-free data after the excitation). A Gauss–Newton step from
+        // the lowest hypothesis, kept between its neighbours.
+        let [j, g, h] = sums[low];
+        if h > T::ZERO && j.is_finite() && g.is_finite() {
+            let m = hyp_mass(coords[low]) + g / h;
+            let (lo, hi) = (hyp_mass(coords[low - 1]), hyp_mass(coords[low + 1]));
+            let m = if m < lo {
+                lo
+            } else if m > hi {
+                hi
+            } else {
+                m
+            };
+            if m.is_finite() {
+                best = Some(BankEstimate {
+                    estimate: m,
+                    cost: j - g * g / h,
+                    information: h,
+                    energy,
+                });
+            }
+        }
+    }
     best
+}
+
+/// m = 1/u² of a coordinate.
+fn hyp_mass<T: Real>(c: Coordinate<T>) -> T {
+    T::ONE / (c.u * c.u)
 }
 
 /// The root in [0, 1] of qa t² + qb t + qc with qc ≤ 0 ≤ qa + qb + qc, where

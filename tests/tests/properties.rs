@@ -29,15 +29,17 @@
 //!
 //! ## Measured (2000 arms, `measure_identification_error`, deterministic seed)
 //!
-//! The model's own estimator: `method` is the default (`iv`), or `lsq`
-//! (`FLEXID_PROP_METHOD=lsq`). |error| of the converged estimate and of the
-//! running estimate at the end of the 4 s run, relative to the payload.
+//! The model's own estimator: `method` is the default (`oe`, the
+//! output-error bank; the filter is irrelevant to it), or `iv` / `lsq`
+//! (`FLEXID_PROP_METHOD=iv|lsq`). |error| of the converged estimate and of
+//! the running estimate at the end of the 4 s run, relative to the payload.
 //! ω₁: the loaded arm's first mode; ω_u1: the unloaded beam's first mode.
 //!
 //! | filter, method | arms | converged | converged: max over ω₁ < 0.5 / 0.5–1 / 1–2 / ≥ 2 rad/s | end of run: max |
 //! |---|---|---|---|---|
-//! | default, iv | 2000 | 2000 | 3.0e-2 / 1.2e-2 / 3.3e-3 / 1.0e-3 | 5.3e-3 |
-//! | default, lsq | 2000 | 2000 | 3.7e-2 / 1.5e-2 / 7.3e-3 / 2.8e-3 | 5.8e-3 (2.5e-3 without an aliased mode) |
+//! | oe (default; K = 20 over [m_b/2, 50 m_b]) | 2000 | 2000, all by 0.20 s | 6.9e-4 / 5.1e-4 / 5.5e-4 / 1.4e-3 (median 6.7e-5) | unreliable: see failure 4 |
+//! | default filter, iv | 2000 | 2000 | 3.0e-2 / 1.2e-2 / 3.3e-3 / 1.0e-3 | 5.3e-3 |
+//! | default filter, lsq | 2000 | 2000 | 3.7e-2 / 1.5e-2 / 7.3e-3 / 2.8e-3 | 5.8e-3 (2.5e-3 without an aliased mode) |
 //! | `extra_cutoff` = ω_f, iv | 2000 | 2000 | max 4.1e-2 | 5.3e-3 |
 //! | `extra_cutoff` = ω_f, lsq | 2000 | 2000 | max 4.0e-2 | 2.6e-3 |
 //!
@@ -69,9 +71,20 @@
 //! 1e-3 of the estimate over 40 samples, 40–80 ms) fires while the estimate
 //! still drifts slowly, though it ends within 1e-4 of the payload.
 //!
+//! **Failure 4 (oe's running estimate long after the excitation).** The
+//! bank's predictors are undamped and run from rest: far from the start,
+//! a hypothesis's phase error grows with t and the cost J(m) becomes
+//! multimodal between hypotheses, so the interpolated minimum is no longer
+//! the payload (end-of-run errors up to 98 %, no estimate at all on 181 of
+//! 2000 arms, n = 1 included). The stopping rule fires within 0.2 s on every
+//! arm, on a converged value within 0.14 %, which is then frozen; only the
+//! running estimate (plots, `--horizon` far beyond the maneuver) is affected.
+//!
 //! ## Tolerances asserted
 //!
-//! - Default filter and method, every arm: converged within the run, with
+//! - The default estimator (oe), every arm: converged within the run, with
+//!   |converged error| < 1 % (7 × the measured maximum 1.4e-3).
+//! - iv with the default filter, every arm: converged within the run, with
 //!   |converged error| < 5 % (1.7 × the measured maximum 3.0 %, failure 3
 //!   sets it), and < 1 % where ω₁ ≥ 1 rad/s (3 × the measured 3.3e-3; lsq's
 //!   7.3e-3 fits too).
@@ -284,10 +297,22 @@ fn seeded(cases: u32, default_seed: u64) -> Config {
 proptest! {
     #![proptest_config(seeded(192, 0x00F1_E71D))]
 
-    /// The default filter and method on every arm (module docs).
+    /// The default estimator (the output-error bank) on every arm.
+    #[test]
+    fn default_estimator_identifies_its_own_plant(a in arm()) {
+        let r = identify(&a, CUTOFF, Poles::Default, DURATION, None);
+        prop_assert!(r.is_ok(), "{a:?}: {r:?}");
+        let r = r.unwrap();
+        let e = r.rel_error;
+        prop_assert!(e.is_some(), "did not converge: {a:?} {r:?}");
+        prop_assert!(e.unwrap().abs() < 0.01, "converged error: {a:?} {r:?}");
+    }
+
+    /// The equation-error estimator (iv) with the default filter on every
+    /// arm (module docs).
     #[test]
     fn default_filter_identifies_its_own_plant(a in arm()) {
-        let r = identify(&a, CUTOFF, Poles::Default, DURATION, None);
+        let r = identify(&a, CUTOFF, Poles::Default, DURATION, Some(runtime::Method::Iv));
         prop_assert!(r.is_ok(), "{a:?}: {r:?}");
         let r = r.unwrap();
         let e = r.rel_error;
@@ -302,7 +327,7 @@ proptest! {
     /// Every arm, with all 2n filter poles at the cutoff.
     #[test]
     fn every_arm_identified_with_all_poles_at_the_cutoff(a in arm()) {
-        let r = identify(&a, CUTOFF, Poles::Extra(1.0), DURATION, None);
+        let r = identify(&a, CUTOFF, Poles::Extra(1.0), DURATION, Some(runtime::Method::Iv));
         prop_assert!(r.is_ok(), "{a:?}: {r:?}");
         let r = r.unwrap();
         let e = r.rel_error;
@@ -365,9 +390,16 @@ fn default_filter_on_a_very_flexible_arm() {
     let mut failures = Vec::new();
     for a in &arms {
         // The same arm is identified once every pole is at the cutoff.
-        let good = identify(a, CUTOFF, Poles::Extra(1.0), 10.0, None).unwrap();
+        let good = identify(
+            a,
+            CUTOFF,
+            Poles::Extra(1.0),
+            10.0,
+            Some(runtime::Method::Iv),
+        )
+        .unwrap();
         assert!(good.rel_error.is_some_and(|e| e.abs() < 0.05), "{good:?}");
-        let r = identify(a, CUTOFF, Poles::Default, 10.0, None).unwrap();
+        let r = identify(a, CUTOFF, Poles::Default, 10.0, Some(runtime::Method::Iv)).unwrap();
         if !r.rel_error.is_some_and(|e| e.abs() < 0.02) {
             failures.push(format!("{a:?}: {r:?}"));
         }
