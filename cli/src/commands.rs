@@ -426,6 +426,8 @@ pub fn reproduce(
                 "time_s",
                 "crlb_std_pct",
                 "rms_over_crlb",
+                "time_p95_s",
+                "time_max_s",
             ],
             t8p.iter().map(|r| {
                 vec![
@@ -440,6 +442,8 @@ pub fn reproduce(
                     opt(r.time_s),
                     opt(r.crlb_std_pct),
                     opt(r.rms_over_crlb),
+                    opt(r.time_p95_s),
+                    opt(r.time_max_s),
                 ]
             }),
         )?;

@@ -51,6 +51,10 @@ pub struct Row {
     pub bias_pct: Option<f64>,
     /// mean time to converge, s
     pub time_s: Option<f64>,
+    /// 95th percentile of the time to converge, s (flexid's extension)
+    pub time_p95_s: Option<f64>,
+    /// the longest time to converge, s (flexid's extension)
+    pub time_max_s: Option<f64>,
     /// RMS over the converged runs of the Cramér–Rao bound at their stopping time, %
     pub crlb_std_pct: Option<f64>,
     /// rms_error_pct / crlb_std_pct
@@ -176,7 +180,11 @@ fn summarise(
         .map(|c| 100.0 * c / payload)
         .collect();
     let crlb = mean(&bounds.iter().map(|b| b * b).collect::<Vec<_>>()).map(f64::sqrt);
-    let times: Vec<f64> = conv.iter().filter_map(|(o, _)| o.time_s).collect();
+    let mut times: Vec<f64> = conv.iter().filter_map(|(o, _)| o.time_s).collect();
+    times.sort_by(f64::total_cmp);
+    let p95 =
+        (!times.is_empty()).then(|| times[((times.len() - 1) as f64 * 0.95).round() as usize]);
+    let tmax = times.last().copied();
     Row {
         payload_g: payload * 1e3,
         scenario,
@@ -187,6 +195,8 @@ fn summarise(
         rms_error_pct: rms,
         bias_pct: mean(&errs),
         time_s: mean(&times),
+        time_p95_s: p95,
+        time_max_s: tmax,
         crlb_std_pct: crlb,
         rms_over_crlb: match (rms, crlb) {
             (Some(r), Some(c)) if c > 0.0 => Some(r / c),
@@ -208,13 +218,13 @@ pub fn format(rows: &[Row]) -> String {
     );
     let _ = writeln!(
         s,
-        "  payload g | scenario | method |  runs | converged | wrong | RMS err % | bias % | time s | CRLB % | RMS/CRLB"
+        "  payload g | scenario | method |  runs | converged | wrong | RMS err % | bias % | time s (mean / 95 % / max) | CRLB % | RMS/CRLB"
     );
     let f = |v: Option<f64>, p: usize| v.map_or("—".to_string(), |x| format!("{x:.p$}"));
     for r in rows {
         let _ = writeln!(
             s,
-            "  {:9.2} | {:8} | {:6} | {:5} | {:9} | {:5} | {:>9} | {:>6} | {:>6} | {:>6} | {:>8}",
+            "  {:9.2} | {:8} | {:6} | {:5} | {:9} | {:5} | {:>9} | {:>6} | {:>6} / {:>5} / {:>5} | {:>6} | {:>8}",
             r.payload_g,
             r.scenario,
             r.method,
@@ -224,6 +234,8 @@ pub fn format(rows: &[Row]) -> String {
             f(r.rms_error_pct, 3),
             r.bias_pct.map_or("—".to_string(), |x| format!("{x:+.3}")),
             f(r.time_s, 3),
+            f(r.time_p95_s, 3),
+            f(r.time_max_s, 3),
             f(r.crlb_std_pct, 3),
             f(r.rms_over_crlb, 2),
         );

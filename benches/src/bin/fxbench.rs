@@ -462,7 +462,7 @@ fn throughput(runs: usize, threads: usize, quick: bool) {
     let t0 = Instant::now();
     let rows = flexid::reproduce::table8(seeds, &|_, _| {}).expect("table8");
     println!(
-        "\n`flexid::reproduce::table8({seeds})` ({} runs: 5 payloads × 2 methods × {seeds} seeds, rayon): {:.3} s wall",
+        "\n`flexid::reproduce::table8({seeds})` ({} runs: 5 payloads × 3 methods (paper, flexid, iv) × {seeds} seeds, rayon): {:.3} s wall",
         rows.iter().map(|r| r.runs).sum::<usize>(),
         t0.elapsed().as_secs_f64()
     );
