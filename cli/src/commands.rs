@@ -260,18 +260,40 @@ fn write_run_csv(path: &Path, o: &Outcome) -> Result<(), String> {
 }
 
 fn estimate_panels(o: &Outcome, payload: f64, label: &str) -> Vec<Panel> {
-    let t: Vec<f64> = o.rows.iter().map(|r| r.t).collect();
+    estimate_std_panels(
+        o.rows.iter().map(|r| (r.t, r.estimate, r.std)),
+        format!("mass estimate (true {:.2} g)", payload * 1e3),
+        label,
+        vec![("true payload".into(), payload)],
+    )
+}
+
+/// The two panels of an identification plot: the estimate over time (with
+/// horizontal reference lines) and the window std (log scale), from
+/// (t, estimate, std) rows.
+pub(crate) fn estimate_std_panels(
+    rows: impl Iterator<Item = (f64, f64, f64)>,
+    title: String,
+    label: &str,
+    hlines: Vec<(String, f64)>,
+) -> Vec<Panel> {
+    let (mut t, mut est, mut std) = (Vec::new(), Vec::new(), Vec::new());
+    for (a, b, c) in rows {
+        t.push(a);
+        est.push(b);
+        std.push(c);
+    }
     vec![
         Panel {
-            title: format!("mass estimate (true {:.2} g)", payload * 1e3),
+            title,
             x_label: "t (s)".into(),
             y_label: "kg".into(),
             series: vec![Series {
                 label: label.into(),
                 x: t.clone(),
-                y: o.rows.iter().map(|r| r.estimate).collect(),
+                y: est,
             }],
-            hlines: vec![("true payload".into(), payload)],
+            hlines,
             y_range: None,
             log_y: false,
         },
@@ -282,13 +304,23 @@ fn estimate_panels(o: &Outcome, payload: f64, label: &str) -> Vec<Panel> {
             series: vec![Series {
                 label: "std".into(),
                 x: t,
-                y: o.rows.iter().map(|r| r.std).collect(),
+                y: std,
             }],
             hlines: vec![],
             y_range: None,
             log_y: true,
         },
     ]
+}
+
+/// Prints Monte Carlo progress of `table` to stderr.
+fn progress(table: &'static str) -> impl Fn(usize, usize) + Sync {
+    move |k, n| {
+        eprintln!(
+            "  table {table}: {k}/{n} runs ({:.0} %)",
+            100.0 * k as f64 / n as f64
+        )
+    }
 }
 
 /// Runs `flexid reproduce`.
@@ -308,12 +340,7 @@ pub fn reproduce(
     };
     let t8 = if tables.iter().any(|t| t == "8") {
         eprintln!("table 8: {seeds} seeds x 5 payloads x 3 methods (closed loop, noise 1e-5)");
-        crate::reproduce::table8(seeds, &|k, n| {
-            eprintln!(
-                "  table 8: {k}/{n} runs ({:.0} %)",
-                100.0 * k as f64 / n as f64
-            )
-        })?
+        crate::reproduce::table8(seeds, &progress("8"))?
     } else {
         vec![]
     };
@@ -321,12 +348,7 @@ pub fn reproduce(
         eprintln!(
             "table 8+: {seeds} seeds x 5 payloads x 2 scenarios x 5 methods, with the Cramér–Rao bound"
         );
-        crate::table8plus::table8plus(seeds, &|k, n| {
-            eprintln!(
-                "  table 8+: {k}/{n} runs ({:.0} %)",
-                100.0 * k as f64 / n as f64
-            )
-        })?
+        crate::table8plus::table8plus(seeds, &progress("8+"))?
     } else {
         vec![]
     };

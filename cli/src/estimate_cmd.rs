@@ -5,7 +5,7 @@
 //! The trace format and its checks are in [`crate::trace`]; this module
 //! turns the outcome into the report (text, JSON, CSV, plot).
 
-use crate::plot::{Figure, Panel, Series, render};
+use crate::plot::{Figure, render};
 use crate::trace::{PeriodCheck, Trace, TraceOutcome, check_period, read_trace, run_trace};
 use model_derive::model::Model;
 use serde_json::json;
@@ -223,7 +223,6 @@ fn write_estimate_csv(path: &Path, trace: &Trace, o: &TraceOutcome) -> Result<()
 }
 
 fn figure(m: &Model, label: &str, o: &TraceOutcome, reference: Option<f64>) -> Figure {
-    let t: Vec<f64> = o.rows.iter().map(|r| r.t).collect();
     let mut hlines = vec![];
     if let Some(p) = reference {
         hlines.push(("reference payload".to_string(), p));
@@ -233,34 +232,12 @@ fn figure(m: &Model, label: &str, o: &TraceOutcome, reference: Option<f64>) -> F
     }
     Figure {
         title: format!("{} — {}", m.name, label),
-        panels: vec![
-            Panel {
-                title: "mass estimate".into(),
-                x_label: "t (s)".into(),
-                y_label: "kg".into(),
-                series: vec![Series {
-                    label: "estimate".into(),
-                    x: t.clone(),
-                    y: o.rows.iter().map(|r| r.estimate).collect(),
-                }],
-                hlines,
-                y_range: None,
-                log_y: false,
-            },
-            Panel {
-                title: "window standard deviation".into(),
-                x_label: "t (s)".into(),
-                y_label: "kg".into(),
-                series: vec![Series {
-                    label: "std".into(),
-                    x: t,
-                    y: o.rows.iter().map(|r| r.std).collect(),
-                }],
-                hlines: vec![],
-                y_range: None,
-                log_y: true,
-            },
-        ],
+        panels: crate::commands::estimate_std_panels(
+            o.rows.iter().map(|r| (r.t, r.estimate, r.std)),
+            "mass estimate".into(),
+            "estimate",
+            hlines,
+        ),
         columns: 1,
     }
 }
