@@ -124,7 +124,8 @@ pub fn loaded_modes(
 }
 
 /// The discrete predictor of one mode at period T: Tustin with the pole
-/// pre-warped to the mode (the sampled resonance rings at exactly ω_k) and
+/// pre-warped to the mode (the sampled resonance rings at exactly ω_k;
+/// modes above π/(2T) are not pre-warped, see the code) and
 /// the numerator rescaled so that the low-frequency behaviour a_k s²/ω_k²
 /// (the rigid-body inertia) is kept exactly: (g, r, a1) with the predictor
 /// g(z − 1)²/(z² + a1 z + 1) of s² a/(s² + ω²) and the resonator
@@ -139,7 +140,16 @@ pub fn mode_coefficients(mode: &LoadedMode, period: f64) -> [f64; 3] {
 pub fn mode_sections(mode: &LoadedMode, period: f64) -> ([f64; 5], [f64; 5]) {
     let k = 2.0 / period;
     let w = mode.omega2.sqrt();
-    let wp = k * (w * period / 2.0).tan();
+    // Pre-warp modes below half the Nyquist frequency; a mode above it
+    // (a stiff beam's higher modes, possibly beyond π/T) keeps the plain
+    // bilinear map, which sends any ω below π/T and keeps its quasi-static
+    // part a·s²/ω² right, where tan(ωT/2) would blow up or change sign.
+    let half = w * period / 2.0;
+    let wp = if half < std::f64::consts::FRAC_PI_4 {
+        k * half.tan()
+    } else {
+        w
+    };
     let wp2 = wp * wp;
     let den = k * k + wp2;
     let a1 = 2.0 * (wp2 - k * k) / den;

@@ -37,7 +37,7 @@
 //!
 //! | filter, method | arms | converged | converged: max over ω₁ < 0.5 / 0.5–1 / 1–2 / ≥ 2 rad/s | end of run: max |
 //! |---|---|---|---|---|
-//! | oe (default; K = 20 over [m_b/2, 50 m_b]) | 2000 | 2000, all by 0.20 s | 6.9e-4 / 5.1e-4 / 5.5e-4 / 1.4e-3 (median 6.7e-5) | unreliable: see failure 4 |
+//! | oe (default; K = 20 over [m_b/2, 50 m_b]) | 2000 | 2000, all by 0.20 s | max 1.6e-3 over all ω₁ (median 6.7e-5, 99.9 % 6.9e-4) | unreliable: see failure 4 |
 //! | default filter, iv | 2000 | 2000 | 3.0e-2 / 1.2e-2 / 3.3e-3 / 1.0e-3 | 5.3e-3 |
 //! | default filter, lsq | 2000 | 2000 | 3.7e-2 / 1.5e-2 / 7.3e-3 / 2.8e-3 | 5.8e-3 (2.5e-3 without an aliased mode) |
 //! | `extra_cutoff` = ω_f, iv | 2000 | 2000 | max 4.1e-2 | 5.3e-3 |
@@ -77,13 +77,13 @@
 //! multimodal between hypotheses, so the interpolated minimum is no longer
 //! the payload (end-of-run errors up to 98 %, no estimate at all on 181 of
 //! 2000 arms, n = 1 included). The stopping rule fires within 0.2 s on every
-//! arm, on a converged value within 0.14 %, which is then frozen; only the
+//! arm, on a converged value within 0.16 %, which is then frozen; only the
 //! running estimate (plots, `--horizon` far beyond the maneuver) is affected.
 //!
 //! ## Tolerances asserted
 //!
 //! - The default estimator (oe), every arm: converged within the run, with
-//!   |converged error| < 1 % (7 × the measured maximum 1.4e-3).
+//!   |converged error| < 1 % (6 × the measured maximum 1.6e-3).
 //! - iv with the default filter, every arm: converged within the run, with
 //!   |converged error| < 5 % (1.7 × the measured maximum 3.0 %, failure 3
 //!   sets it), and < 1 % where ω₁ ≥ 1 rad/s (3 × the measured 3.3e-3; lsq's
