@@ -85,5 +85,12 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
         },
         "estimator": Value::Object(est),
         "discrete": Value::Object(discrete),
+        "bank": disc.bank.as_ref().map(|b| json!({
+            "method_is_oe": m.estimator.method == model_derive::Method::Oe,
+            "forgetting": m.estimator.bank_forgetting,
+            "hypotheses_kg": b.hypotheses,
+            "modes": b.modes,
+            "sections": b.sections.iter().map(|(p, r)| json!({"predictor": p, "resonator": r})).collect::<Vec<_>>(),
+        })),
     })
 }

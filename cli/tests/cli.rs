@@ -140,6 +140,8 @@ fn estimate_on_a_simulated_trace_gives_the_simulations_estimate() {
         (vec!["--f32"], "f32"),
         (vec!["--estimator", "lsq"], "lsq"),
         (vec!["--estimator", "ratio"], "ratio"),
+        (vec!["--estimator", "iv"], "iv"),
+        (vec!["--estimator", "oe", "--f32"], "oe32"),
     ] {
         let csv = dir.join(format!("{tag}.csv"));
         let sim = json_of(
