@@ -223,6 +223,9 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             }
         }
     }
+    fn bank_is_finite(&self) -> bool {
+        self.bank.as_ref().is_none_or(|b| b.finite)
+    }
 }
 
 /// Generated or interpreted filters.
@@ -286,6 +289,12 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
         match self {
             Filters::Generated(f) => f.bank_restart(),
             Filters::Interpreted(f) => f.bank_restart(),
+        }
+    }
+    fn bank_is_finite(&self) -> bool {
+        match self {
+            Filters::Generated(f) => f.bank_is_finite(),
+            Filters::Interpreted(f) => f.bank_is_finite(),
         }
     }
 }

@@ -274,6 +274,9 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             fn bank_restart(&mut self) {
                 self.bank_sums = [[#zero; 3]; #k];
             }
+            fn bank_is_finite(&self) -> bool {
+                self.bank_finite
+            }
         },
     })
 }
@@ -710,6 +713,9 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 }
                 fn bank_restart(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_restart(),)* }
+                }
+                fn bank_is_finite(&self) -> bool {
+                    match self { #(Self::#idents(f) => f.bank_is_finite(),)* }
                 }
             }
         });

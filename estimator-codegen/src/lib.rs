@@ -170,16 +170,16 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
     };
     let lumped = model_derive::lumped::Lumped::new(model.beam.masses);
     let hyps = model_derive::output_error::hypotheses(lo, hi, model.estimator.hypotheses);
+    let err = |reason: String| CodegenError::Discretize {
+        file: model.file.clone(),
+        path: "bank".into(),
+        reason: format!("key `estimator.payload_range`: {reason}"),
+    };
+    let keep = model_derive::output_error::modes_to_keep(model, &lumped, hyps[0]).map_err(err)?;
     let mut modes = Vec::with_capacity(hyps.len());
     let mut sections = Vec::new();
     for &m in &hyps {
-        let ms = model_derive::output_error::loaded_modes(model, &lumped, m).map_err(|reason| {
-            CodegenError::Discretize {
-                file: model.file.clone(),
-                path: "bank".into(),
-                reason: format!("key `estimator.payload_range`: {reason}"),
-            }
-        })?;
+        let ms = model_derive::output_error::bank_modes(model, &lumped, m, keep).map_err(err)?;
         for md in &ms {
             sections.push(model_derive::output_error::mode_sections(md, model.period));
         }
@@ -197,7 +197,7 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
     }
     Ok(Some(Bank {
         hypotheses: hyps,
-        modes_per_hypothesis: model.beam.masses,
+        modes_per_hypothesis: modes.first().map_or(0, Vec::len),
         modes,
         sections,
     }))

@@ -123,6 +123,66 @@ pub fn loaded_modes(
         .collect())
 }
 
+/// The modal form reduced for the bank: the first `keep` loaded modes as
+/// they are, the others (modes above the band the sampled data can carry)
+/// merged into one residual mode (Ω², A) that keeps their inertia
+/// Σ a_k/ω_k² and their next low-frequency term Σ a_k/ω_k⁴ exactly (the
+/// first two terms of s²a/(s² + ω²) = (a/ω²)s² − (a/ω⁴)s⁴ + …), so the
+/// prediction for a smooth θm is unchanged to O(s⁶) while the bank's work
+/// drops from n to keep + 1 sections per hypothesis.
+pub fn reduced_modal_form(
+    model: &Model,
+    lumped: &Lumped,
+    payload: f64,
+    keep: usize,
+) -> Result<Vec<(f64, f64)>, String> {
+    let modes = modal_form(model, lumped, payload)?;
+    if keep >= modes.len() {
+        return Ok(modes);
+    }
+    let (low, high) = modes.split_at(keep);
+    let j: f64 = high.iter().map(|(w2, a)| a / w2).sum();
+    let j2: f64 = high.iter().map(|(w2, a)| a / (w2 * w2)).sum();
+    let omega2 = j / j2;
+    let mut out = low.to_vec();
+    out.push((omega2, j * omega2));
+    Ok(out)
+}
+
+/// [`reduced_modal_form`] with the derivatives in the payload.
+pub fn bank_modes(
+    model: &Model,
+    lumped: &Lumped,
+    payload: f64,
+    keep: usize,
+) -> Result<Vec<LoadedMode>, String> {
+    let h = 1e-6 * payload;
+    let mid = reduced_modal_form(model, lumped, payload, keep)?;
+    let lo = reduced_modal_form(model, lumped, payload - h, keep)?;
+    let hi = reduced_modal_form(model, lumped, payload + h, keep)?;
+    Ok((0..mid.len())
+        .map(|k| LoadedMode {
+            omega2: mid[k].0,
+            weight: mid[k].1,
+            d_omega2: (hi[k].0 - lo[k].0) / (2.0 * h),
+            d_weight: (hi[k].1 - lo[k].1) / (2.0 * h),
+        })
+        .collect())
+}
+
+/// How many loaded modes the bank keeps as they are: those below half the
+/// Nyquist frequency π/(2T) at the lightest hypothesis (where they are
+/// highest), at least one; the rest are merged ([`reduced_modal_form`]).
+pub fn modes_to_keep(model: &Model, lumped: &Lumped, lightest: f64) -> Result<usize, String> {
+    let limit = std::f64::consts::PI / (2.0 * model.period);
+    let modes = modal_form(model, lumped, lightest)?;
+    Ok(modes
+        .iter()
+        .filter(|(w2, _)| w2.sqrt() < limit)
+        .count()
+        .max(1))
+}
+
 /// The discrete predictor of one mode at period T: Tustin with the pole
 /// pre-warped to the mode (the sampled resonance rings at exactly ω_k;
 /// modes above π/(2T) are not pre-warped, see the code) and

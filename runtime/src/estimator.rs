@@ -355,7 +355,12 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
                 (n, d, d)
             }
         };
-        if !n.is_finite() || !d.is_finite() || !self.filters.is_finite() {
+        // The outputs are enough: in Direct Form II transposed a non-finite
+        // state reaches its section's output within two samples and survives
+        // every later section and the sums, and while the outputs are still
+        // finite they were computed from finite states (BENCHMARKS §1.3:
+        // the full state scan cost 32–175 instructions per sample).
+        if !n.is_finite() || !d.is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
             self.restart_window();
@@ -414,7 +419,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.c_nn = if en.is_finite() { en } else { T::ZERO };
         }
         let b = self.filters.bank_update(theta_m, gamma_c, lam, self.c_nn);
-        if !self.filters.is_finite() {
+        if !self.filters.bank_is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
             self.restart_window();

@@ -33,6 +33,11 @@ pub trait EstimatorFilters<T> {
     }
     /// Zeroes the bank's sums (its predictors keep running): after a fault.
     fn bank_restart(&mut self) {}
+    /// Whether the bank's states and sums are finite (O(1); the `oe`
+    /// method does not run the four paths, so their states need no scan).
+    fn bank_is_finite(&self) -> bool {
+        self.is_finite()
+    }
 }
 
 impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
@@ -62,5 +67,8 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     }
     fn bank_restart(&mut self) {
         (**self).bank_restart()
+    }
+    fn bank_is_finite(&self) -> bool {
+        (**self).bank_is_finite()
     }
 }
