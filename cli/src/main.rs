@@ -95,7 +95,7 @@ enum Command {
         /// Modal damping ratio of the plant.
         #[arg(long, default_value_t = 0.0)]
         damping: f64,
-        /// ratio | lsq (default: the model file's).
+        /// ratio | lsq | iv | oe (default: the model file's).
         #[arg(long)]
         estimator: Option<String>,
         /// open | pd (nominal gains) | adaptive (Fig. 10); closed loops need a [controller] section.
@@ -131,7 +131,7 @@ enum Command {
         /// The recorded trace (CSV).
         #[arg(long)]
         trace: PathBuf,
-        /// ratio | lsq | iv (default: the model file's).
+        /// ratio | lsq | iv | oe (default: the model file's).
         #[arg(long)]
         estimator: Option<String>,
         /// Run in f32 instead of f64.
