@@ -103,24 +103,13 @@ pub fn modal_form(model: &Model, lumped: &Lumped, payload: f64) -> Result<Vec<(f
     Ok(modes)
 }
 
-/// [`modal_form`] with the derivatives in the payload.
+/// [`modal_form`] with the derivatives in the payload (every mode).
 pub fn loaded_modes(
     model: &Model,
     lumped: &Lumped,
     payload: f64,
 ) -> Result<Vec<LoadedMode>, String> {
-    let h = 1e-6 * payload;
-    let mid = modal_form(model, lumped, payload)?;
-    let lo = modal_form(model, lumped, payload - h)?;
-    let hi = modal_form(model, lumped, payload + h)?;
-    Ok((0..mid.len())
-        .map(|k| LoadedMode {
-            omega2: mid[k].0,
-            weight: mid[k].1,
-            d_omega2: (hi[k].0 - lo[k].0) / (2.0 * h),
-            d_weight: (hi[k].1 - lo[k].1) / (2.0 * h),
-        })
-        .collect())
+    bank_modes(model, lumped, payload, usize::MAX)
 }
 
 /// The modal form reduced for the bank: the first `keep` loaded modes as
