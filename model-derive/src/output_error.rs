@@ -280,6 +280,32 @@ mod tests {
         }
     }
 
+    /// The reduced form keeps the inertia and the next term of the merged
+    /// modes exactly, and the response below the kept band to 1e-3.
+    #[test]
+    fn the_residual_mode_keeps_the_low_frequency_response() {
+        use crate::roots::C64;
+        let m = model(8);
+        let lumped = Lumped::new(8);
+        let full = modal_form(&m, &lumped, 0.05).unwrap();
+        let keep = modes_to_keep(&m, &lumped, 0.05).unwrap();
+        assert!((1..8).contains(&keep), "{keep}");
+        let red = reduced_modal_form(&m, &lumped, 0.05, keep).unwrap();
+        assert_eq!(red.len(), keep + 1);
+        let sum = |v: &[(f64, f64)], p: i32| v.iter().map(|(w2, a)| a / w2.powi(p)).sum::<f64>();
+        assert!((sum(&full, 1) - sum(&red, 1)).abs() < 1e-12 * sum(&full, 1));
+        assert!((sum(&full, 2) - sum(&red, 2)).abs() < 1e-12 * sum(&full, 2));
+        let h = |v: &[(f64, f64)], w: f64| -> C64 {
+            let s = C64::new(0.0, w);
+            v.iter().map(|&(w2, a)| s * s * a / (s * s + w2)).sum()
+        };
+        let top = red[keep - 1].0.sqrt();
+        for w in [1.0, 10.0, 0.3 * top] {
+            let (a, b) = (h(&full, w), h(&red, w));
+            assert!((a - b).norm() < 1e-3 * a.norm(), "ω = {w}: {a} vs {b}");
+        }
+    }
+
     /// Σ a_k/ω_k² = Σ γ_k² = the inertia about the hub; the lowest loaded
     /// mode lies below the unloaded beam's first mode.
     #[test]
