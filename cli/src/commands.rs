@@ -160,6 +160,15 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         _ => o.samples.saturating_sub(1),
     };
     let crlb = crate::scenario::crlb_std_kg(&sc, m.period, &o, upto)?;
+    // oe's own uncertainty from the data alone (no plant model): compare
+    // with the bound.
+    let effective = method.unwrap_or(crate::engine::config_for::<f64>(&d, None).method);
+    let own_std = match (o.sample, effective) {
+        (Some(k), runtime::Method::Oe) => {
+            crate::scenario::oe_std_kg(o.at_stop.0, o.at_stop.1, k, m.estimator.bank_forgetting)
+        }
+        _ => None,
+    };
     let crlb_json = if crlb.is_finite() {
         json!(crlb)
     } else {
@@ -187,6 +196,7 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "crlb_std_kg": crlb_json,
             "crlb_std_pct": if crlb.is_finite() { json!(100.0 * crlb / payload) } else { json!(null) },
             "crlb_data_s": upto as f64 * m.period,
+            "estimated_std_kg": own_std,
             "horizon_s": a.horizon,
             "horizon_estimate_kg": a.horizon.map(|_| o.final_estimate_kg),
             "horizon_error_pct": a.horizon.map(|_| 100.0 * (o.final_estimate_kg - payload) / payload),

@@ -107,6 +107,15 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
         render(&figure(m, &label, &o, a.reference_payload), p)?;
     }
     let error_pct = a.reference_payload.map(|p| 100.0 * (o.estimate_kg - p) / p);
+    // oe's own standard deviation at the stopping sample, from the data
+    // alone (√(σ̂²/Σŝ²), `scenario::oe_std_kg`).
+    let own_std = match (o.sample, method_name) {
+        (Some(k), "oe") => o
+            .rows
+            .get(k)
+            .and_then(|r| crate::scenario::oe_std_kg(r.n, r.d, k, m.estimator.bank_forgetting)),
+        _ => None,
+    };
     if a.json {
         let v = json!({
             "model": m.name,
@@ -125,6 +134,7 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
             "final_window_std_kg": o.rows.last().map(|r| r.std),
             "reference_payload_kg": a.reference_payload,
             "error_pct": error_pct,
+            "estimated_std_kg": own_std,
         });
         println!(
             "{}",
@@ -132,6 +142,12 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
         );
     } else {
         print!("{}", text_report(m, &label, &trace, &period, &o, error_pct));
+        if let Some(sd) = own_std {
+            println!(
+                "  the estimator's own standard deviation at that time (residual and sensitivities of its model): {sd:.3e} kg ({:.3} %)",
+                100.0 * sd / o.estimate_kg
+            );
+        }
     }
     Ok(())
 }

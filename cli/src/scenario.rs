@@ -181,6 +181,24 @@ pub struct Outcome {
     /// The motor inputs (θm_ref(t_k), θm_ref(t_{k+1})) of every interval
     /// simulated, for re-running the plant (the Cramér–Rao bound).
     pub inputs: Vec<(f64, f64)>,
+    /// `Step::n` and `Step::d` at the stopping sample (oe: the cost J and
+    /// the information Σŝ² there), NaN without convergence.
+    pub at_stop: (f64, f64),
+}
+
+/// The output-error estimator's own standard deviation of its estimate, kg:
+/// √(σ̂²/Σŝ²) with σ̂² = J/N_eff, N_eff = Σ_{j ≤ k} λʲ the forgetting
+/// window's weight after k + 1 samples (restarts after faults ignored): the
+/// Cramér–Rao bound with the model's own sensitivities and the residual as
+/// the noise level, from the data alone.
+pub fn oe_std_kg(cost: f64, information: f64, sample: usize, forgetting: f64) -> Option<f64> {
+    let n_eff = if forgetting < 1.0 {
+        (1.0 - forgetting.powi(sample as i32 + 1)) / (1.0 - forgetting)
+    } else {
+        sample as f64 + 1.0
+    };
+    let v = cost / n_eff / information;
+    (v.is_finite() && v >= 0.0).then(|| v.sqrt())
 }
 
 /// The Cramér–Rao bound on the payload, kg, from the Γc samples 0..=`upto`
@@ -258,6 +276,7 @@ pub fn run<T: Real>(
     let mut switch_s = None;
     let mut held = None;
     let mut inputs = Vec::with_capacity(steps);
+    let mut at_stop = (f64::NAN, f64::NAN);
     let mut samples = 0usize;
     for k in 0..=steps {
         samples = k + 1;
@@ -283,6 +302,9 @@ pub fn run<T: Real>(
             }
         };
         last = step.estimate.to_f64();
+        if matches!(status, Status::Running) && matches!(step.status, Status::Converged { .. }) {
+            at_stop = (step.n.to_f64(), step.d.to_f64());
+        }
         status = step.status;
         if target.is_finite() && target != 0.0 {
             let y = s.theta_t / target;
@@ -357,5 +379,6 @@ pub fn run<T: Real>(
         sample,
         samples,
         inputs,
+        at_stop,
     })
 }

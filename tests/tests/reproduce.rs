@@ -136,3 +136,39 @@ fn table_8plus_default_estimator_is_at_the_cramer_rao_bound() {
         assert!((0.5..=2.0).contains(&ratio), "{r:?}");
     }
 }
+
+/// oe's own standard deviation (√(σ̂²/Σŝ²) at the stopping sample, from the
+/// data alone) tracks the Cramér–Rao bound computed from the plant: the
+/// experimenter gets the bound without a plant model. Measured over 100
+/// seeds per case: RMS ratio 0.89–1.10 (asserted within 0.8–1.25).
+#[test]
+fn the_oe_estimators_own_std_tracks_the_bound() {
+    use flexid::scenario::{Loop, crlb_std_kg, oe_std_kg, run};
+    let m = flexid::reproduce::load("lab_arm").unwrap();
+    let d = flexid::reproduce::flexid_variant(&m, 0.0).unwrap();
+    for &p in &[0.02134, 0.09982, 0.19992] {
+        for closed in [false, true] {
+            let mut sc = flexid::reproduce::open_loop(&m, p, simulator::PlantKind::Single, 2.0);
+            sc.measurement.noise_variance = 1e-5;
+            sc.stop_at_convergence = true;
+            if closed {
+                sc.reference = simulator::Reference::Step { angle: 1.0 };
+                sc.outer = Loop::Adaptive;
+            }
+            let (mut own, mut bound) = (0.0, 0.0);
+            let seeds = 100;
+            for seed in 1..=seeds {
+                sc.measurement.seed = seed;
+                let o = run::<f64>(&d, &sc, None, false).unwrap();
+                let k = o.sample.expect("converges");
+                own += oe_std_kg(o.at_stop.0, o.at_stop.1, k, m.estimator.bank_forgetting)
+                    .unwrap()
+                    .powi(2);
+                bound += crlb_std_kg(&sc, m.period, &o, k).unwrap().powi(2);
+            }
+            let r = (own / bound).sqrt();
+            eprintln!("{p} kg, closed {closed}: own/bound {r:.3}");
+            assert!((0.8..=1.25).contains(&r), "{p} kg, closed {closed}: {r}");
+        }
+    }
+}
