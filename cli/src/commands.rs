@@ -443,6 +443,10 @@ pub fn reproduce(
         )?;
     }
     if !t8p.is_empty() {
+        render(
+            &crate::table8plus::figure(&t8p),
+            &out.join("table8plus.svg"),
+        )?;
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
         crate::csvout::write_table_csv(
             &out.join("table8plus.csv"),

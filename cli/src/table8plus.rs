@@ -205,6 +205,69 @@ fn summarise(
     }
 }
 
+/// Table 8+ as a figure: per scenario, each estimator's RMS error against
+/// the payload, with the Cramér–Rao bound at flexid's stopping times (log
+/// scale: the bound and the paper's estimator are a factor 5–10 apart).
+pub fn figure(rows: &[Row]) -> crate::plot::Figure {
+    use crate::plot::{Panel, Series};
+    let mut panels = Vec::new();
+    for scenario in ["closed", "open"] {
+        let mut methods: Vec<&str> = Vec::new();
+        for r in rows.iter().filter(|r| r.scenario == scenario) {
+            if !methods.contains(&r.method.as_str()) {
+                methods.push(&r.method);
+            }
+        }
+        let mut series: Vec<Series> = methods
+            .iter()
+            .filter_map(|m| {
+                let (x, y): (Vec<f64>, Vec<f64>) = rows
+                    .iter()
+                    .filter(|r| r.scenario == scenario && r.method == *m)
+                    .filter_map(|r| r.rms_error_pct.map(|e| (r.payload_g, e)))
+                    .unzip();
+                (!x.is_empty()).then(|| Series {
+                    label: format!("{m} RMS error"),
+                    x,
+                    y,
+                })
+            })
+            .collect();
+        let (x, y): (Vec<f64>, Vec<f64>) = rows
+            .iter()
+            .filter(|r| r.scenario == scenario && r.method == "flexid")
+            .filter_map(|r| r.crlb_std_pct.map(|c| (r.payload_g, c)))
+            .unzip();
+        if !x.is_empty() {
+            series.push(Series {
+                label: "Cramér–Rao bound (flexid's data)".into(),
+                x,
+                y,
+            });
+        }
+        panels.push(Panel {
+            title: if scenario == "closed" {
+                "closed loop (Table 8 setup)".into()
+            } else {
+                "open loop (§4.1 ramp)".into()
+            },
+            x_label: "payload (g)".into(),
+            y_label: "% of the payload".into(),
+            series,
+            hlines: vec![],
+            y_range: None,
+            log_y: true,
+        });
+    }
+    crate::plot::Figure {
+        title: format!(
+            "Table 8+: RMS error vs the Cramér–Rao bound (noise {NOISE_VARIANCE:e} (N m)² on Γc)"
+        ),
+        panels,
+        columns: 1,
+    }
+}
+
 /// Table 8+ as text.
 pub fn format(rows: &[Row]) -> String {
     use std::fmt::Write;
