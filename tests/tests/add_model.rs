@@ -43,8 +43,22 @@ fn cargo(krate: &Path, models: &Path, target: &Path, args: &[&str]) -> std::proc
         .arg(krate.join("Cargo.toml"))
         .env("FLEXID_MODELS_DIR", models)
         .env("CARGO_TARGET_DIR", target)
+        // The probe is a throw-away build: no debug info, no incremental
+        // cache (disk on CI machines is small).
+        .env("CARGO_PROFILE_DEV_DEBUG", "false")
+        .env("CARGO_INCREMENTAL", "0")
         .output()
         .unwrap()
+}
+
+/// The probe's own target dir, inside the workspace's (so `cargo clean`
+/// removes it and it sits on the disk the build was sized for), shared by
+/// both tests so the dependencies are built once.
+fn probe_target() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target"))
+        .join("add-model-probe")
 }
 
 const EXTRA: &str = r#"
@@ -82,7 +96,7 @@ fn a_new_model_file_becomes_a_module() {
     println!("{} n={} sections={} names={:?}", scratch_arm::NAME, scratch_arm::MASSES, scratch_arm::f64::TOTAL_SECTIONS, runtime::models::NAMES);
 }"#,
     );
-    let target = std::env::temp_dir().join("flexid-add-model-target");
+    let target = probe_target();
     let out = cargo(&krate, &models, &target, &["run", "--quiet"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -106,7 +120,7 @@ fn a_broken_model_file_fails_the_build_with_its_name_and_key() {
     )
     .unwrap();
     let krate = write_probe(&dir, "fn main() {}");
-    let target = std::env::temp_dir().join("flexid-add-model-target");
+    let target = probe_target();
     let out = cargo(&krate, &models, &target, &["build", "--quiet"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
