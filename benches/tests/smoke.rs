@@ -36,7 +36,7 @@ fn scaling_quick_is_accurate() {
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| n "))
         .collect();
-    assert_eq!(rows.len(), 3, "{s}");
+    assert_eq!(rows.len(), 4, "{s}");
     for r in rows {
         let cols: Vec<&str> = r.split('|').map(str::trim).collect();
         assert!(!cols[5].starts_with("error"), "{r}");

@@ -352,6 +352,7 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
             exact,
             matrix,
             symmetric,
+            roots_cache: Default::default(),
         }
     };
     // d(σ) = det(σI + A_{n−1}): roots −eig(A_{n−1}) = −eig(S), S symmetric.
@@ -383,6 +384,32 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
     let det_poly = poly(transfer.det_num.clone(), lumped.det_zero_matrix(), false);
     let det_g = tf(l, 0, det_poly.clone(), den.clone());
 
+    // Every root the discretisation will use, checked against its exact
+    // polynomial: the factored form must reproduce it (BENCHMARKS §4), or
+    // the model is refused rather than generating a silently wrong
+    // estimator. Certified real roots pass at ~1e−14 for n ≤ 32.
+    let checks: [(&str, &SigmaPoly); 6] = [
+        ("d (the poles)", &den),
+        ("g11", &g[0][0].num),
+        ("g12", &g[0][1].num),
+        ("g21", &g[1][0].num),
+        ("g22", &g[1][1].num),
+        ("det G", &det_poly),
+    ];
+    for (what, p) in checks {
+        let err = crate::roots::factored_log_error(&p.exact, &p.roots());
+        if err.is_nan() || err > ROOT_TOLERANCE {
+            return Err(DeriveError {
+                model: model.name.clone(),
+                reason: format!(
+                    "key `beam.masses` = {}: the roots of {what}'s σ-polynomial (degree {}) could not be computed accurately in f64 (their product is {err:.1e} off the exact polynomial, tolerance {ROOT_TOLERANCE:e}); use fewer masses",
+                    model.beam.masses,
+                    p.exact.degree()
+                ),
+            });
+        }
+    }
+
     let modes = match omega2 {
         Some(w2) => {
             let mut m: Vec<f64> = crate::roots::sym_eigenvalues(&lumped.symmetric)
@@ -412,6 +439,7 @@ pub fn derive(model: &Model, form: Form) -> Result<Derivation, DeriveError> {
         exact: QPoly::constant(Q::one()),
         matrix: None,
         symmetric: false,
+        roots_cache: Default::default(),
     };
     let (path_den, norm) = match form {
         Form::Paper => (den.clone(), 1.0),
@@ -479,16 +507,23 @@ impl Default for SigmaTf {
                 exact: QPoly::zero(),
                 matrix: None,
                 symmetric: false,
+                roots_cache: Default::default(),
             },
             den: SigmaPoly {
                 exact: QPoly::constant(Q::one()),
                 matrix: None,
                 symmetric: false,
+                roots_cache: Default::default(),
             },
             omega2: None,
         }
     }
 }
+
+/// The largest accepted |ln|factored| − ln|exact|| of a derived polynomial
+/// (≈ relative error of its zero–pole–gain form): far above the 1e−14 that
+/// certified roots reach, far below anything an f32 estimator would notice.
+pub const ROOT_TOLERANCE: f64 = 1e-8;
 
 /// Γc(s)/θm(s) of the lumped plant carrying payload `m` at its tip, solved
 /// directly from Eqs. 9–10 (a linear solve at one s; independent of G).

@@ -546,3 +546,262 @@ mod bareiss_tests {
         }
     }
 }
+
+/// The characteristic polynomial det(xI − M) of a rational matrix,
+/// multi-modularly: M is scaled to an integer matrix M_int = L·M, the
+/// characteristic polynomial of M_int is computed modulo enough 62-bit
+/// primes (Hessenberg reduction over 𝔽_p, O(n³) word operations per prime),
+/// and its integer coefficients are recovered by the Chinese remainder
+/// theorem (Garner), in the symmetric range. The number of primes comes
+/// from a Hadamard bound on the coefficients (each is a sum of C(n, k)
+/// principal k × k minors), so the result is exact, not probabilistic.
+/// Same result as [`charpoly_bareiss`] (test), without any big-integer
+/// elimination: n = 32 in milliseconds instead of seconds (BENCHMARKS §4).
+#[allow(clippy::needless_range_loop)] // coefficient c across every prime's residues
+pub fn charpoly_exact(m: &QMat) -> QPoly {
+    use num_integer::Integer;
+    let n = m.rows;
+    if n == 0 {
+        return QPoly::constant(Q::one());
+    }
+    let mut l = BigInt::one();
+    for v in &m.data {
+        l = l.lcm(v.denom());
+    }
+    let lq = Q::from_integer(l.clone());
+    let mint: Vec<BigInt> = m.data.iter().map(|v| (v * &lq).to_integer()).collect();
+    // Hadamard: |c_{n−k}| ≤ C(n, k)·Π of the k largest row 2-norms. In log2,
+    // with ‖row‖₂ ≤ √n·max|entry| ≤ √n·2^bits.
+    let mut row_log2: Vec<f64> = (0..n)
+        .map(|i| {
+            let bits = (0..n).map(|j| mint[i * n + j].bits()).max().unwrap_or(0);
+            bits as f64 + 0.5 * (n as f64).log2()
+        })
+        .collect();
+    row_log2.sort_by(|a, b| b.total_cmp(a));
+    let mut bound_log2: f64 = 0.0;
+    let (mut prod, mut binom) = (0.0f64, 0.0f64);
+    for k in 1..=n {
+        prod += row_log2[k - 1].max(0.0);
+        binom += ((n - k + 1) as f64).log2() - (k as f64).log2();
+        bound_log2 = bound_log2.max(prod + binom);
+    }
+    // Product of the primes must exceed 2·bound (sign) with margin.
+    let needed_bits = bound_log2 + 4.0;
+    let mut primes: Vec<u64> = Vec::new();
+    let mut have_bits = 0.0;
+    let mut cand: u64 = (1u64 << 62) - 57;
+    while have_bits < needed_bits {
+        if is_prime_u64(cand) {
+            primes.push(cand);
+            have_bits += (cand as f64).log2();
+        }
+        cand -= 2;
+    }
+    let residues: Vec<Vec<u64>> = primes
+        .iter()
+        .map(|&p| {
+            let a: Vec<u64> = mint.iter().map(|x| mod_big(x, p)).collect();
+            charpoly_mod_p(a, n, p)
+        })
+        .collect();
+    // Garner: mixed-radix digits per coefficient, then the integer.
+    let k = primes.len();
+    let mut inv = vec![vec![0u64; k]; k];
+    for i in 0..k {
+        for j in 0..i {
+            inv[j][i] = pow_mod(primes[j] % primes[i], primes[i] - 2, primes[i]);
+        }
+    }
+    let mut modulus = BigInt::one();
+    for &p in &primes {
+        modulus *= BigInt::from(p);
+    }
+    let half = &modulus >> 1usize;
+    let mut coeffs: Vec<BigInt> = Vec::with_capacity(n + 1);
+    for c in 0..=n {
+        let mut digits = vec![0u64; k];
+        for i in 0..k {
+            let p = primes[i];
+            let mut x = residues[i][c] % p;
+            for j in 0..i {
+                // x = (x − digits[j])·inv(p_j) mod p_i
+                let d = digits[j] % p;
+                x = if x >= d { x - d } else { x + p - d };
+                x = mul_mod(x, inv[j][i], p);
+            }
+            digits[i] = x;
+        }
+        let mut v = BigInt::zero();
+        for i in (0..k).rev() {
+            v = v * BigInt::from(primes[i]) + BigInt::from(digits[i]);
+        }
+        if v > half {
+            v -= &modulus;
+        }
+        coeffs.push(v);
+    }
+    // det(σI − M) = L^{−n} p(Lσ): coefficient k scales by L^{k−n}.
+    let mut out = Vec::with_capacity(n + 1);
+    let mut scale = Q::one() / num_traits::pow(lq.clone(), n);
+    for c in coeffs {
+        out.push(Q::from_integer(c) * &scale);
+        scale *= &lq;
+    }
+    QPoly(out).trim_public()
+}
+
+fn mul_mod(a: u64, b: u64, p: u64) -> u64 {
+    ((a as u128 * b as u128) % p as u128) as u64
+}
+
+fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
+    let mut r = 1u64;
+    a %= p;
+    while e > 0 {
+        if e & 1 == 1 {
+            r = mul_mod(r, a, p);
+        }
+        a = mul_mod(a, a, p);
+        e >>= 1;
+    }
+    r
+}
+
+/// Deterministic Miller–Rabin for 64-bit integers (these bases suffice
+/// below 3.3·10²⁴).
+fn is_prime_u64(n: u64) -> bool {
+    if n < 2 {
+        return false;
+    }
+    const BASES: [u64; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
+    for b in BASES {
+        if n.is_multiple_of(b) {
+            return n == b;
+        }
+    }
+    let (mut d, mut s) = (n - 1, 0);
+    while d % 2 == 0 {
+        d /= 2;
+        s += 1;
+    }
+    'bases: for b in BASES {
+        let mut x = pow_mod(b, d, n);
+        if x == 1 || x == n - 1 {
+            continue;
+        }
+        for _ in 1..s {
+            x = mul_mod(x, x, n);
+            if x == n - 1 {
+                continue 'bases;
+            }
+        }
+        return false;
+    }
+    true
+}
+
+fn mod_big(x: &BigInt, p: u64) -> u64 {
+    use num_integer::Integer;
+    let r = x.mod_floor(&BigInt::from(p));
+    r.to_u64().expect("a residue modulo a u64 fits in u64")
+}
+
+/// det(xI − A) over 𝔽_p, A n×n row-major with entries in [0, p): reduction
+/// to upper Hessenberg form by similarity (Gaussian elimination with a
+/// pivot search), then the classical recurrence on the leading principal
+/// submatrices. Coefficients lowest power first, monic.
+fn charpoly_mod_p(mut a: Vec<u64>, n: usize, p: u64) -> Vec<u64> {
+    let sub = |x: u64, y: u64| if x >= y { x - y } else { x + p - y };
+    let add = |x: u64, y: u64| {
+        let s = x + y;
+        if s >= p { s - p } else { s }
+    };
+    for m in 1..n.saturating_sub(1) {
+        // Pivot: a nonzero entry in column m−1 at or below row m.
+        let Some(piv) = (m..n).find(|&i| a[i * n + m - 1] != 0) else {
+            continue;
+        };
+        if piv != m {
+            for j in 0..n {
+                a.swap(piv * n + j, m * n + j);
+            }
+            for i in 0..n {
+                a.swap(i * n + piv, i * n + m);
+            }
+        }
+        let inv = pow_mod(a[m * n + m - 1], p - 2, p);
+        for i in (m + 1)..n {
+            let u = mul_mod(a[i * n + m - 1], inv, p);
+            if u == 0 {
+                continue;
+            }
+            // row_i −= u·row_m
+            for j in 0..n {
+                a[i * n + j] = sub(a[i * n + j], mul_mod(u, a[m * n + j], p));
+            }
+            // col_m += u·col_i
+            for r in 0..n {
+                a[r * n + m] = add(a[r * n + m], mul_mod(u, a[r * n + i], p));
+            }
+        }
+    }
+    // p_0 = 1; p_k(x) = (x − h_kk) p_{k−1} − Σ_{i<k} h_ik (Π_{j=i+1}^{k} h_{j,j−1}) p_{i−1}
+    let mut polys: Vec<Vec<u64>> = vec![vec![1]];
+    for k in 0..n {
+        let mut next = vec![0u64; k + 2];
+        let prev = &polys[k];
+        for (d, &c) in prev.iter().enumerate() {
+            next[d + 1] = add(next[d + 1], c);
+            next[d] = sub(next[d], mul_mod(a[k * n + k], c, p));
+        }
+        let mut t = 1u64;
+        for i in (0..k).rev() {
+            t = mul_mod(t, a[(i + 1) * n + i], p);
+            if t == 0 {
+                break;
+            }
+            let f = mul_mod(t, a[i * n + k], p);
+            for (d, &c) in polys[i].iter().enumerate() {
+                next[d] = sub(next[d], mul_mod(f, c, p));
+            }
+        }
+        polys.push(next);
+    }
+    polys.pop().expect("n + 1 polynomials")
+}
+
+#[cfg(test)]
+mod modular_tests {
+    use super::*;
+
+    #[test]
+    fn modular_charpoly_equals_bareiss_and_hessenberg() {
+        for n in 0..12 {
+            let m = QMat::from_fn(n, n, |i, j| {
+                q(
+                    ((i * 7 + j * 3) as i64 % 11 - 5) * 1_000_003,
+                    (i + 2 * j + 1) as i64,
+                )
+            });
+            let e = charpoly_exact(&m);
+            assert_eq!(e, charpoly_bareiss(&m), "n = {n}");
+            if n < 7 {
+                assert_eq!(e, m.charpoly(), "n = {n}");
+            }
+        }
+        // Zero pivots (a permutation-like sparse matrix) and a zero matrix.
+        let m = QMat::from_fn(5, 5, |i, j| if (i + 2) % 5 == j { qi(3) } else { qi(0) });
+        assert_eq!(charpoly_exact(&m), charpoly_bareiss(&m));
+        let z = QMat::zeros(4, 4);
+        assert_eq!(charpoly_exact(&z), charpoly_bareiss(&z));
+    }
+
+    #[test]
+    fn primes_are_primes() {
+        assert!(is_prime_u64((1u64 << 61) - 1));
+        assert!(!is_prime_u64((1u64 << 62) - 1));
+        assert!(is_prime_u64(1_000_000_007));
+        assert!(!is_prime_u64(1_000_000_007u64 * 3));
+    }
+}

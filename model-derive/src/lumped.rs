@@ -180,7 +180,7 @@ impl Lumped {
     pub fn transfer(&self) -> TransferPolys {
         let m = self.states();
         let neg_a = self.a_reduced.scale(&-Q::one());
-        let den = crate::exact::charpoly_bareiss(&neg_a);
+        let den = crate::exact::charpoly_exact(&neg_a);
         let mut num: [[QPoly; 2]; 2] = Default::default();
         for (i, row) in num.iter_mut().enumerate() {
             for (j, slot) in row.iter_mut().enumerate() {
@@ -189,7 +189,7 @@ impl Lumped {
                 let upd = QMat::from_fn(m, m, |r, c| {
                     -(self.a_reduced.get(r, c) + self.b.get(r, j) * self.c.get(i, c))
                 });
-                let lemma = crate::exact::charpoly_bareiss(&upd).sub(&den);
+                let lemma = crate::exact::charpoly_exact(&upd).sub(&den);
                 *slot = den.scale(self.d.get(i, j)).add(&lemma);
             }
         }

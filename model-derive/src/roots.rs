@@ -25,12 +25,20 @@ pub struct SigmaPoly {
     pub matrix: Option<QMat>,
     /// True if `matrix` is symmetric (a better-conditioned solver applies).
     pub symmetric: bool,
+    /// The roots, once computed (certification costs exact arithmetic).
+    pub roots_cache: std::sync::OnceLock<Vec<C64>>,
 }
 
 impl SigmaPoly {
     /// The roots in σ. Roots that are exactly zero (known from the exact
     /// coefficients) are returned as exact zeros.
     pub fn roots(&self) -> Vec<C64> {
+        self.roots_cache
+            .get_or_init(|| self.compute_roots())
+            .clone()
+    }
+
+    fn compute_roots(&self) -> Vec<C64> {
         let deg = self.exact.degree();
         if self.exact.is_zero() || deg == 0 {
             return Vec::new();
@@ -54,7 +62,418 @@ impl SigmaPoly {
         for z in r.iter_mut().take(zero_mult) {
             *z = C64::new(0.0, 0.0);
         }
+        polish_roots(&self.exact, &mut r);
         r
+    }
+}
+
+/// Newton's method on the **exact** polynomial, from the eigenvalues.
+///
+/// The eigenvalues are backward stable for their matrix, but the zero
+/// matrices −(A + B_j C_i/D_ij) are non-normal and ill-conditioned for large
+/// n, so their eigenvalues lose digits as n grows (BENCHMARKS §4: a relative
+/// error of 2.7e−6 in g22 at n = 16). The exact σ-polynomial is known, so
+/// each root is refined by Newton steps x ← x − p(x)/p′(x) with p and p′
+/// evaluated exactly at the f64 iterate (integer Horner: no rounding until
+/// the step itself is rounded to f64), which converges to within an ulp of
+/// the true root. A step is taken only while it shrinks, and a refined root
+/// is kept only if it stayed closer to its eigenvalue than to any other
+/// eigenvalue (so that Newton cannot wander into a neighbour's root, which
+/// would drop a root and duplicate another). Exact zero roots stay exact.
+pub fn polish_roots(exact: &QPoly, roots: &mut [C64]) {
+    let deg = exact.degree();
+    if deg == 0 || roots.is_empty() || roots.iter().any(|r| !r.re.is_finite() || !r.im.is_finite())
+    {
+        return;
+    }
+    let poly = IntPoly::new(exact);
+    if let Some(real) = poly.certified_real_roots(roots) {
+        for (r, x) in roots.iter_mut().zip(real) {
+            *r = C64::new(x, 0.0);
+        }
+        roots.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+        return;
+    }
+    let original: Vec<C64> = roots.to_vec();
+    for (k, r) in roots.iter_mut().enumerate() {
+        if *r == C64::new(0.0, 0.0) {
+            continue;
+        }
+        let start = *r;
+        let polished = if start.im == 0.0 {
+            poly.newton_real(start.re).map(|x| C64::new(x, 0.0))
+        } else {
+            poly.newton_complex(start)
+        };
+        let Some(p) = polished else { continue };
+        let nearest_other = original
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != k)
+            .map(|(_, o)| (o - start).norm())
+            .fold(f64::INFINITY, f64::min);
+        if (p - start).norm() < 0.5 * nearest_other {
+            *r = p;
+        }
+    }
+}
+
+/// A polynomial with integer coefficients (the exact one times the lcm of
+/// its denominators: same roots), lowest power first, with its derivative.
+struct IntPoly {
+    c: Vec<num_bigint::BigInt>,
+    d: Vec<num_bigint::BigInt>,
+}
+
+impl IntPoly {
+    fn new(p: &QPoly) -> IntPoly {
+        use num_integer::Integer;
+        let mut l = num_bigint::BigInt::from(1);
+        for v in &p.0 {
+            l = l.lcm(v.denom());
+        }
+        let lq = crate::exact::Q::from_integer(l);
+        let c: Vec<num_bigint::BigInt> = p.0.iter().map(|v| (v * &lq).to_integer()).collect();
+        let d = c
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, v)| v * num_bigint::BigInt::from(k))
+            .collect();
+        IntPoly { c, d }
+    }
+
+    /// Σ c_k a^k 2^{f(deg−k)} = 2^{f·deg}·p(a/2^f), exactly.
+    fn horner(c: &[num_bigint::BigInt], a: &num_bigint::BigInt, f: usize) -> num_bigint::BigInt {
+        let mut acc = num_bigint::BigInt::from(0);
+        for (i, ck) in c.iter().rev().enumerate() {
+            // The i-th coefficient from the top, c_{deg−i}, weighs 2^{f·i}.
+            acc = acc * a + (ck << (f * i));
+        }
+        acc
+    }
+
+    /// Gaussian-integer Horner: 2^{f·deg}·p((a + ib)/2^f), exactly.
+    fn horner_c(
+        c: &[num_bigint::BigInt],
+        a: &num_bigint::BigInt,
+        b: &num_bigint::BigInt,
+        f: usize,
+    ) -> (num_bigint::BigInt, num_bigint::BigInt) {
+        let (mut re, mut im) = (num_bigint::BigInt::from(0), num_bigint::BigInt::from(0));
+        for (i, ck) in c.iter().rev().enumerate() {
+            let nre = &re * a - &im * b + (ck << (f * i));
+            let nim = &re * b + &im * a;
+            re = nre;
+            im = nim;
+        }
+        (re, im)
+    }
+
+    /// The sign of p at a real f64 point, exactly.
+    fn sign_at(&self, x: f64) -> Option<i8> {
+        let (a, f) = dyadic(x)?;
+        let v = Self::horner(&self.c, &a, f);
+        Some(match v.sign() {
+            num_bigint::Sign::Minus => -1,
+            num_bigint::Sign::NoSign => 0,
+            num_bigint::Sign::Plus => 1,
+        })
+    }
+
+    /// Every root, certified real and simple, to within an ulp — or `None`.
+    ///
+    /// The eigenvalue estimates only *locate* the roots: the sign of p is
+    /// evaluated exactly between consecutive estimates (geometric midpoints,
+    /// each sign of the real line apart) and, where that does not show a
+    /// sign change per root, on a dense logarithmic grid (200 points per
+    /// decade between the Cauchy bounds). When the sign changes equal the
+    /// number of nonzero roots, each bracket holds exactly one simple real
+    /// root, which is refined by safeguarded Newton (exact steps, bisection
+    /// whenever a step would leave the bracket). This is what makes the
+    /// zeros of large-n models right even where the non-normal zero
+    /// matrices put complex pairs in place of real roots (n = 16: a pair
+    /// 1.9e−1 off; BENCHMARKS §4). Estimates must number `deg`, with the
+    /// exact zero roots among them.
+    fn certified_real_roots(&self, estimates: &[C64]) -> Option<Vec<f64>> {
+        let zero_mult = self
+            .c
+            .iter()
+            .take_while(|c| c.sign() == num_bigint::Sign::NoSign)
+            .count();
+        let deg = self.c.len().checked_sub(1)?;
+        if estimates.len() != deg || zero_mult > deg {
+            return None;
+        }
+        let m = deg - zero_mult;
+        let mut out = vec![0.0; zero_mult];
+        if m == 0 {
+            return Some(out);
+        }
+        if zero_mult > 0 {
+            // Deflate the exact zero roots: σ^k changes sign at 0 itself.
+            let c: Vec<num_bigint::BigInt> = self.c[zero_mult..].to_vec();
+            let d = c
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, v)| v * num_bigint::BigInt::from(k))
+                .collect();
+            let deflated = IntPoly { c, d };
+            let nonzero: Vec<C64> = {
+                let mut e = estimates.to_vec();
+                e.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+                e.split_off(zero_mult)
+            };
+            let mut rest = deflated.certified_real_roots(&nonzero)?;
+            out.append(&mut rest);
+            return Some(out);
+        }
+        // Root bounds for the nonzero roots (Fujiwara, on p and on its
+        // reverse: |x| ≤ 2·max_k |c_k/c_m|^{1/(m−k)}), in log2 from the bit
+        // lengths (|c| < 2^bits ≤ 2|c|), so rounded outward.
+        let nz = &self.c[zero_mult..];
+        let lg = |x: &num_bigint::BigInt| x.bits() as f64;
+        let (lo_c, hi_c) = (lg(&nz[0]) - 1.0, lg(&nz[m]) - 1.0);
+        let up_log2 = (0..m)
+            .filter(|&k| nz[k].bits() > 0)
+            .map(|k| (lg(&nz[k]) - hi_c) / (m - k) as f64)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let lo_log2 = (1..=m)
+            .filter(|&k| nz[k].bits() > 0)
+            .map(|k| (lg(&nz[k]) - lo_c) / k as f64)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let upper = 2f64.powf(up_log2 + 1.0);
+        let lower = 2f64.powf(-(lo_log2 + 1.0));
+        if !(upper.is_finite() && lower > 0.0 && lower < upper) {
+            return None;
+        }
+        let in_range = |x: f64| x.abs() > lower && x.abs() < upper;
+        let brackets_from = |points: &mut Vec<f64>| -> Option<Vec<(f64, f64, i8)>> {
+            points.retain(|x| x.is_finite() && *x != 0.0);
+            points.push(upper);
+            points.push(-upper);
+            points.push(lower);
+            points.push(-lower);
+            points.sort_by(f64::total_cmp);
+            points.dedup();
+            let signs: Vec<i8> = points
+                .iter()
+                .map(|&x| self.sign_at(x))
+                .collect::<Option<_>>()?;
+            let mut b = Vec::new();
+            for k in 1..points.len() {
+                if signs[k] == 0 || signs[k - 1] == 0 {
+                    return None; // a grid point hit a root exactly: let the caller refine
+                }
+                if signs[k] != signs[k - 1] {
+                    b.push((points[k - 1], points[k], signs[k - 1]));
+                }
+            }
+            Some(b)
+        };
+        // Pass 1: geometric midpoints between consecutive estimates.
+        let mut est: Vec<f64> = estimates
+            .iter()
+            .filter(|e| e.norm() != 0.0)
+            .map(|e| if e.re >= 0.0 { e.norm() } else { -e.norm() })
+            .filter(|x| in_range(*x))
+            .collect();
+        est.sort_by(f64::total_cmp);
+        let mut points: Vec<f64> = Vec::new();
+        for w in est.windows(2) {
+            if w[0].signum() == w[1].signum() {
+                points.push(w[0].signum() * (w[0] * w[1]).abs().sqrt());
+            }
+        }
+        let mut brackets = brackets_from(&mut points).unwrap_or_default();
+        if brackets.len() != m {
+            // Pass 2: a dense logarithmic grid on both half-lines between the
+            // root bounds (the estimates cannot be trusted to say where: at
+            // n = 32 the zero matrices' eigenvalues reach 1e12·i).
+            let (l0, l1) = (lower.log10(), upper.log10());
+            let steps = ((l1 - l0) * 200.0).ceil().clamp(1.0, 10_000.0) as usize;
+            // Descartes: no sign variation in p(x) (p(−x)) means no positive
+            // (negative) root, and that half-line needs no grid.
+            let variations = |flip: bool| {
+                let signs: Vec<bool> = nz
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.bits() > 0)
+                    .map(|(k, c)| (c.sign() == num_bigint::Sign::Minus) ^ (flip && k % 2 == 1))
+                    .collect();
+                signs.windows(2).filter(|w| w[0] != w[1]).count()
+            };
+            let (pos, neg) = (variations(false) > 0, variations(true) > 0);
+            let mut grid: Vec<f64> = Vec::with_capacity(2 * steps + 2);
+            for k in 0..=steps {
+                let x = 10f64.powf(l0 + (l1 - l0) * k as f64 / steps as f64);
+                if pos {
+                    grid.push(x);
+                }
+                if neg {
+                    grid.push(-x);
+                }
+            }
+            brackets = brackets_from(&mut grid)?;
+            if brackets.len() != m {
+                return None;
+            }
+        }
+        for (lo, hi, s_lo) in brackets {
+            let start = estimates
+                .iter()
+                .map(|e| if e.re >= 0.0 { e.norm() } else { -e.norm() })
+                .find(|&x| x > lo && x < hi);
+            out.push(self.refine_in(lo, hi, s_lo, start)?);
+        }
+        Some(out)
+    }
+
+    /// The root in (lo, hi), where p changes sign once (p(lo) has sign
+    /// `s_lo`): Newton with exact steps from `start` (or the bracket's
+    /// middle), bisection — geometric where the bracket spans decades —
+    /// whenever a step would leave the bracket or the bracket did not halve
+    /// in two steps, until the bracket is two adjacent floats.
+    fn refine_in(&self, mut lo: f64, mut hi: f64, s_lo: i8, start: Option<f64>) -> Option<f64> {
+        let bisect = |lo: f64, hi: f64| {
+            let mid = 0.5 * (lo + hi);
+            if (lo > 0.0 || hi < 0.0) && hi / lo > 4.0 {
+                let g = lo.signum() * (lo * hi).abs().sqrt();
+                if g > lo && g < hi { g } else { mid }
+            } else {
+                mid
+            }
+        };
+        let mut x = start.unwrap_or_else(|| bisect(lo, hi));
+        let mut widths = [f64::INFINITY; 2];
+        for _ in 0..2000 {
+            let s = self.sign_at(x)?;
+            if s == 0 {
+                return Some(x);
+            }
+            if s == s_lo {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            let mid = 0.5 * (lo + hi);
+            if mid == lo || mid == hi {
+                break; // adjacent floats
+            }
+            let width = hi - lo;
+            let stalled = width > 0.5 * widths[1];
+            widths = [width, widths[0]];
+            let newton = self
+                .step_real(x)
+                .map(|dx| x - dx)
+                .filter(|n| n.is_finite() && *n > lo && *n < hi && *n != x);
+            x = match newton {
+                Some(n) if !stalled => n,
+                _ => bisect(lo, hi),
+            };
+        }
+        // The float of the final bracket nearer the root (by |p| is not
+        // available exactly without a division; Newton's last step decides).
+        let mid = 0.5 * (lo + hi);
+        Some(match self.step_real(mid) {
+            Some(dx) if dx.is_finite() => (mid - dx).clamp(lo, hi),
+            _ => mid,
+        })
+    }
+
+    /// The Newton step p(x)/p′(x) at a real f64 point, rounded once.
+    fn step_real(&self, x: f64) -> Option<f64> {
+        let (a, f) = dyadic(x)?;
+        let p = Self::horner(&self.c, &a, f);
+        let dp = Self::horner(&self.d, &a, f);
+        if dp == num_bigint::BigInt::from(0) {
+            return None;
+        }
+        // p(x)/p′(x) = (P/2^{f·deg}) / (D/2^{f(deg−1)}) = P / (D·2^f).
+        Some(to_f64(&crate::exact::Q::new(p, dp << f)))
+    }
+
+    fn newton_real(&self, x0: f64) -> Option<f64> {
+        let mut x = x0;
+        let mut last = f64::INFINITY;
+        for _ in 0..60 {
+            let dx = self.step_real(x)?;
+            if !dx.is_finite() || dx.abs() >= last {
+                break;
+            }
+            last = dx.abs();
+            let next = x - dx;
+            if next == x {
+                break;
+            }
+            x = next;
+        }
+        x.is_finite().then_some(x)
+    }
+
+    fn step_complex(&self, z: C64) -> Option<C64> {
+        let (a, fa) = dyadic(z.re)?;
+        let (b, fb) = dyadic(z.im)?;
+        let f = fa.max(fb);
+        let (a, b) = (a << (f - fa), b << (f - fb));
+        let (pr, pi) = Self::horner_c(&self.c, &a, &b, f);
+        let (dr, di) = Self::horner_c(&self.d, &a, &b, f);
+        // P/(D·2^f) = P·conj(D) / (|D|²·2^f)
+        let den = (&dr * &dr + &di * &di) << f;
+        if den == num_bigint::BigInt::from(0) {
+            return None;
+        }
+        let re = &pr * &dr + &pi * &di;
+        let im = &pi * &dr - &pr * &di;
+        Some(C64::new(
+            to_f64(&crate::exact::Q::new(re, den.clone())),
+            to_f64(&crate::exact::Q::new(im, den)),
+        ))
+    }
+
+    fn newton_complex(&self, z0: C64) -> Option<C64> {
+        let mut z = z0;
+        let mut last = f64::INFINITY;
+        for _ in 0..60 {
+            let dz = self.step_complex(z)?;
+            let m = dz.norm();
+            if !m.is_finite() || m >= last {
+                break;
+            }
+            last = m;
+            let next = z - dz;
+            if next == z {
+                break;
+            }
+            z = next;
+        }
+        (z.re.is_finite() && z.im.is_finite()).then_some(z)
+    }
+}
+
+/// x = a / 2^f exactly, with a an integer and f ≥ 0 (None for non-finite x).
+fn dyadic(x: f64) -> Option<(num_bigint::BigInt, usize)> {
+    if !x.is_finite() {
+        return None;
+    }
+    if x == 0.0 {
+        return Some((num_bigint::BigInt::from(0), 0));
+    }
+    let bits = x.to_bits();
+    let sign = if bits >> 63 == 1 { -1i64 } else { 1 };
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let frac = bits & ((1u64 << 52) - 1);
+    let (mant, e) = if exp == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), exp - 1075)
+    };
+    let a = num_bigint::BigInt::from(mant) * sign;
+    if e >= 0 {
+        Some((a << (e as usize), 0))
+    } else {
+        Some((a, (-e) as usize))
     }
 }
 
@@ -144,4 +563,133 @@ pub fn eval_poly_c(p: &QPoly, x: C64) -> C64 {
         acc = acc * x + C64::new(to_f64(c), 0.0);
     }
     acc
+}
+
+/// How far `lead · Π(σ − ζ)` is from the exact polynomial, as the largest
+/// |ln|product| − ln|exact|| over test points σ placed between and beyond
+/// the roots (on the side away from them, so neither side is near zero):
+/// ≈ the relative error of the factored form that the discretisation uses.
+/// Exact evaluation (integer Horner), no overflow (logarithms).
+pub fn factored_log_error(exact: &QPoly, roots: &[C64]) -> f64 {
+    let deg = exact.degree();
+    if deg == 0 || exact.is_zero() {
+        return 0.0;
+    }
+    if roots.len() != deg || roots.iter().any(|r| !r.re.is_finite() || !r.im.is_finite()) {
+        return f64::INFINITY;
+    }
+    let poly = IntPoly::new(exact);
+    let lead = poly.c[deg].clone();
+    let lead_ln = big_ln(&lead);
+    let mut mags: Vec<f64> = roots
+        .iter()
+        .map(|r| r.norm())
+        .filter(|m| *m > 0.0)
+        .collect();
+    mags.sort_by(f64::total_cmp);
+    let mut points: Vec<f64> = mags.windows(2).map(|w| (w[0] * w[1]).sqrt()).collect();
+    if let (Some(a), Some(b)) = (mags.first(), mags.last()) {
+        points.push(0.5 * a);
+        points.push(2.0 * b);
+    } else {
+        points.push(1.0);
+    }
+    let mut worst: f64 = 0.0;
+    for mag in points {
+        for x in [mag, -mag] {
+            // The product's log-magnitude.
+            let prod_ln: f64 = roots
+                .iter()
+                .map(|r| (C64::new(x, 0.0) - r).norm().ln())
+                .sum::<f64>()
+                + lead_ln;
+            let Some((a, f)) = dyadic(x) else {
+                return f64::INFINITY;
+            };
+            let v = IntPoly::horner(&poly.c, &a, f);
+            if v.bits() == 0 {
+                continue; // x is a root: nothing to compare
+            }
+            let exact_ln = big_ln(&v) - (f * deg) as f64 * std::f64::consts::LN_2;
+            worst = worst.max((prod_ln - exact_ln).abs());
+        }
+    }
+    worst
+}
+
+/// ln|x| of a nonzero big integer, to f64 accuracy.
+fn big_ln(x: &num_bigint::BigInt) -> f64 {
+    use num_traits::ToPrimitive;
+    let bits = x.bits();
+    if bits <= 1000 {
+        return x.to_f64().map(|v| v.abs().ln()).unwrap_or(f64::NAN);
+    }
+    let shift = bits - 64;
+    let top = (x.magnitude() >> shift).to_f64().unwrap_or(f64::NAN);
+    top.ln() + shift as f64 * std::f64::consts::LN_2
+}
+
+#[cfg(test)]
+mod certified_tests {
+    use super::*;
+    use crate::lumped::Lumped;
+
+    /// n = 16: the zero matrices' eigenvalues put complex pairs where the
+    /// exact numerators have real roots (BENCHMARKS §4); the certified
+    /// roots reproduce every polynomial to ~1e−14.
+    #[test]
+    fn large_n_roots_reproduce_the_exact_polynomials() {
+        let l = Lumped::new(16);
+        let t = l.transfer();
+        let mut polys: Vec<(String, SigmaPoly)> = vec![(
+            "d".into(),
+            SigmaPoly {
+                exact: t.den.clone(),
+                matrix: Some(l.symmetric.scale(&-crate::exact::Q::from_integer(1.into()))),
+                symmetric: true,
+                roots_cache: Default::default(),
+            },
+        )];
+        for i in 0..2 {
+            for j in 0..2 {
+                polys.push((
+                    format!("g{}{}", i + 1, j + 1),
+                    SigmaPoly {
+                        exact: t.num[i][j].clone(),
+                        matrix: l.zero_matrix(i, j),
+                        symmetric: false,
+                        roots_cache: Default::default(),
+                    },
+                ));
+            }
+        }
+        for (name, p) in &polys {
+            let r = p.roots();
+            assert_eq!(r.len(), p.exact.degree(), "{name}");
+            assert!(r.iter().all(|z| z.im == 0.0), "{name}: all real");
+            let e = factored_log_error(&p.exact, &r);
+            assert!(e < 1e-12, "{name}: {e:e}");
+        }
+        // The raw eigenvalues of g22's zero matrix are far off (what the
+        // certification replaces).
+        let raw = eigenvalues(&l.zero_matrix(1, 1).unwrap());
+        assert!(factored_log_error(&t.num[1][1], &raw) > 1e-3);
+    }
+
+    #[test]
+    fn a_polynomial_with_complex_roots_falls_back_to_polished_eigenvalues() {
+        use crate::exact::qi;
+        // (σ² + 1)(σ − 2)(σ + 3) = σ⁴ + σ³ − 5σ² + σ − 6
+        let p = QPoly(vec![qi(-6), qi(1), qi(-5), qi(1), qi(1)]);
+        let sp = SigmaPoly {
+            exact: p.clone(),
+            matrix: None,
+            symmetric: false,
+            roots_cache: Default::default(),
+        };
+        let r = sp.roots();
+        let e = factored_log_error(&p, &r);
+        assert!(e < 1e-13, "{e} {r:?}"); // the roots are exact: this is the log sums' rounding
+        assert_eq!(r.iter().filter(|z| z.im != 0.0).count(), 2);
+    }
 }

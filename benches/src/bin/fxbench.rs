@@ -510,7 +510,9 @@ fn throughput(runs: usize, threads: usize, quick: bool) {
 
 fn scaling_table(quick: bool) {
     let ns: &[usize] = if quick {
-        &[1, 2, 4]
+        // n = 16 is where the eigenvalue zeros first failed 1e−9 (2.7e−6
+        // before the certified roots): kept in the smoke run as a guard.
+        &[1, 2, 4, 16]
     } else {
         &[1, 2, 4, 8, 16, 32]
     };
