@@ -170,6 +170,73 @@ impl IntPoly {
         (re, im)
     }
 
+    /// The `k` (1 or 2) roots of p that `found` (certified, the other m − k
+    /// roots) leaves: from Vieta — the sum of all roots −c_{m−1}/c_m and,
+    /// for two, the product (−1)^m c_0/c_m (in logarithms) — refined by
+    /// exact Newton steps and certified by sign changes around and between
+    /// them; `None` when they are not two distinct real roots.
+    fn vieta_rest(&self, found: &[f64], k: usize) -> Option<Vec<f64>> {
+        let m = self.c.len().checked_sub(1)?;
+        let cm = &self.c[m];
+        let sum_all = to_f64(&crate::exact::Q::new(-self.c[m - 1].clone(), cm.clone()));
+        let s = sum_all - found.iter().sum::<f64>();
+        let polish = |x0: f64| -> f64 {
+            let mut x = x0;
+            for _ in 0..8 {
+                match self.step_real(x) {
+                    Some(dx) if dx.is_finite() && x - dx != x => x -= dx,
+                    _ => break,
+                }
+            }
+            x
+        };
+        let certified = |a: f64, b: f64| -> Option<bool> {
+            // a < b: sign(p) must flip at a and again at b.
+            let eps = |x: f64| x.abs() * 1e-13;
+            let (l, mid, r) = (a - eps(a), 0.5 * (a + b), b + eps(b));
+            let (sl, sm, sr) = (self.sign_at(l)?, self.sign_at(mid)?, self.sign_at(r)?);
+            Some(sl != 0 && sm != 0 && sr != 0 && sl != sm && sm != sr)
+        };
+        if k == 1 {
+            let x = polish(s);
+            let e = x.abs() * 1e-13;
+            let (sl, sr) = (self.sign_at(x - e)?, self.sign_at(x + e)?);
+            return (x.is_finite() && sl != sr).then_some(vec![x]);
+        }
+        if k != 2 || self.c[0].bits() == 0 {
+            return None;
+        }
+        let sign_all = if (m % 2 == 1) ^ (self.c[0].sign() != cm.sign()) {
+            -1.0
+        } else {
+            1.0
+        };
+        let ln_all = big_ln(&self.c[0]) - big_ln(cm);
+        let sign_found: f64 = found.iter().map(|x| x.signum()).product();
+        let ln_found: f64 = found.iter().map(|x| x.abs().ln()).sum();
+        let q = sign_all * sign_found * (ln_all - ln_found).exp();
+        let disc = s * s - 4.0 * q;
+        if !(disc > 0.0 && q.is_finite() && s.is_finite()) {
+            return None;
+        }
+        let t = -0.5 * (s + s.signum() * disc.sqrt());
+        let (r1, r2) = (-t, -q / t);
+        let (a, b) = (polish(r1.min(r2)), polish(r1.max(r2)));
+        (a < b && certified(a, b)?).then_some(vec![a, b])
+    }
+
+    /// The sign of p at a real f64 point, exactly, and ln|p| (to f64).
+    fn value_at(&self, x: f64) -> Option<(i8, f64)> {
+        let (a, f) = dyadic(x)?;
+        let v = Self::horner(&self.c, &a, f);
+        let deg = self.c.len().saturating_sub(1);
+        Some(match v.sign() {
+            num_bigint::Sign::Minus => (-1, big_ln(&v) - (f * deg) as f64 * std::f64::consts::LN_2),
+            num_bigint::Sign::NoSign => (0, f64::NEG_INFINITY),
+            num_bigint::Sign::Plus => (1, big_ln(&v) - (f * deg) as f64 * std::f64::consts::LN_2),
+        })
+    }
+
     /// The sign of p at a real f64 point, exactly.
     fn sign_at(&self, x: f64) -> Option<i8> {
         let (a, f) = dyadic(x)?;
@@ -315,7 +382,61 @@ impl IntPoly {
                     grid.push(-x);
                 }
             }
-            brackets = brackets_from(&mut grid)?;
+            grid.push(upper);
+            grid.push(-upper);
+            grid.push(lower);
+            grid.push(-lower);
+            grid.retain(|x| x.is_finite() && *x != 0.0);
+            grid.sort_by(f64::total_cmp);
+            grid.dedup();
+            let mut at: Vec<(f64, i8, f64)> = grid
+                .iter()
+                .map(|&x| self.value_at(x).map(|(s, l)| (x, s, l)))
+                .collect::<Option<_>>()?;
+            // Pass 3: roots closer than the grid's 1.2 % hide as a local
+            // minimum of |p| without a sign change: zoom into each such
+            // minimum (64 points across its two cells), up to 4 times.
+            for _ in 0..4 {
+                brackets = brackets_of(&at)?;
+                if brackets.len() >= m {
+                    break;
+                }
+                let mut zoom: Vec<f64> = Vec::new();
+                for k in 1..at.len().saturating_sub(1) {
+                    let (a, b, c) = (at[k - 1], at[k], at[k + 1]);
+                    if a.1 == b.1 && b.1 == c.1 && b.2 < a.2 && b.2 < c.2 {
+                        for i in 1..64 {
+                            let x = a.0 + (c.0 - a.0) * i as f64 / 64.0;
+                            if x != a.0 && x != b.0 && x != c.0 && x != 0.0 {
+                                zoom.push(x);
+                            }
+                        }
+                    }
+                }
+                if zoom.is_empty() {
+                    break;
+                }
+                for x in zoom {
+                    let (sg, l) = self.value_at(x)?;
+                    at.push((x, sg, l));
+                }
+                at.sort_by(|p, q| p.0.total_cmp(&q.0));
+                at.dedup_by(|p, q| p.0 == q.0);
+            }
+            brackets = brackets_of(&at)?;
+            if brackets.len() + 2 == m || brackets.len() + 1 == m {
+                // One or two roots still hidden (the crowded top of the
+                // spectrum, closer than 1 %): every other root is
+                // bracketed, so Vieta's sum and product give the rest.
+                let mut found = Vec::with_capacity(m);
+                for &(lo, hi, s_lo) in &brackets {
+                    found.push(self.refine_in(lo, hi, s_lo, None)?);
+                }
+                let mut rest = self.vieta_rest(&found, m - found.len())?;
+                out.append(&mut found);
+                out.append(&mut rest);
+                return Some(out);
+            }
             if brackets.len() != m {
                 return None;
             }
@@ -450,6 +571,21 @@ impl IntPoly {
         }
         (z.re.is_finite() && z.im.is_finite()).then_some(z)
     }
+}
+
+/// The sign changes of evaluated, sorted points (x, sign, ln|p|) as
+/// brackets (lo, hi, sign at lo); `None` if a point is an exact root.
+fn brackets_of(at: &[(f64, i8, f64)]) -> Option<Vec<(f64, f64, i8)>> {
+    let mut b = Vec::new();
+    for w in at.windows(2) {
+        if w[0].1 == 0 || w[1].1 == 0 {
+            return None;
+        }
+        if w[0].1 != w[1].1 {
+            b.push((w[0].0, w[1].0, w[0].1));
+        }
+    }
+    Some(b)
 }
 
 /// x = a / 2^f exactly, with a an integer and f ≥ 0 (None for non-finite x).
@@ -674,6 +810,37 @@ mod certified_tests {
         // certification replaces).
         let raw = eigenvalues(&l.zero_matrix(1, 1).unwrap());
         assert!(factored_log_error(&t.num[1][1], &raw) > 1e-3);
+    }
+
+    fn from_roots(roots: &[i64], den: i64) -> QPoly {
+        use crate::exact::{q, qi};
+        roots.iter().fold(QPoly::constant(qi(1)), |p, &r| {
+            p.mul(&QPoly(vec![q(-r, den), qi(1)]))
+        })
+    }
+
+    /// Roots 0.05 % apart (below the grid's 1.2 %) with useless estimates:
+    /// the zoom or, failing it, Vieta's sum and product recover them.
+    #[test]
+    fn crowded_roots_are_recovered_from_bad_estimates() {
+        let p = from_roots(&[10, 20, 35, 20_000, 20_010, -7], 10);
+        let bad: Vec<C64> = [1.0, 2.0, 3.0, 5e3, 1e4, -1.0]
+            .iter()
+            .map(|&x| C64::new(x, 3e3))
+            .collect();
+        let ip = IntPoly::new(&p);
+        let mut r = ip.certified_real_roots(&bad).expect("certified");
+        r.sort_by(f64::total_cmp);
+        assert_eq!(r, vec![-0.7, 1.0, 2.0, 3.5, 2000.0, 2001.0]);
+        // Vieta directly: the last two from the other four.
+        let rest = ip
+            .vieta_rest(&[-0.7, 1.0, 2.0, 3.5], 2)
+            .expect("two real roots");
+        assert_eq!(rest, vec![2000.0, 2001.0]);
+        let one = ip
+            .vieta_rest(&[-0.7, 1.0, 2.0, 3.5, 2000.0], 1)
+            .expect("one root");
+        assert_eq!(one, vec![2001.0]);
     }
 
     #[test]
