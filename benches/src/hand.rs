@@ -14,8 +14,10 @@
 //!   k_n(1 + z⁻¹)² (n_Γ) and k(1 − z⁻¹)² (d_θ, d_Γ), so b1 = ±2·b0 is one
 //!   addition and b2 = b0 is reused: 2 products per section instead of 5.
 //! - The settings are compile-time constants (IV, no correction, no
-//!   excitation guard: `min_excitation = 0` makes it vacuous); window
+//!   excitation guard: `min_excitation = 0` makes it vacuous; the
+//!   correlation guard `min_correlation = 0.9` is not, and is kept); window
 //!   indices are bytes.
+//! - θm is taken relative to its first reading, as the runtime does.
 //! - Everything else is the runtime's: the same fault handling (Γc spike
 //!   rejection, held missing readings, blanking), the same state finiteness
 //!   guards, the same forgetting sums ΣÑz/ΣD̃z with z = d_θ·θm, the same
@@ -61,6 +63,8 @@ pub trait SingleMass: Real {
     const GAMMA_STEP: Self;
     /// Samples of blanking after a fault.
     const BLANKING: u32;
+    /// The correlation guard's threshold on ρ² of Ñ and D̃.
+    const MIN_CORR: Self;
 }
 
 macro_rules! single_mass {
@@ -77,6 +81,7 @@ macro_rules! single_mass {
             const INIT: $t = lab_arm::$t::CONFIG.initial;
             const GAMMA_STEP: $t = lab_arm::$t::CONFIG.gamma_step_limit;
             const BLANKING: u32 = lab_arm::$t::CONFIG.fault_blanking;
+            const MIN_CORR: $t = lab_arm::$t::CONFIG.min_correlation;
         }
     };
 }
@@ -198,6 +203,10 @@ pub struct HandSingle<T, S> {
     sd: [T; 2],
     s_nd: T,
     s_dd: T,
+    c_nn: T,
+    c_dd: T,
+    c_nd: T,
+    theta_zero: Option<T>,
     window: [T; W],
     head: u8,
     filled: u8,
@@ -230,6 +239,10 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             sd: [T::ZERO; 2],
             s_nd: T::ZERO,
             s_dd: T::ZERO,
+            c_nn: T::ZERO,
+            c_dd: T::ZERO,
+            c_nd: T::ZERO,
+            theta_zero: None,
             window: [T::INIT; W],
             head: 0,
             filled: 0,
@@ -253,6 +266,9 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
     fn restart_window(&mut self) {
         self.s_nd = T::ZERO;
         self.s_dd = T::ZERO;
+        self.c_nn = T::ZERO;
+        self.c_dd = T::ZERO;
+        self.c_nd = T::ZERO;
         self.window = [T::INIT; W];
         self.head = 0;
         self.filled = 0;
@@ -282,6 +298,14 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
         let k = self.samples;
         self.samples = k.saturating_add(1);
+        // θm relative to its first reading (the runtime's encoder tare).
+        if self.theta_zero.is_none() && theta_m.is_finite() && gamma_c.is_finite() {
+            self.theta_zero = Some(theta_m);
+        }
+        let theta_m = match self.theta_zero {
+            Some(z) => theta_m - z,
+            None => theta_m,
+        };
         // The runtime's fault handling (spikes, missing readings, blanking).
         let jump = self
             .last_good
@@ -337,15 +361,9 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
         self.sd[0] = self.sd[1] - (x + x) - T::A1 * g;
         self.sd[1] = x - T::A2 * g;
         let d = z + g;
-        if !(n.is_finite()
-            && d.is_finite()
-            && self.sn[0].is_finite()
-            && self.sn[1].is_finite()
-            && self.sz[0].is_finite()
-            && self.sz[1].is_finite()
-            && self.sd[0].is_finite()
-            && self.sd[1].is_finite())
-        {
+        // As the runtime: the outputs carry any non-finite state within
+        // two samples (Direct Form II transposed).
+        if !(n.is_finite() && d.is_finite()) {
             self.faults = self.faults.saturating_add(1);
             self.restart();
             return self.rejected(n, d);
@@ -359,6 +377,16 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             self.s_dd = T::ZERO;
             T::NAN
         };
+        // The correlation guard (the runtime's `min_correlation`).
+        self.c_nn = T::LAMBDA * self.c_nn + n * n;
+        self.c_dd = T::LAMBDA * self.c_dd + d * d;
+        self.c_nd = T::LAMBDA * self.c_nd + n * d;
+        if !(self.c_nn.is_finite() && self.c_dd.is_finite() && self.c_nd.is_finite()) {
+            self.c_nn = T::ZERO;
+            self.c_dd = T::ZERO;
+            self.c_nd = T::ZERO;
+        }
+        let correlated = (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd) >= T::MIN_CORR;
         if inst.is_finite() {
             let h = self.head as usize % W;
             let old = self.window[h];
@@ -372,6 +400,7 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             && self.filled as usize >= W
             && std < T::SIGMA
             && std < T::REL * inst.abs()
+            && correlated
             && inst.is_finite()
         {
             self.status = Status::Converged {

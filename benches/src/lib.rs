@@ -95,6 +95,32 @@ mod tests {
     /// The hand-written estimator's structural assumptions hold for the
     /// shipped `lab_arm` coefficients, and it computes the same thing.
     #[test]
+    fn hand_written_keeps_the_runtimes_guards() {
+        // No motion: neither converges.
+        let mut generated = runtime::models::lab_arm::f64::estimator_with(runtime::Method::Iv);
+        let mut hand = hand::Hand::<f64>::new();
+        for _ in 0..1500 {
+            let (a, b) = (generated.update(0.3, 0.01), hand.update(0.3, 0.01));
+            assert!(matches!(a.status, Status::Running) && matches!(b.status, Status::Running));
+        }
+        // An encoder offset: both tare θm and converge where they would.
+        let d = discretized("lab_arm");
+        let input = inputs::trajectory(&d, 1500);
+        let mut generated = runtime::models::lab_arm::f64::estimator_with(runtime::Method::Iv);
+        let mut hand = hand::Hand::<f64>::new();
+        for &(t, c) in &input {
+            generated.update(t + 1.25, c);
+            hand.update(t + 1.25, c);
+        }
+        let sample = |s: Status<f64>| match s {
+            Status::Converged { sample, .. } => sample as i64,
+            Status::Running => -1,
+        };
+        assert!(sample(generated.status()) > 0);
+        assert!((sample(hand.status()) - sample(generated.status())).abs() <= 1);
+    }
+
+    #[test]
     fn hand_written_matches_generated() {
         use runtime::models::lab_arm::f64 as g;
         assert!(g::N_THETA.is_empty());

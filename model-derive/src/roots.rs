@@ -812,6 +812,41 @@ mod certified_tests {
         assert!(factored_log_error(&t.num[1][1], &raw) > 1e-3);
     }
 
+    /// The σ-polynomials depend on n alone (the physical scales enter
+    /// afterwards), so checking every n checks every model file: for
+    /// n = 1..=20 every root of d, the g_ij numerators and det G is real
+    /// where the exact polynomial says so and the factored forms reproduce
+    /// the exact polynomials to 1e−12 (n = 32, 48, 64: BENCHMARKS §4).
+    #[test]
+    fn every_n_up_to_20_has_certified_roots() {
+        for n in 1..=20 {
+            let l = Lumped::new(n);
+            let t = l.transfer();
+            let mut polys = vec![(
+                "d",
+                t.den.clone(),
+                Some(l.symmetric.scale(&-crate::exact::Q::from_integer(1.into()))),
+                true,
+            )];
+            for (name, i, j) in [("g11", 0, 0), ("g12", 0, 1), ("g21", 1, 0), ("g22", 1, 1)] {
+                polys.push((name, t.num[i][j].clone(), l.zero_matrix(i, j), false));
+            }
+            polys.push(("det G", t.det_num.clone(), l.det_zero_matrix(), false));
+            for (name, exact, matrix, symmetric) in polys {
+                let p = SigmaPoly {
+                    exact,
+                    matrix,
+                    symmetric,
+                    roots_cache: Default::default(),
+                };
+                let r = p.roots();
+                let e = factored_log_error(&p.exact, &r);
+                assert!(e < 1e-12, "n = {n}, {name}: {e:e}");
+                assert!(r.iter().all(|z| z.im == 0.0), "n = {n}, {name}: {r:?}");
+            }
+        }
+    }
+
     fn from_roots(roots: &[i64], den: i64) -> QPoly {
         use crate::exact::{q, qi};
         roots.iter().fold(QPoly::constant(qi(1)), |p, &r| {

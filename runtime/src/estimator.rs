@@ -382,14 +382,19 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             }
         };
         // Running mean of D̃² over about W samples: the excitation guard.
-        let len = self.window.as_ref().len();
-        let a = if len > 0 {
-            T::ONE / T::from_u32(len as u32)
-        } else {
-            T::ONE
-        };
-        let e = self.excitation + a * (d * d - self.excitation);
-        self.excitation = if e.is_finite() { e } else { T::ZERO };
+        // Only kept where the guard is on: with `min_excitation = 0` (every
+        // shipped model) it cannot block (the mean is ≥ 0), and its division
+        // and update were pure cost per sample (BENCHMARKS §1.3).
+        if self.config.min_excitation > T::ZERO {
+            let len = self.window.as_ref().len();
+            let a = if len > 0 {
+                T::ONE / T::from_u32(len as u32)
+            } else {
+                T::ONE
+            };
+            let e = self.excitation + a * (d * d - self.excitation);
+            self.excitation = if e.is_finite() { e } else { T::ZERO };
+        }
         // The correlation guard's sums (same forgetting as the estimate's).
         let lam = self.config.forgetting;
         self.c_nn = lam * self.c_nn + n * n;
