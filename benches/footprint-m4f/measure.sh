@@ -23,6 +23,13 @@ for feat in "${features[@]}"; do
   "$size_tool" -A "$elf" | awk -v f="$feat" -v e="${est:-—}" '
     $1==".vector_table"{v=$2} $1==".text"{t=$2} $1==".rodata"{r=$2} $1==".data"{d=$2} $1==".bss"{b=$2}
     END{printf "| %s | %d | %d | %d | %d | %d | %d | %s |\n", f, t, r, d, b, v+t+r+d, d+b, e}'
-  if "$nm_tool" -C "$elf" 2>/dev/null | grep -q "panic_fmt\|panic_bounds_check"; then echo "  ($feat: the image links a panic path)"; fi
+  if "$nm_tool" -C "$elf" 2>/dev/null | grep -q "panic_fmt\|panic_bounds_check"; then
+    echo "  ($feat: the image links a panic path:" $("$nm_tool" -C "$elf" | grep -o "core::panicking::[a-z_]*" | sort -u) ")"
+    panics=1
+  fi
 done
+# A panic path in the image is a defect (no panics on any input): fail, so
+# CI sees it (it was only printed until the output-error bank's indexing
+# linked panic_bounds_check unnoticed).
+if [ "${panics:-0}" = 1 ]; then echo "error: a Cortex-M4F image links a panic path"; exit 1; fi
 echo "Largest symbols of the adaptive-f32 image are listed by: $nm_tool -S -C --size-sort $elf"

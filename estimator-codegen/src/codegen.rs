@@ -425,7 +425,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                     offset_decay: #decay,
                 };
                 /// The adaptive controller of Fig. 10 for this model.
-                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], [crate::gains::GainRow<#t>; #n]>;
+                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], [crate::gains::GainRow<#t>; #n], Settings>;
                 /// Starts on the nominal gains, switches once the payload is identified.
                 pub const fn adaptive() -> Adaptive {
                     crate::adaptive::AdaptiveController::new(estimator(), GAINS, NOMINAL, LOOP, true)
@@ -540,19 +540,36 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 #bank_impl
             }
 
+            /// The model's settings as compile-time constants: a zero-sized
+            /// stand-in for `CONFIG`, so that the estimator's branches on the
+            /// settings fold away and no `Config` is kept in RAM.
+            #[derive(Clone, Copy, Debug, Default)]
+            pub struct Settings;
+
+            impl crate::estimator::Settings<#t> for Settings {
+                #[inline(always)]
+                fn config(&self) -> &crate::estimator::Config<#t> {
+                    &CONFIG
+                }
+            }
+
             /// The model's estimator: these filters, the on-line estimate and
-            /// the stopping rule, configured from the model file.
-            pub type Estimator = crate::estimator::Estimator<#t, Filters, [#t; super::WINDOW]>;
+            /// the stopping rule, configured from the model file (at compile
+            /// time).
+            pub type Estimator = crate::estimator::Estimator<#t, Filters, [#t; super::WINDOW], Settings>;
+
+            /// The same estimator with its settings in RAM (`estimator_with`).
+            pub type EstimatorWith = crate::estimator::Estimator<#t, Filters, [#t; super::WINDOW]>;
 
             /// A fresh estimator with the model's settings.
             pub const fn estimator() -> Estimator {
-                crate::estimator::Estimator::new(Filters::new(), [CONFIG.initial; super::WINDOW], CONFIG)
+                crate::estimator::Estimator::new(Filters::new(), [CONFIG.initial; super::WINDOW], Settings)
             }
 
             /// A fresh estimator with the model's settings but another method
             /// (`Oe` needs the model's bank: generated only when the file's
             /// method is `oe`; without it, `Oe` never converges).
-            pub const fn estimator_with(method: crate::estimator::Method) -> Estimator {
+            pub const fn estimator_with(method: crate::estimator::Method) -> EstimatorWith {
                 crate::estimator::Estimator::new(
                     Filters::new(),
                     [CONFIG.initial; super::WINDOW],

@@ -9,7 +9,7 @@
 //! difference through a first-order low-pass (`[controller].derivative_filter`),
 //! because Γc from strain gauges is noisy.
 
-use crate::estimator::{Estimator, Status, Step};
+use crate::estimator::{Config, Estimator, Settings, Status, Step};
 use crate::filters::EstimatorFilters;
 use crate::gains::{GainRow, Gains, interpolate};
 use crate::real::Real;
@@ -59,8 +59,8 @@ pub struct LoopConfig<T> {
 /// The adaptive controller: estimator + gain table + PD law. `G` stores the
 /// table: `[GainRow<T>; N]` in firmware (generated), a `Vec` on a host.
 #[derive(Clone, Copy, Debug)]
-pub struct AdaptiveController<T, F, B, G> {
-    estimator: Estimator<T, F, B>,
+pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
+    estimator: Estimator<T, F, B, C>,
     table: G,
     nominal: Gains<T>,
     config: LoopConfig<T>,
@@ -73,13 +73,18 @@ pub struct AdaptiveController<T, F, B, G> {
     offset: T,
 }
 
-impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, G: AsRef<[GainRow<T>]>>
-    AdaptiveController<T, F, B, G>
+impl<
+    T: Real,
+    F: EstimatorFilters<T>,
+    B: AsRef<[T]> + AsMut<[T]>,
+    G: AsRef<[GainRow<T>]>,
+    C: Settings<T>,
+> AdaptiveController<T, F, B, G, C>
 {
     /// A controller on the nominal gains. `adapt = false` gives the fixed
     /// nominal PD loop (the paper's Fig. 11) with the estimator still running.
     pub const fn new(
-        estimator: Estimator<T, F, B>,
+        estimator: Estimator<T, F, B, C>,
         table: G,
         nominal: Gains<T>,
         config: LoopConfig<T>,
@@ -101,7 +106,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, G: AsRef<[Gain
     }
 
     /// The estimator.
-    pub fn estimator(&self) -> &Estimator<T, F, B> {
+    pub fn estimator(&self) -> &Estimator<T, F, B, C> {
         &self.estimator
     }
 

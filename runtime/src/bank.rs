@@ -175,21 +175,33 @@ pub fn estimate<T: Real>(
     // The minimum lies next to the hypothesis with the lowest cost: only
     // the two intervals around it are interpolated (two Hermite solves per
     // sample whatever K).
+    // (Indices by `get` and iterators throughout: no bounds-check panic path
+    // is linked into firmware; BENCHMARKS §2.2.)
     let mut low = 0;
-    for j in 1..len {
-        if sums[j][0] < sums[low][0] {
+    let mut low_cost = sums.first().map_or(T::NAN, |s| s[0]);
+    for (j, s) in sums.iter().enumerate().take(len).skip(1) {
+        if s[0] < low_cost {
             low = j;
+            low_cost = s[0];
         }
     }
     let first = low.saturating_sub(1);
     let last = (low + 1).min(len - 1);
     for j in first..last {
-        let (ja, jb) = (sums[j][0], sums[j + 1][0]);
+        let (Some(sa), Some(sb), Some(ca), Some(cb)) = (
+            sums.get(j),
+            sums.get(j + 1),
+            coords.get(j),
+            coords.get(j + 1),
+        ) else {
+            continue;
+        };
+        let (ja, jb) = (sa[0], sb[0]);
         // J' = −2G, in the coordinate u = 1/√m (∝ the first mode's
         // frequency): dJ/du = dJ/dm · dm/du, dm/du = −2 m^{3/2}.
-        let (ua, ub) = (coords[j].u, coords[j + 1].u);
-        let da = -two * sums[j][1] * coords[j].dm_du;
-        let db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
+        let (ua, ub) = (ca.u, cb.u);
+        let da = -two * sa[1] * ca.dm_du;
+        let db = -two * sb[1] * cb.dm_du;
         // u decreases with m: walk the interval from u_b (heavier) to u_a.
         let (ja, jb, da, db) = (jb, ja, db, da);
         if !(da <= T::ZERO && db >= T::ZERO) || (da == T::ZERO && db == T::ZERO) {
@@ -212,27 +224,35 @@ pub fn estimate<T: Real>(
             + (t3 - two * t2 + t) * h * da
             + (three * t2 - two * t3) * jb
             + (t3 - t2) * h * db;
-        let near = if t < T::ONE / two { j + 1 } else { j };
+        let near = if t < T::ONE / two { sb } else { sa };
         let u = ub + t * h;
         let cand = BankEstimate {
             estimate: T::ONE / (u * u),
             cost,
-            information: sums[near][2],
+            information: near[2],
             energy,
         };
         if cand.estimate.is_finite() && cost.is_finite() && best.is_none_or(|b| cost < b.cost) {
             best = Some(cand);
         }
     }
-    if best.is_none() && low > 0 && low + 1 < len {
+    if best.is_none()
+        && low > 0
+        && low + 1 < len
+        && let (Some(&[j, g, h]), Some(&c_lo), Some(&c), Some(&c_hi)) = (
+            sums.get(low),
+            coords.get(low - 1),
+            coords.get(low),
+            coords.get(low + 1),
+        )
+    {
         // The lowest cost is inside the range but J' shows no clean − to +
         // change next to it: a cost so flat that rounding decides the signs
         // (noise-free data after the excitation). A Gauss–Newton step from
         // the lowest hypothesis, kept between its neighbours.
-        let [j, g, h] = sums[low];
         if h > T::ZERO && j.is_finite() && g.is_finite() {
-            let m = hyp_mass(coords[low]) + g / h;
-            let (lo, hi) = (hyp_mass(coords[low - 1]), hyp_mass(coords[low + 1]));
+            let m = hyp_mass(c) + g / h;
+            let (lo, hi) = (hyp_mass(c_lo), hyp_mass(c_hi));
             let m = if m < lo {
                 lo
             } else if m > hi {

@@ -114,9 +114,9 @@ pub struct Step<T> {
 /// Its length is the window; its initial content is irrelevant (it is filled
 /// with `config.initial` by [`Estimator::new`] callers and by resets).
 #[derive(Clone, Copy, Debug)]
-pub struct Estimator<T, F, B> {
+pub struct Estimator<T, F, B, C = Config<T>> {
     filters: F,
-    config: Config<T>,
+    config: C,
     window: B,
     head: usize,
     filled: usize,
@@ -140,10 +140,32 @@ pub struct Estimator<T, F, B> {
     blank: u32,
 }
 
-impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F, B> {
+/// Where an [`Estimator`] reads its settings from.
+///
+/// A [`Config`] is settings in RAM, read at run time (the host's
+/// interpreter, `estimator_with`, a changed model). A generated model's
+/// `Settings` is a zero-sized type whose `config` returns the model's
+/// `const CONFIG`: every setting is then a compile-time constant, the
+/// branches on `method`, the limits and the guards fold away, and the
+/// estimator carries no `Config` in RAM (BENCHMARKS §1.3 item 1, §2).
+pub trait Settings<T>: Copy {
+    /// The settings.
+    fn config(&self) -> &Config<T>;
+}
+
+impl<T: Copy> Settings<T> for Config<T> {
+    #[inline(always)]
+    fn config(&self) -> &Config<T> {
+        self
+    }
+}
+
+impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>>
+    Estimator<T, F, B, C>
+{
     /// A fresh estimator. `window` must hold `config.initial` in every slot
     /// (the paper's initial condition, §4.1); [`Estimator::reset`] refills it.
-    pub const fn new(filters: F, window: B, config: Config<T>) -> Self {
+    pub const fn new(filters: F, window: B, config: C) -> Self {
         Self {
             filters,
             window,
@@ -169,7 +191,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
 
     /// The settings.
     pub fn config(&self) -> &Config<T> {
-        &self.config
+        self.config.config()
     }
 
     /// The status.
@@ -215,7 +237,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
     }
 
     fn restart_window(&mut self) {
-        let init = self.config.initial;
+        let init = self.config.config().initial;
         for v in self.window.as_mut().iter_mut() {
             *v = init;
         }
@@ -285,7 +307,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // beam can make in one period. The filters keep their time base on
         // the last good sample (a missing reading is held), and the window
         // and sums restart, so no fault-tainted estimate can be accepted.
-        let limit = self.config.gamma_step_limit;
+        let limit = self.config.config().gamma_step_limit;
         let jump = match self.last_good {
             Some((_, g)) => limit > T::ZERO && (gamma_c - g).abs() > limit,
             None => false,
@@ -300,7 +322,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         };
         if confirmed {
             self.faults = self.faults.saturating_add(1);
-            self.blank = self.config.fault_blanking;
+            self.blank = self.config.config().fault_blanking;
         }
         let spike = jump && !confirmed;
         let mut accepted = !confirmed;
@@ -311,7 +333,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             // single rejected spike is not blanked: the filters see the held
             // previous reading instead, an error of one sample's change of
             // Γc (below the noise), and the window restarts at once.
-            self.blank = self.config.fault_blanking;
+            self.blank = self.config.config().fault_blanking;
         }
         if self.blank > 0 {
             self.blank -= 1;
@@ -329,7 +351,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.last_good = Some((theta_m, gamma_c));
             (theta_m, gamma_c)
         };
-        if self.config.method == Method::Oe {
+        if self.config.config().method == Method::Oe {
             // The bank's predictors model the arm from rest and never forget
             // (undamped modes): they must see every real θm. A rejected Γc
             // only skips the residual; a missing θm corrupts them for good
@@ -345,7 +367,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             let g = if missing || spike { T::NAN } else { gamma_c };
             return self.update_bank(k, th, g, accepted);
         }
-        let (n, d, z) = match self.config.method {
+        let (n, d, z) = match self.config.config().method {
             Method::Iv => {
                 let p = self.filters.update_paths(theta_m, gamma_c);
                 (p[0] + p[1], p[2] + p[3], p[2])
@@ -366,10 +388,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.restart_window();
             return self.step(n, d, T::NAN, false);
         }
-        let inst = match self.config.method {
+        let inst = match self.config.config().method {
             Method::Ratio => n / d,
             _ => {
-                let lam = self.config.forgetting;
+                let lam = self.config.config().forgetting;
                 self.s_nd = lam * self.s_nd + n * z;
                 self.s_dd = lam * self.s_dd + d * z;
                 if !self.s_nd.is_finite() || !self.s_dd.is_finite() {
@@ -385,7 +407,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // Only kept where the guard is on: with `min_excitation = 0` (every
         // shipped model) it cannot block (the mean is ≥ 0), and its division
         // and update were pure cost per sample (BENCHMARKS §1.3).
-        if self.config.min_excitation > T::ZERO {
+        if self.config.config().min_excitation > T::ZERO {
             let len = self.window.as_ref().len();
             let a = if len > 0 {
                 T::ONE / T::from_u32(len as u32)
@@ -396,7 +418,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             self.excitation = if e.is_finite() { e } else { T::ZERO };
         }
         // The correlation guard's sums (same forgetting as the estimate's).
-        let lam = self.config.forgetting;
+        let lam = self.config.config().forgetting;
         self.c_nn = lam * self.c_nn + n * n;
         self.c_dd = lam * self.c_dd + d * d;
         self.c_nd = lam * self.c_nd + n * d;
@@ -408,8 +430,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // ρ² as (ΣÑD̃/ΣÑ²)·(ΣÑD̃/ΣD̃²): each factor is bounded by Cauchy–
         // Schwarz, so nothing overflows that the sums did not; NaN (zero
         // sums) compares false.
-        let correlated = self.config.min_correlation <= T::ZERO
-            || (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd) >= self.config.min_correlation;
+        let correlated = self.config.config().min_correlation <= T::ZERO
+            || (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd)
+                >= self.config.config().min_correlation;
         self.finish(k, n, d, inst, correlated, accepted)
     }
 
@@ -418,7 +441,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
     /// correlation guard. `Step::n` is the cost J at the estimate and
     /// `Step::d` the information Σŝ² there.
     fn update_bank(&mut self, k: u32, theta_m: T, gamma_c: T, accepted: bool) -> Step<T> {
-        let lam = self.config.bank_forgetting;
+        let lam = self.config.config().bank_forgetting;
         if gamma_c.is_finite() {
             let en = lam * self.c_nn + gamma_c * gamma_c;
             self.c_nn = if en.is_finite() { en } else { T::ZERO };
@@ -441,7 +464,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         };
         self.excitation = if d.is_finite() { d } else { T::ZERO };
         let correlated = !self.bank_broken
-            && (self.config.min_correlation <= T::ZERO || fit >= self.config.min_correlation);
+            && (self.config.config().min_correlation <= T::ZERO
+                || fit >= self.config.config().min_correlation);
         self.finish(k, n, d, inst, correlated, accepted)
     }
 
@@ -460,17 +484,17 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
         // The ratio's estimate is the window mean (§4.1). The least-squares,
         // iv and oe values already average; their window mean would lag them
         // by half a window, so the latest value is reported.
-        let est = match self.config.method {
+        let est = match self.config.config().method {
             Method::Ratio => mean,
             _ => inst,
-        } - self.config.correction;
+        } - self.config.config().correction;
         if let Status::Running = self.status
             && self.filled >= len
             && len > 0
-            && std < self.config.sigma_limit
-            && (self.config.relative_limit <= T::ZERO
-                || std < self.config.relative_limit * est.abs())
-            && self.excitation >= self.config.min_excitation
+            && std < self.config.config().sigma_limit
+            && (self.config.config().relative_limit <= T::ZERO
+                || std < self.config.config().relative_limit * est.abs())
+            && self.excitation >= self.config.config().min_excitation
             && correlated
             && est.is_finite()
         {
@@ -483,7 +507,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
             n,
             d,
             instantaneous: inst,
-            mean: mean - self.config.correction,
+            mean: mean - self.config.config().correction,
             estimate: est,
             std,
             accepted,
@@ -493,7 +517,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>> Estimator<T, F
 
     fn step(&self, n: T, d: T, inst: T, accepted: bool) -> Step<T> {
         let (mean, std) = self.stats();
-        let mean = mean - self.config.correction;
+        let mean = mean - self.config.config().correction;
         Step {
             n,
             d,

@@ -37,6 +37,6 @@ pub mod models {
 }
 
 pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig};
-pub use estimator::{Config, Estimator, Method, Status, Step};
+pub use estimator::{Config, Estimator, Method, Settings, Status, Step};
 pub use filters::EstimatorFilters;
 pub use gains::{GainRow, Gains};

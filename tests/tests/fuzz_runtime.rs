@@ -22,7 +22,7 @@ use flexid::engine::{HostEstimator, Sample, estimator_for};
 use model_derive::model::Model;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use runtime::estimator::Estimator;
+use runtime::estimator::{Estimator, Settings};
 use runtime::filters::EstimatorFilters;
 use runtime::real::Real;
 use runtime::{Method, Status, Step};
@@ -151,8 +151,8 @@ fn expand(segments: &[Segment]) -> Vec<(f64, f64)> {
 }
 
 /// Feeds `inputs` and checks every step; returns a description of the first violation.
-fn drive<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>>(
-    est: &mut Estimator<T, F, B>,
+fn drive<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>>(
+    est: &mut Estimator<T, F, B, C>,
     inputs: &[(f64, f64)],
 ) -> Result<(), String> {
     let mut converged: Option<Status<T>> = None;
@@ -237,13 +237,14 @@ fn bits<T: Real>(s: &Step<T>) -> [u64; 6] {
 }
 
 /// After `reset()`, the estimator behaves exactly as `fresh` on a real maneuver.
-fn reset_is_total<T: Real, F, B>(
-    est: &mut Estimator<T, F, B>,
-    mut fresh: Estimator<T, F, B>,
+fn reset_is_total<T: Real, F, B, C>(
+    est: &mut Estimator<T, F, B, C>,
+    mut fresh: Estimator<T, F, B, C>,
 ) -> Result<(), String>
 where
     F: EstimatorFilters<T>,
     B: AsRef<[T]> + AsMut<[T]>,
+    C: Settings<T>,
 {
     est.reset();
     if est.status() != Status::Running || est.samples() != 0 || est.faults() != 0 {
@@ -268,15 +269,16 @@ where
 }
 
 /// Every check on one estimator; `make` builds a fresh one.
-fn all_checks<T: Real, F, B>(
+fn all_checks<T: Real, F, B, C>(
     what: &str,
-    make: &dyn Fn() -> Estimator<T, F, B>,
+    make: &dyn Fn() -> Estimator<T, F, B, C>,
     inputs: &[(f64, f64)],
     spikes: &[(usize, f64)],
 ) -> Result<(), TestCaseError>
 where
     F: EstimatorFilters<T>,
     B: AsRef<[T]> + AsMut<[T]>,
+    C: Settings<T>,
 {
     let mut est = make();
     drive(&mut est, inputs).map_err(|e| TestCaseError::fail(format!("{what}: {e}")))?;

@@ -69,8 +69,13 @@ fn main() {
 /// not inlined into the loop (no state kept in registers across samples),
 /// the whole `Step` materialised.
 #[inline(never)]
-fn step_est<T, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>>(
-    e: &mut runtime::Estimator<T, F, B>,
+fn step_est<
+    T,
+    F: EstimatorFilters<T>,
+    B: AsRef<[T]> + AsMut<[T]>,
+    C: runtime::estimator::Settings<T>,
+>(
+    e: &mut runtime::Estimator<T, F, B, C>,
     a: T,
     b: T,
 ) where
@@ -111,14 +116,26 @@ fn drive<T: Copy>(input: &[(T, T)], iters: usize, mut f: impl FnMut(T, T)) {
 }
 
 trait Generated: Real {
-    fn run_generated(model: &str, input: &[(Self, Self)], iters: usize, filters_only: bool);
+    fn run_generated(
+        model: &str,
+        input: &[(Self, Self)],
+        iters: usize,
+        filters_only: bool,
+        runtime_config: bool,
+    );
     fn run_generated_oe(model: &str, input: &[(Self, Self)], iters: usize);
 }
 
 macro_rules! generated_impl {
     ($t:ident) => {
         impl Generated for $t {
-            fn run_generated(model: &str, input: &[($t, $t)], iters: usize, filters_only: bool) {
+            fn run_generated(
+                model: &str,
+                input: &[($t, $t)],
+                iters: usize,
+                filters_only: bool,
+                runtime_config: bool,
+            ) {
                 macro_rules! arm {
                     ($name:ident) => {
                         if model == stringify!($name) {
@@ -126,9 +143,32 @@ macro_rules! generated_impl {
                                 let mut f = runtime::models::$name::$t::Filters::new();
                                 drive(input, iters, |a, b| step_filters(&mut f, a, b));
                                 black_box(&f);
-                            } else {
+                            } else if runtime_config {
                                 let mut e =
                                     runtime::models::$name::$t::estimator_with(runtime::Method::Iv);
+                                drive(input, iters, |a, b| step_est(&mut e, a, b));
+                                black_box(&e);
+                            } else {
+                                // What the generated module of the same file with
+                                // `method = "iv"` is: the settings as constants.
+                                use runtime::models::$name::$t as m;
+                                const IV: runtime::Config<$t> = runtime::Config {
+                                    method: runtime::Method::Iv,
+                                    ..m::CONFIG
+                                };
+                                #[derive(Clone, Copy)]
+                                struct IvSettings;
+                                impl runtime::estimator::Settings<$t> for IvSettings {
+                                    #[inline(always)]
+                                    fn config(&self) -> &runtime::Config<$t> {
+                                        &IV
+                                    }
+                                }
+                                let mut e = runtime::Estimator::new(
+                                    m::Filters::new(),
+                                    [IV.initial; runtime::models::$name::WINDOW],
+                                    IvSettings,
+                                );
                                 drive(input, iters, |a, b| step_est(&mut e, a, b));
                                 black_box(&e);
                             }
@@ -176,7 +216,8 @@ fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, 
             drive(&input, iters, |a, b| step_empty(&mut acc, a, b));
             black_box(acc);
         }
-        "generated" => T::run_generated(model, &input, iters, false),
+        "generated" => T::run_generated(model, &input, iters, false, false),
+        "generated-ram" => T::run_generated(model, &input, iters, false, true),
         "generated-oe" => T::run_generated_oe(model, &input, iters),
         "paper" => {
             let m = flexid::reproduce::load(model).expect("shipped model");
@@ -185,7 +226,7 @@ fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, 
             drive(&input, iters, |a, b| step_est(&mut e, a, b));
             black_box(&e);
         }
-        "filters-generated" => T::run_generated(model, &input, iters, true),
+        "filters-generated" => T::run_generated(model, &input, iters, true, false),
         "interpreted" => {
             let mut e = interp::estimator::<T>(&d);
             drive(&input, iters, |a, b| step_est(&mut e, a, b));
@@ -251,14 +292,15 @@ fn callgrind(quick: bool) {
     );
     println!();
     println!(
-        "| model | type | generated | filters only (gen.) | interpreter | filters only (interp.) | hand-written | hand-written, O(1) window | gen./hand | interp./gen. |"
+        "| model | type | generated | generated, settings in RAM | filters only (gen.) | interpreter | filters only (interp.) | hand-written | hand-written, O(1) window | gen./hand | interp./gen. |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for ty in types {
         let base = per_sample(&exe, "empty", "lab_arm", ty);
         for m in &models {
             let v = |variant: &str| per_sample(&exe, variant, m, ty) - base;
             let gen_ = v("generated");
+            let ram = v("generated-ram");
             let fg = v("filters-generated");
             let it = v("interpreted");
             let fi = v("filters-interpreted");
@@ -269,7 +311,7 @@ fn callgrind(quick: bool) {
             };
             let f = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.1}"));
             println!(
-                "| {m} | {ty} | {gen_:.1} | {fg:.1} | {it:.1} | {fi:.1} | {} | {} | {} | {:.2}× |",
+                "| {m} | {ty} | {gen_:.1} | {ram:.1} | {fg:.1} | {it:.1} | {fi:.1} | {} | {} | {} | {:.2}× |",
                 f(hand),
                 f(fixed),
                 hand.map_or("—".to_string(), |h| format!("{:.3}×", gen_ / h)),
