@@ -172,14 +172,16 @@ pub fn estimate<T: Real>(
     if len < 2 {
         return None;
     }
+    // Both cut to `len`, and `near` below picks a row rather than an index:
+    // every index is then provably in range, and no bounds-check panic path
+    // is linked into firmware (BENCHMARKS §2.2).
+    let (coords, sums) = (&coords[..len], &sums[..len]);
     // The minimum lies next to the hypothesis with the lowest cost: only
     // the two intervals around it are interpolated (two Hermite solves per
     // sample whatever K).
-    // (Indices by `get` and iterators throughout: no bounds-check panic path
-    // is linked into firmware; BENCHMARKS §2.2.)
     let mut low = 0;
-    let mut low_cost = sums.first().map_or(T::NAN, |s| s[0]);
-    for (j, s) in sums.iter().enumerate().take(len).skip(1) {
+    let mut low_cost = sums[0][0];
+    for (j, s) in sums.iter().enumerate().skip(1) {
         if s[0] < low_cost {
             low = j;
             low_cost = s[0];
@@ -188,20 +190,12 @@ pub fn estimate<T: Real>(
     let first = low.saturating_sub(1);
     let last = (low + 1).min(len - 1);
     for j in first..last {
-        let (Some(sa), Some(sb), Some(ca), Some(cb)) = (
-            sums.get(j),
-            sums.get(j + 1),
-            coords.get(j),
-            coords.get(j + 1),
-        ) else {
-            continue;
-        };
-        let (ja, jb) = (sa[0], sb[0]);
+        let (ja, jb) = (sums[j][0], sums[j + 1][0]);
         // J' = −2G, in the coordinate u = 1/√m (∝ the first mode's
         // frequency): dJ/du = dJ/dm · dm/du, dm/du = −2 m^{3/2}.
-        let (ua, ub) = (ca.u, cb.u);
-        let da = -two * sa[1] * ca.dm_du;
-        let db = -two * sb[1] * cb.dm_du;
+        let (ua, ub) = (coords[j].u, coords[j + 1].u);
+        let da = -two * sums[j][1] * coords[j].dm_du;
+        let db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
         // u decreases with m: walk the interval from u_b (heavier) to u_a.
         let (ja, jb, da, db) = (jb, ja, db, da);
         if !(da <= T::ZERO && db >= T::ZERO) || (da == T::ZERO && db == T::ZERO) {
@@ -224,7 +218,11 @@ pub fn estimate<T: Real>(
             + (t3 - two * t2 + t) * h * da
             + (three * t2 - two * t3) * jb
             + (t3 - t2) * h * db;
-        let near = if t < T::ONE / two { sb } else { sa };
+        let near = if t < T::ONE / two {
+            &sums[j + 1]
+        } else {
+            &sums[j]
+        };
         let u = ub + t * h;
         let cand = BankEstimate {
             estimate: T::ONE / (u * u),
@@ -238,7 +236,6 @@ pub fn estimate<T: Real>(
     }
     if best.is_none()
         && low > 0
-        && low + 1 < len
         && let (Some(&[j, g, h]), Some(&c_lo), Some(&c), Some(&c_hi)) = (
             sums.get(low),
             coords.get(low - 1),
