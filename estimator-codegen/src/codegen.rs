@@ -425,14 +425,16 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                     offset_decay: #decay,
                 };
                 /// The adaptive controller of Fig. 10 for this model.
-                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], [crate::gains::GainRow<#t>; #n], Settings>;
+                /// (The gain table stays in flash: the controller holds a
+                /// `&'static` to `GAINS`, not a copy in RAM.)
+                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], &'static [crate::gains::GainRow<#t>; #n], Settings>;
                 /// Starts on the nominal gains, switches once the payload is identified.
                 pub const fn adaptive() -> Adaptive {
-                    crate::adaptive::AdaptiveController::new(estimator(), GAINS, NOMINAL, LOOP, true)
+                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, true)
                 }
                 /// The fixed nominal PD loop (Fig. 11), estimator running.
                 pub const fn nominal_pd() -> Adaptive {
-                    crate::adaptive::AdaptiveController::new(estimator(), GAINS, NOMINAL, LOOP, false)
+                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, false)
                 }
             }
         }

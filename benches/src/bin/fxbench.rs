@@ -402,7 +402,7 @@ fn sizes() {
     );
     println!();
     println!(
-        "| adaptive controller (runtime::adaptive) | type | AdaptiveController B | of which Estimator B | gain table B | LoopConfig B | nominal Gains B | controller's own state B |"
+        "| adaptive controller (runtime::adaptive) | type | AdaptiveController B | of which Estimator B | gain table reference B (the table, in flash) | LoopConfig B | nominal Gains B | controller's own state B |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     macro_rules! adaptive {
@@ -412,11 +412,13 @@ fn sizes() {
                 ($t:ident) => {{
                     let a = size_of::<m::$t::Adaptive>();
                     let e = size_of::<m::$t::Estimator>();
-                    let g = size_of_val(&m::$t::GAINS);
+                    // The controller holds `&'static` GAINS (flash), not a copy.
+                    let g = size_of::<&'static [runtime::GainRow<$t>; m::$t::GAINS.len()]>();
+                    let table = size_of_val(&m::$t::GAINS);
                     let l = size_of::<runtime::LoopConfig<$t>>();
                     let n = size_of::<runtime::Gains<$t>>();
                     println!(
-                        "| {} | {} | {a} | {e} | {g} ({} rows) | {l} | {n} | {} |",
+                        "| {} | {} | {a} | {e} | {g} ({} rows, {table} B) | {l} | {n} | {} |",
                         stringify!($name),
                         stringify!($t),
                         m::$t::GAINS.len(),
