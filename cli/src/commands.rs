@@ -189,6 +189,8 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "form": d.form.as_str(),
             "loop": a.outer,
             "fault": a.fault,
+            "controller_fault": o.fault_s.is_some(),
+            "controller_fault_at_s": o.fault_s,
             "overshoot_pct": o.overshoot_pct,
             "settling_s": o.settling_s,
             "gains": o.gains.map(|(kp, kv)| json!({"kp": kp, "kv": kv, "source": o.gain_source, "switched_at_s": o.switch_s})),
@@ -714,6 +716,22 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                 "payload_kg": r.payload, "kp": r.gains.kp, "kv": r.gains.kv,
                 "overshoot_pct": r.overshoot_pct, "settling_s": r.settling_s,
             })).collect::<Vec<_>>(),
+            "structure": d.controller.as_ref().map(|cd| cd.structure.as_str()),
+            "prefilter_rad_s": d.controller.as_ref().and_then(|cd| cd.prefilter.as_ref().map(|p| p.omega)),
+            "damping_margin": estimator_codegen::controller::DAMPING_MARGIN,
+            "verification": d.controller.as_ref().map(|cd| {
+                std::iter::once(("nominal", &cd.nominal))
+                    .chain(cd.rows.iter().map(|r| ("row", r)))
+                    .map(|(kind, r)| json!({
+                        "kind": kind,
+                        "payload_kg": r.payload,
+                        "kp": r.gains.kp,
+                        "kv": r.gains.kv,
+                        "observer": r.observer.as_ref().map(|o| json!({"omega_d": o.omega_d, "zeta_d": o.zeta_d})),
+                        "plants": r.checks,
+                    }))
+                    .collect::<Vec<_>>()
+            }),
         });
         println!(
             "{}",
@@ -740,6 +758,47 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                 r.overshoot_pct,
                 r.settling_s.map_or("—".to_string(), |v| format!("{v:.3}"))
             );
+        }
+        if let Some(cd) = &d.controller {
+            println!(
+                "verified on the arm (structure {}{}; margin: every pole at least as damped as min(plant, {})):",
+                cd.structure.as_str(),
+                cd.prefilter.as_ref().map_or(String::new(), |p| format!(
+                    ", Γc low-pass {:.1} rad/s",
+                    p.omega
+                )),
+                estimator_codegen::controller::DAMPING_MARGIN
+            );
+            println!(
+                "  row        | plant            | ζ plant | payload kg | spectral radius @ rad/s | least ζ @ rad/s      | overshoot % | 2 % settling s | ok"
+            );
+            for (kind, r) in
+                std::iter::once(("nominal", &cd.nominal)).chain(cd.rows.iter().map(|r| ("row", r)))
+            {
+                for c in &r.checks {
+                    println!(
+                        "  {:7} {:.3} | {:16} | {:7} | {:10.5} | {:.6} @ {:6.0}       | {:+.2e} @ {:6.0} | {:>11} | {:>14} | {}",
+                        kind,
+                        r.payload,
+                        c.plant,
+                        c.damping,
+                        c.payload,
+                        c.spectral_radius,
+                        c.radius_omega,
+                        c.min_damping,
+                        c.min_damping_omega,
+                        c.overshoot_pct
+                            .map_or("—".to_string(), |v| format!("{v:.3}")),
+                        if c.step_checked {
+                            c.settling_s
+                                .map_or("never".to_string(), |v| format!("{v:.3}"))
+                        } else {
+                            "—".to_string()
+                        },
+                        if c.ok { "yes" } else { "NO" }
+                    );
+                }
+            }
         }
     }
     Ok(())

@@ -5,6 +5,7 @@
 //! paper's tables.
 
 pub mod commands;
+pub mod control_cmd;
 pub mod csvout;
 pub mod derive_cmd;
 pub mod engine;

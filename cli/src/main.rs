@@ -65,6 +65,26 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The runtime's adaptive controller behind a line protocol on
+    /// stdin/stdout (for a rig's software or a co-simulation): writes the
+    /// header `theta_m_ref,theta_t_hat,estimate_kg,status`, then one output
+    /// line per input line `theta_t_ref,theta_m,gamma_c` (blank and `#`
+    /// lines skipped), flushed each time; a summary on stderr at the end.
+    Control {
+        /// The model file (TOML); it needs a [controller] section.
+        model: PathBuf,
+        #[command(flatten)]
+        common: Common,
+        /// Run in f32 (the firmware's precision).
+        #[arg(long)]
+        f32: bool,
+        /// Estimator: ratio | lsq | iv | oe (default: the model's).
+        #[arg(long)]
+        estimator: Option<String>,
+        /// Gains: adaptive (switch to the identified payload) | nominal.
+        #[arg(long, value_parser = ["adaptive", "nominal"], default_value = "adaptive")]
+        gains: String,
+    },
     /// Simulate one maneuver with the model's estimator in the loop.
     Simulate {
         /// The model file (TOML).
@@ -257,6 +277,34 @@ fn run() -> Result<(), String> {
                 reference_payload,
             };
             flexid::estimate_cmd::estimate(&m, &args)?;
+        }
+        Command::Control {
+            model,
+            common,
+            f32,
+            estimator,
+            gains,
+        } => {
+            let m = load(&model, &overrides(&common))?;
+            let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+            let method = flexid::estimate_cmd::parse_method(estimator.as_deref())?;
+            let adapt = gains == "adaptive";
+            let stdin = std::io::stdin().lock();
+            let stdout = std::io::stdout().lock();
+            let s = if f32 {
+                flexid::control_cmd::run::<f32, _, _>(&d, method, adapt, stdin, stdout)?
+            } else {
+                flexid::control_cmd::run::<f64, _, _>(&d, method, adapt, stdin, stdout)?
+            };
+            eprintln!(
+                "flexid control: {} samples, converged at {}, estimate {}, {} samples in fault",
+                s.samples,
+                s.converged_at
+                    .map_or("never".to_string(), |k| format!("sample {k}")),
+                s.estimate_kg
+                    .map_or("none".to_string(), |e| format!("{e} kg")),
+                s.fault_samples
+            );
         }
         Command::Derive {
             model,

@@ -3,7 +3,7 @@
 
 use crate::engine::{Sample as Real, estimator_for};
 use estimator_codegen::Discretized;
-use runtime::{AdaptiveController, GainRow, GainSource, Gains, LoopConfig, Method, Status};
+use runtime::{AdaptiveController, GainRow, GainSource, LoopConfig, Method, Observer, Status};
 use simulator::{Measurement, PlantConfig, Reference, Sensor, Simulation};
 
 /// The outer loop around the motor loop.
@@ -171,6 +171,8 @@ pub struct Outcome {
     pub gain_source: Option<&'static str>,
     /// Closed loop: the time the gains were switched, s.
     pub switch_s: Option<f64>,
+    /// Closed loop: the time the controller entered its fault state, s.
+    pub fault_s: Option<f64>,
     /// The estimator's running estimate after the last sample, kg (what a
     /// fixed-horizon comparison reads, converged or not).
     pub final_estimate_kg: f64,
@@ -229,30 +231,13 @@ pub fn run<T: Real>(
     let mut controller = match sc.outer {
         Loop::Open => None,
         Loop::Pd | Loop::Adaptive => {
-            let (Some((table, nominal)), Some(c)) = (&d.gains, &d.model.controller) else {
+            let Some(cd) = &d.controller else {
                 return Err(format!(
                     "{}: a closed loop needs the model's [controller] section (the PD gain table)",
                     d.model.file
                 ));
             };
-            let rows: Vec<GainRow<T>> = table
-                .iter()
-                .map(|r| GainRow {
-                    payload: T::from_f64(r.payload),
-                    kp: T::from_f64(r.gains.kp),
-                    kv: T::from_f64(r.gains.kv),
-                })
-                .collect();
-            let cfg = LoopConfig {
-                stiffness: T::from_f64(d.model.beam.stiffness),
-                inv_period: T::from_f64(1.0 / t),
-                derivative_gain: T::from_f64(t / (c.derivative_filter + t)),
-                offset_decay: T::from_f64((-t / c.bumpless_time).exp()),
-            };
-            let nominal = Gains {
-                kp: T::from_f64(nominal.kp),
-                kv: T::from_f64(nominal.kv),
-            };
+            let (rows, nominal, cfg) = host_loop::<T>(cd, d.model.beam.stiffness, t);
             Some(AdaptiveController::new(
                 est.clone(),
                 rows,
@@ -274,6 +259,7 @@ pub fn run<T: Real>(
     let mut peak = f64::NEG_INFINITY;
     let mut last_outside: Option<f64> = Some(0.0);
     let mut switch_s = None;
+    let mut fault_s = None;
     let mut held = None;
     let mut inputs = Vec::with_capacity(steps);
     let mut at_stop = (f64::NAN, f64::NAN);
@@ -297,6 +283,9 @@ pub fn run<T: Real>(
                 let out = ctl.update(r, T::from_f64(theta_m), T::from_f64(gamma_c));
                 if switch_s.is_none() && matches!(out.source, GainSource::Identified { .. }) {
                     switch_s = Some(t_now);
+                }
+                if fault_s.is_none() && matches!(out.source, GainSource::Fault { .. }) {
+                    fault_s = Some(t_now);
                 }
                 (out.step, Some(out.theta_m_ref.to_f64()))
             }
@@ -355,6 +344,7 @@ pub fn run<T: Real>(
             Some(match src {
                 GainSource::Nominal => "nominal",
                 GainSource::Identified { .. } => "identified",
+                GainSource::Fault { .. } => "fault",
             }),
         ),
         None => (None, None),
@@ -375,10 +365,51 @@ pub fn run<T: Real>(
         gains,
         gain_source,
         switch_s,
+        fault_s,
         final_estimate_kg: last,
         sample,
         samples,
         inputs,
         at_stop,
     })
+}
+
+/// The runtime's outer-loop data from the build-time design (the same
+/// numbers the generated `GAINS`, `NOMINAL` and `LOOP` hold).
+pub fn host_loop<T: runtime::real::Real>(
+    cd: &estimator_codegen::controller::ControllerDesign,
+    stiffness: f64,
+    period: f64,
+) -> (Vec<GainRow<T>>, GainRow<T>, LoopConfig<T>) {
+    let row = |r: &estimator_codegen::controller::RowDesign| GainRow {
+        payload: T::from_f64(r.payload),
+        kp: T::from_f64(r.gains.kp),
+        kv: T::from_f64(r.gains.kv),
+        observer: match &r.observer {
+            Some(o) => Observer {
+                phi: o.phi.map(|row| row.map(T::from_f64)),
+                gamma: o.gamma.map(T::from_f64),
+                gain: o.gain.map(|g| g.map(T::from_f64)),
+            },
+            None => Observer::ZERO,
+        },
+    };
+    let (pphi, pgam) = match &cd.prefilter {
+        Some(pf) => (pf.phi, pf.gamma),
+        None => ([[0.0; 2]; 2], [0.0; 2]),
+    };
+    let cfg = LoopConfig {
+        stiffness: T::from_f64(stiffness),
+        inv_period: T::from_f64(1.0 / period),
+        derivative_gain: T::from_f64(cd.derivative_gain),
+        offset_decay: T::from_f64(cd.offset_decay),
+        structure: match cd.structure {
+            model_derive::Structure::Observer => runtime::Structure::Observer,
+            model_derive::Structure::Paper => runtime::Structure::Paper,
+        },
+        prefilter_phi: pphi.map(|r| r.map(T::from_f64)),
+        prefilter_gamma: pgam.map(T::from_f64),
+        fault_samples: cd.fault_samples,
+    };
+    (cd.rows.iter().map(row).collect(), row(&cd.nominal), cfg)
 }

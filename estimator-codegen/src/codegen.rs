@@ -378,51 +378,94 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
         model_derive::Method::Iv => quote!(crate::estimator::Method::Iv),
         model_derive::Method::Oe => quote!(crate::estimator::Method::Oe),
     };
-    let controller = match (&d.gains, &d.model.controller) {
-        (Some((table, nominal)), Some(c)) => {
-            let n = Literal::usize_unsuffixed(table.len());
-            let rows = table.iter().map(|r| {
-                let (p, kp, kv) = (
-                    ft.lit(ft.round(r.payload)),
-                    ft.lit(ft.round(r.gains.kp)),
-                    ft.lit(ft.round(r.gains.kv)),
-                );
-                quote!(crate::gains::GainRow { payload: #p, kp: #kp, kv: #kv })
-            });
-            let docs = table.iter().map(|r| {
+    let controller = match (&d.controller, &d.model.controller) {
+        (Some(cd), Some(c)) => {
+            let n = Literal::usize_unsuffixed(cd.rows.len());
+            let lit = |v: f64| ft.lit(ft.round(v));
+            let row_tokens = |r: &crate::controller::RowDesign| {
+                let (p, kp, kv) = (lit(r.payload), lit(r.gains.kp), lit(r.gains.kv));
+                let observer = match &r.observer {
+                    Some(o) => {
+                        let phi = o.phi.iter().map(|row| {
+                            let v = row.iter().map(|x| lit(*x));
+                            quote!([#(#v),*])
+                        });
+                        let gam = o.gamma.iter().map(|x| lit(*x));
+                        let gain = o.gain.iter().map(|g| {
+                            let (a, b) = (lit(g[0]), lit(g[1]));
+                            quote!([#a, #b])
+                        });
+                        quote!(crate::gains::Observer { phi: [#(#phi),*], gamma: [#(#gam),*], gain: [#(#gain),*] })
+                    }
+                    None => quote!(crate::gains::Observer::ZERO),
+                };
+                quote!(crate::gains::GainRow { payload: #p, kp: #kp, kv: #kv, observer: #observer })
+            };
+            let rows = cd.rows.iter().map(row_tokens);
+            let nominal = row_tokens(&cd.nominal);
+            let docs = cd.rows.iter().map(|r| {
+                let worst = r
+                    .checks
+                    .iter()
+                    .map(|c| {
+                        format!(
+                            "{} ζ={}: ρ {:.6}, ζmin {:.1e}",
+                            c.plant, c.damping, c.spectral_radius, c.min_damping
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join("; ");
                 let s = format!(
-                    " - {:.2} g: Kp = {:.6}, Kv = {:.6} s; exact closed loop: overshoot {:.3} %, 2 % settling {} s",
+                    " - {:.2} g: Kp = {:.6}, Kv = {:.6} s; verified on {worst}",
                     r.payload * 1e3,
                     r.gains.kp,
                     r.gains.kv,
-                    r.overshoot_pct,
-                    r.settling_s.map_or("—".to_string(), |v| format!("{v:.3}"))
                 );
                 quote!(#[doc = #s])
             });
-            let (nkp, nkv) = (ft.lit(ft.round(nominal.kp)), ft.lit(ft.round(nominal.kv)));
             let period = d.model.period;
-            let stiff = ft.lit(ft.round(d.model.beam.stiffness));
-            let inv = ft.lit(ft.round(1.0 / period));
-            let dg = ft.lit(ft.round(period / (c.derivative_filter + period)));
-            let decay = ft.lit(ft.round((-period / c.bumpless_time).exp()));
+            let stiff = lit(d.model.beam.stiffness);
+            let inv = lit(1.0 / period);
+            let dg = lit(cd.derivative_gain);
+            let decay = lit(cd.offset_decay);
+            let structure = match cd.structure {
+                model_derive::Structure::Observer => quote!(crate::adaptive::Structure::Observer),
+                model_derive::Structure::Paper => quote!(crate::adaptive::Structure::Paper),
+            };
+            let (pphi, pgam) = match &cd.prefilter {
+                Some(pf) => (pf.phi, pf.gamma),
+                None => ([[0.0; 2]; 2], [0.0; 2]),
+            };
+            let (p00, p01, p10, p11) = (
+                lit(pphi[0][0]),
+                lit(pphi[0][1]),
+                lit(pphi[1][0]),
+                lit(pphi[1][1]),
+            );
+            let (g0, g1) = (lit(pgam[0]), lit(pgam[1]));
+            let fault = Literal::u32_unsuffixed(cd.fault_samples);
             let nom_doc = format!(
-                " Nominal gains, designed at {} kg (§4.4).",
+                " The nominal row, designed at {} kg (§4.4), verified on the arm at every payload of the table.",
                 c.nominal_payload
             );
             quote! {
                 /// The PD gain table (§4.4, Table 7), each row designed for no
-                /// overshoot and verified on the exact closed loop at build time:
+                /// overshoot and verified at build time on the model's own
+                /// n-mass plant and on the distributed beam (5 modes, damping 0 and 0.01):
                 #(#docs)*
                 pub const GAINS: [crate::gains::GainRow<#t>; #n] = [#(#rows),*];
                 #[doc = #nom_doc]
-                pub const NOMINAL: crate::gains::Gains<#t> = crate::gains::Gains { kp: #nkp, kv: #nkv };
+                pub const NOMINAL: crate::gains::GainRow<#t> = #nominal;
                 /// The outer loop's constants.
                 pub const LOOP: crate::adaptive::LoopConfig<#t> = crate::adaptive::LoopConfig {
                     stiffness: #stiff,
                     inv_period: #inv,
                     derivative_gain: #dg,
                     offset_decay: #decay,
+                    structure: #structure,
+                    prefilter_phi: [[#p00, #p01], [#p10, #p11]],
+                    prefilter_gamma: [#g0, #g1],
+                    fault_samples: #fault,
                 };
                 /// The adaptive controller of Fig. 10 for this model.
                 /// (The gain table stays in flash: the controller holds a

@@ -23,6 +23,7 @@
 //! default.
 
 pub mod codegen;
+pub mod controller;
 pub mod discretize;
 pub mod review;
 pub mod sos;
@@ -63,6 +64,9 @@ pub enum CodegenError {
         /// Why.
         reason: String,
     },
+    /// The outer loop fails its verification on the arm (the message names
+    /// the file, the key, the payload and the numbers).
+    Controller(String),
     /// Two model files give the same module name.
     Duplicate {
         /// The module name.
@@ -94,6 +98,7 @@ impl fmt::Display for CodegenError {
             CodegenError::Gains { file, reason } => {
                 write!(f, "{file}: section [controller]: {reason}")
             }
+            CodegenError::Controller(msg) => f.write_str(msg),
             CodegenError::Duplicate {
                 name,
                 first,
@@ -146,6 +151,8 @@ pub struct Discretized {
         Vec<model_derive::gains::GainRow>,
         model_derive::gains::Gains,
     )>,
+    /// The outer loop, designed and verified on the arm (`controller`).
+    pub controller: Option<controller::ControllerDesign>,
 }
 
 /// The output-error bank of a model: the loaded modal form at each payload
@@ -326,6 +333,8 @@ pub fn discretize_model(
         modes: d.modes.clone(),
         bank: bank_for(model)?,
         gains,
+        controller: controller::design_controller(model)
+            .map_err(|e| CodegenError::Controller(e.0))?,
         derivation: d,
     })
 }

@@ -25,4 +25,4 @@ pub mod roots;
 pub use error::{DeriveError, ModelError};
 pub use estimator::{Derivation, Path, derive};
 
-pub use model::{Discretization, Form, Method, Model};
+pub use model::{Discretization, Form, Method, Model, Structure};

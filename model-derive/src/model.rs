@@ -105,6 +105,43 @@ impl Form {
     }
 }
 
+/// The outer loop's structure (`[controller] structure`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Structure {
+    /// flexid's default: the PD law of Eq. 41 on the tip state estimated
+    /// by an observer of the design model (motor loop + massless beam at
+    /// the row's payload) whose Γc channel is low-passed. Separation keeps
+    /// the design model's step response exactly that of the paper's PD
+    /// design; the observer's bandwidths are chosen per gain row so that no
+    /// bending mode of the arm loses damping (`estimator_codegen::controller`).
+    Observer,
+    /// Eq. 41 as in the paper: θ̂t = θm − Γc/c and a backward-difference
+    /// derivative through a first-order low-pass. Unstable in the second
+    /// bending mode of a real arm (spillover, §5.2); kept so that this stays
+    /// reproducible. Verified on the design model only (the arm's checks are
+    /// reported, not enforced).
+    Paper,
+}
+
+impl Structure {
+    /// The structure's name as used in files and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Structure::Observer => "observer",
+            Structure::Paper => "paper",
+        }
+    }
+    /// Parses `observer` or `paper`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "observer" => Some(Self::Observer),
+            "paper" => Some(Self::Paper),
+            _ => None,
+        }
+    }
+}
+
 /// The on-line estimate formed from the filtered N and D.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -215,6 +252,8 @@ struct RawController {
     payloads: Option<Vec<f64>>,
     derivative_filter: Option<f64>,
     bumpless_time: Option<f64>,
+    structure: Option<Structure>,
+    fault_time: Option<f64>,
 }
 
 // ---------------------------------------------------------------- validated
@@ -328,6 +367,12 @@ pub struct Controller {
     pub derivative_filter: f64,
     /// τ_b, s, of the decaying offset that makes a gain switch bumpless (default 0.05).
     pub bumpless_time: f64,
+    /// The outer loop's structure (default [`Structure::Observer`]).
+    pub structure: Structure,
+    /// s: Γc samples rejected (spikes, non-finite) for this long — counted by a
+    /// leaky counter, +1 per rejected sample, −1/4 per accepted one — put the
+    /// controller into its fault state (default 0.05 s).
+    pub fault_time: f64,
 }
 
 /// A validated beam model.
@@ -724,7 +769,10 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
                 ));
             }
             let tb = ck.positive("controller.bumpless_time", c.bumpless_time.unwrap_or(0.05))?;
+            let fault_time = ck.positive("controller.fault_time", c.fault_time.unwrap_or(0.05))?;
             Some(Controller {
+                structure: c.structure.unwrap_or(Structure::Observer),
+                fault_time,
                 derivative_filter: tau,
                 bumpless_time: tb,
                 motor_time_constant: alpha,

@@ -1,17 +1,46 @@
 //! The adaptive PD outer loop of the paper's Fig. 10 (§4.4).
 //!
 //! It starts on the nominal gains, runs the estimator on every sample and,
-//! once the stopping rule has fired, switches to the gains interpolated from
-//! the table at the identified payload. The switch is bumpless: the jump the
-//! new gains would cause in θm_ref is cancelled by an offset that then decays
-//! (time constant from the model's `[controller].bumpless_time`), so θm_ref is
-//! continuous. The derivative of θ̂t = θm − Γc/c (Eq. 41) is a backward
-//! difference through a first-order low-pass (`[controller].derivative_filter`),
-//! because Γc from strain gauges is noisy.
+//! once the stopping rule has fired, switches to the gains of the
+//! identified payload. The switch is bumpless: the jump the new gains would
+//! cause in θm_ref is cancelled by an offset that then decays (time
+//! constant from the model's `[controller].bumpless_time`), so θm_ref is
+//! continuous.
+//!
+//! Two structures ([`Structure`]) apply the PD law
+//! `θm_ref = θt_ref + Kp(θt_ref − θ̂t) − Kv·dθ̂t/dt`:
+//!
+//! - `Observer` (the default): θ̂t and its rate come from a discrete
+//!   current-estimator observer of the design model (motor loop + massless
+//!   beam at the row's payload, Γc low-passed inside the model), driven by
+//!   the command this loop issued. The design model's step response is the
+//!   paper's PD design exactly (separation), and the observer's bandwidths
+//!   are chosen per row at build time so that no bending mode of the arm
+//!   loses damping (`estimator_codegen::controller`; verified on the
+//!   distributed beam). The gains switch to the verified row nearest to the
+//!   identified payload.
+//! - `Paper`: θ̂t = θm − Γc/c (Eq. 41) and a backward difference through a
+//!   first-order low-pass; gains interpolated. Unstable in the second
+//!   bending mode of a real arm (spillover, §5.2); kept to show that.
+//!
+//! # Faults
+//!
+//! A Γc sample the estimator rejects (a spike, a non-finite reading) is
+//! replaced by the last accepted one. Rejections are counted by a leaky
+//! counter (+4 per rejected sample, −1 per accepted one, floored at 0);
+//! when it reaches 4·`fault_samples` (the model's `fault_time`), the
+//! controller enters its fault state and stays there until [`reset`]:
+//! the gains are frozen, the estimator's verdict is ignored, θm_ref is
+//! held at its last value (the motor holds position; nothing is fed back
+//! from a sensor that cannot be trusted) and the source says
+//! [`GainSource::Fault`]. A loop that oscillates until the spike rejection
+//! clips Γc ends here, instead of being hidden by the clipping.
+//!
+//! [`reset`]: AdaptiveController::reset
 
 use crate::estimator::{Config, Estimator, Settings, Status, Step};
 use crate::filters::EstimatorFilters;
-use crate::gains::{GainRow, Gains, interpolate};
+use crate::gains::{GainRow, Gains, OBSERVER_STATES, interpolate, nearest};
 use crate::real::Real;
 
 /// Why the gains in use were chosen.
@@ -19,11 +48,17 @@ use crate::real::Real;
 pub enum GainSource<T> {
     /// The nominal gains (before identification, or a fixed PD loop).
     Nominal,
-    /// Interpolated at the payload identified at `sample`.
+    /// The row for the payload identified at `sample`.
     Identified {
         /// kg.
         payload: T,
         /// The sample at which the estimator converged.
+        sample: u32,
+    },
+    /// The fault state, entered at `sample` (persistent rejected Γc): the
+    /// gains are frozen and θm_ref held.
+    Fault {
+        /// The sample (since start or reset) at which the fault was declared.
         sample: u32,
     },
 }
@@ -37,10 +72,19 @@ pub struct Control<T> {
     pub gains: Gains<T>,
     /// Why.
     pub source: GainSource<T>,
-    /// θ̂t = θm − Γc/c, rad.
+    /// The tip angle the law used, rad.
     pub theta_t_hat: T,
     /// The estimator's step.
     pub step: Step<T>,
+}
+
+/// The outer loop's structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Structure {
+    /// PD law on an observer's tip state (spillover-safe; the default).
+    Observer,
+    /// Eq. 41 as in the paper.
+    Paper,
 }
 
 /// Constants of the outer loop (generated from the model file).
@@ -50,27 +94,49 @@ pub struct LoopConfig<T> {
     pub stiffness: T,
     /// 1/T, 1/s.
     pub inv_period: T,
-    /// Low-pass coefficient of the derivative, T/(τ + T).
+    /// Low-pass coefficient of the paper structure's derivative, T/(τ + T).
     pub derivative_gain: T,
     /// Per-sample decay of the bumpless offset, e^(−T/τ_b).
     pub offset_decay: T,
+    /// Which structure.
+    pub structure: Structure,
+    /// The Γc low-pass (observer structure): transition over T.
+    pub prefilter_phi: [[T; 2]; 2],
+    /// Its input column.
+    pub prefilter_gamma: [T; 2],
+    /// Fault threshold: rejected samples (leaky count, see the module docs).
+    pub fault_samples: u32,
 }
 
 /// The adaptive controller: estimator + gain table + PD law. `G` stores the
-/// table: `[GainRow<T>; N]` in firmware (generated), a `Vec` on a host.
+/// table: `&'static [GainRow<T>; N]` in firmware (generated), a `Vec` on a host.
 #[derive(Clone, Copy, Debug)]
 pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
     estimator: Estimator<T, F, B, C>,
     table: G,
-    nominal: Gains<T>,
+    nominal: GainRow<T>,
     config: LoopConfig<T>,
     adapt: bool,
     gains: Gains<T>,
     source: GainSource<T>,
+    /// The table row in use (`None`: the nominal row).
+    row: Option<usize>,
     prev_theta: T,
     dtheta: T,
     started: bool,
     offset: T,
+    /// Observer prediction x̂(k|k−1).
+    xhat: [T; OBSERVER_STATES],
+    /// Γc low-pass state.
+    xf: [T; 2],
+    /// The last accepted Γc.
+    gamma_held: T,
+    /// The last θm_ref issued.
+    last_u: T,
+    /// Leaky count of rejected Γc samples (×4).
+    rejects: u32,
+    /// Samples since start or reset.
+    k: u32,
 }
 
 impl<
@@ -81,12 +147,12 @@ impl<
     C: Settings<T>,
 > AdaptiveController<T, F, B, G, C>
 {
-    /// A controller on the nominal gains. `adapt = false` gives the fixed
+    /// A controller on the nominal row. `adapt = false` gives the fixed
     /// nominal PD loop (the paper's Fig. 11) with the estimator still running.
     pub const fn new(
         estimator: Estimator<T, F, B, C>,
         table: G,
-        nominal: Gains<T>,
+        nominal: GainRow<T>,
         config: LoopConfig<T>,
         adapt: bool,
     ) -> Self {
@@ -96,12 +162,22 @@ impl<
             nominal,
             config,
             adapt,
-            gains: nominal,
+            gains: Gains {
+                kp: nominal.kp,
+                kv: nominal.kv,
+            },
             source: GainSource::Nominal,
+            row: None,
             prev_theta: T::ZERO,
             dtheta: T::ZERO,
             started: false,
             offset: T::ZERO,
+            xhat: [T::ZERO; OBSERVER_STATES],
+            xf: [T::ZERO; 2],
+            gamma_held: T::ZERO,
+            last_u: T::ZERO,
+            rejects: 0,
+            k: 0,
         }
     }
 
@@ -115,59 +191,177 @@ impl<
         (self.gains, self.source)
     }
 
-    /// Back to the nominal gains and a fresh estimator.
+    /// Whether the controller is in its fault state.
+    pub fn is_fault(&self) -> bool {
+        matches!(self.source, GainSource::Fault { .. })
+    }
+
+    /// Back to the nominal gains and a fresh estimator (clears a fault).
     pub fn reset(&mut self) {
         self.estimator.reset();
-        self.gains = self.nominal;
+        self.gains = Gains {
+            kp: self.nominal.kp,
+            kv: self.nominal.kv,
+        };
         self.source = GainSource::Nominal;
+        self.row = None;
         self.prev_theta = T::ZERO;
         self.dtheta = T::ZERO;
         self.started = false;
         self.offset = T::ZERO;
+        self.xhat = [T::ZERO; OBSERVER_STATES];
+        self.xf = [T::ZERO; 2];
+        self.gamma_held = T::ZERO;
+        self.last_u = T::ZERO;
+        self.rejects = 0;
+        self.k = 0;
     }
 
-    fn law(&self, g: Gains<T>, theta_t_ref: T, theta_hat: T) -> T {
-        theta_t_ref + g.kp * (theta_t_ref - theta_hat) - g.kv * self.dtheta
+    fn law(g: Gains<T>, theta_t_ref: T, theta_hat: T, rate: T) -> T {
+        theta_t_ref + g.kp * (theta_t_ref - theta_hat) - g.kv * rate
+    }
+
+    fn row_ref(&self) -> &GainRow<T> {
+        match self.row {
+            Some(i) => self.table.as_ref().get(i).unwrap_or(&self.nominal),
+            None => &self.nominal,
+        }
     }
 
     /// One sample: the tip reference θt_ref and the measurements θm, Γc.
     pub fn update(&mut self, theta_t_ref: T, theta_m: T, gamma_c: T) -> Control<T> {
         let step = self.estimator.update(theta_m, gamma_c);
         let c = self.config.stiffness;
-        let mut theta_hat = theta_m - gamma_c / c;
-        if !theta_hat.is_finite() || !step.accepted {
-            // A rejected sample (non-finite, or a Γc spike): hold the last estimate of the tip.
-            theta_hat = self.prev_theta;
+        let accepted = step.accepted && gamma_c.is_finite();
+        let theta_ok = theta_m.is_finite();
+        let k = self.k;
+        self.k = self.k.saturating_add(1);
+
+        // Fault counting (see the module docs).
+        if accepted {
+            self.rejects = self.rejects.saturating_sub(1);
+        } else {
+            self.rejects = self.rejects.saturating_add(4);
         }
-        if self.started {
-            let raw = (theta_hat - self.prev_theta) * self.config.inv_period;
-            let d = self.dtheta + self.config.derivative_gain * (raw - self.dtheta);
-            self.dtheta = if d.is_finite() { d } else { T::ZERO };
+        if !self.is_fault() && self.rejects >= self.config.fault_samples.saturating_mul(4) {
+            self.source = GainSource::Fault { sample: k };
         }
+        let gamma_in = if accepted { gamma_c } else { self.gamma_held };
+        self.gamma_held = gamma_in;
+
+        if !self.started {
+            let th = if theta_ok { theta_m } else { T::ZERO };
+            self.xhat = [
+                th,
+                T::ZERO,
+                T::ZERO - gamma_in / c,
+                T::ZERO,
+                gamma_in,
+                gamma_in,
+            ];
+            self.xf = [gamma_in, gamma_in];
+            self.last_u = th;
+        }
+
+        // The tip estimate and its rate for the law.
+        let mut xc = self.xhat;
+        let (theta_hat, rate) = match self.config.structure {
+            Structure::Observer => {
+                let o = &self.row_ref().observer;
+                let e1 = if theta_ok {
+                    theta_m - self.xhat[0]
+                } else {
+                    T::ZERO
+                };
+                let e2 = self.xf[1] - self.xhat[5];
+                for (i, x) in xc.iter_mut().enumerate() {
+                    *x = *x + o.gain[i][0] * e1 + o.gain[i][1] * e2;
+                }
+                (xc[0] + xc[2], xc[1] + xc[3])
+            }
+            Structure::Paper => {
+                let mut theta_hat = theta_m - gamma_c / c;
+                if !theta_hat.is_finite() || !accepted {
+                    theta_hat = self.prev_theta;
+                }
+                if self.started {
+                    let raw = (theta_hat - self.prev_theta) * self.config.inv_period;
+                    let d = self.dtheta + self.config.derivative_gain * (raw - self.dtheta);
+                    self.dtheta = if d.is_finite() { d } else { T::ZERO };
+                }
+                self.prev_theta = theta_hat;
+                (theta_hat, self.dtheta)
+            }
+        };
         self.started = true;
-        self.prev_theta = theta_hat;
+
+        // Switch once, to the identified payload's gains, bumplessly.
         if self.adapt
             && let (GainSource::Nominal, Status::Converged { sample, estimate }) =
                 (self.source, step.status)
-            && let Some(g) = interpolate(self.table.as_ref(), estimate)
         {
-            let before = self.law(self.gains, theta_t_ref, theta_hat);
-            let after = self.law(g, theta_t_ref, theta_hat);
-            let jump = before - after;
-            if jump.is_finite() {
-                self.offset = self.offset + jump;
-            }
-            self.gains = g;
-            self.source = GainSource::Identified {
-                payload: estimate,
-                sample,
+            let table = self.table.as_ref();
+            let chosen = match self.config.structure {
+                Structure::Observer => nearest(table, estimate).and_then(|i| {
+                    table
+                        .get(i)
+                        .map(|r| (Some(i), Gains { kp: r.kp, kv: r.kv }))
+                }),
+                Structure::Paper => interpolate(table, estimate).map(|g| (None, g)),
             };
+            if let Some((row, g)) = chosen {
+                let before = Self::law(self.gains, theta_t_ref, theta_hat, rate);
+                let after = Self::law(g, theta_t_ref, theta_hat, rate);
+                let jump = before - after;
+                if jump.is_finite() {
+                    self.offset = self.offset + jump;
+                }
+                self.gains = g;
+                self.row = row;
+                self.source = GainSource::Identified {
+                    payload: estimate,
+                    sample,
+                };
+            }
         }
-        let mut u = self.law(self.gains, theta_t_ref, theta_hat) + self.offset;
+
+        let mut u = if self.is_fault() {
+            self.last_u
+        } else {
+            Self::law(self.gains, theta_t_ref, theta_hat, rate) + self.offset
+        };
         self.offset = self.offset * self.config.offset_decay;
         if !u.is_finite() {
-            u = theta_t_ref;
+            u = if self.last_u.is_finite() {
+                self.last_u
+            } else {
+                theta_t_ref
+            };
         }
+        self.last_u = u;
+
+        if self.config.structure == Structure::Observer {
+            let o = &self.row_ref().observer;
+            let mut next = [T::ZERO; OBSERVER_STATES];
+            for (i, n) in next.iter_mut().enumerate() {
+                let mut acc = o.gamma[i] * u;
+                for (j, x) in xc.iter().enumerate() {
+                    acc = acc + o.phi[i][j] * *x;
+                }
+                *n = acc;
+            }
+            if next.iter().all(|v| v.is_finite()) {
+                self.xhat = next;
+            }
+            let p = &self.config.prefilter_phi;
+            let g = &self.config.prefilter_gamma;
+            let f0 = p[0][0] * self.xf[0] + p[0][1] * self.xf[1] + g[0] * gamma_in;
+            let f1 = p[1][0] * self.xf[0] + p[1][1] * self.xf[1] + g[1] * gamma_in;
+            if f0.is_finite() && f1.is_finite() {
+                self.xf = [f0, f1];
+            }
+        }
+
         Control {
             theta_m_ref: u,
             gains: self.gains,

@@ -13,7 +13,36 @@ pub struct Gains<T> {
     pub kv: T,
 }
 
-/// One row of the table: the gains designed for `payload` (kg).
+/// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`, δ = θt − θm, g the Γc
+/// low-pass's states (`estimator_codegen::controller`).
+pub const OBSERVER_STATES: usize = 6;
+
+/// The discrete current-estimator observer of one gain row (structure
+/// `observer`): the design model (motor loop + massless beam at the row's
+/// payload + the Γc low-pass) sampled at T, and its gains on the
+/// innovations of θm and of the low-passed Γc. All zero for the paper's
+/// structure, which does not use it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observer<T> {
+    /// Transition over T.
+    pub phi: [[T; OBSERVER_STATES]; OBSERVER_STATES],
+    /// Input column of θm_ref.
+    pub gamma: [T; OBSERVER_STATES],
+    /// Gains on the innovations `[θm − x̂0, g − x̂5]`.
+    pub gain: [[T; 2]; OBSERVER_STATES],
+}
+
+impl<T: Real> Observer<T> {
+    /// The unused observer of the paper's structure.
+    pub const ZERO: Observer<T> = Observer {
+        phi: [[T::ZERO; OBSERVER_STATES]; OBSERVER_STATES],
+        gamma: [T::ZERO; OBSERVER_STATES],
+        gain: [[T::ZERO; 2]; OBSERVER_STATES],
+    };
+}
+
+/// One row of the table: the gains designed for `payload` (kg), and the
+/// observer verified with them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GainRow<T> {
     /// kg.
@@ -22,6 +51,33 @@ pub struct GainRow<T> {
     pub kp: T,
     /// Kv, s.
     pub kv: T,
+    /// The row's observer (structure `observer`).
+    pub observer: Observer<T>,
+}
+
+/// The row whose payload is nearest to `payload` in ratio (the structure
+/// `observer` switches to verified rows only: an observer is not
+/// interpolated). `None` for an empty table or a non-finite or
+/// non-positive payload.
+pub fn nearest<T: Real>(rows: &[GainRow<T>], payload: T) -> Option<usize> {
+    if !payload.is_finite() || payload <= T::ZERO {
+        return None;
+    }
+    let mut best: Option<(usize, T)> = None;
+    for (i, r) in rows.iter().enumerate() {
+        if !r.payload.is_finite() || r.payload <= T::ZERO {
+            continue;
+        }
+        let ratio = if r.payload > payload {
+            r.payload / payload
+        } else {
+            payload / r.payload
+        };
+        if best.is_none_or(|(_, b)| ratio < b) {
+            best = Some((i, ratio));
+        }
+    }
+    best.map(|(i, _)| i)
 }
 
 /// Linear interpolation between the rows bracketing `payload` (rows in

@@ -36,7 +36,7 @@ pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 
-pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig};
+pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig, Structure};
 pub use estimator::{Config, Estimator, Method, Settings, Status, Step};
 pub use filters::EstimatorFilters;
-pub use gains::{GainRow, Gains};
+pub use gains::{GainRow, Gains, OBSERVER_STATES, Observer};

@@ -37,6 +37,7 @@
 //! assert!((s.gamma_c - 0.06082 * 0.49 * s.tip_accel).abs() < 1e-12);
 //! ```
 
+mod closed_loop;
 mod config;
 mod error;
 mod fisher;
@@ -46,6 +47,7 @@ mod response;
 mod sensor;
 mod sim;
 
+pub use closed_loop::{ClosedLoop, LinearController, PoleSummary, SampledPlant, StepMetrics};
 pub use config::{Beam, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
 pub use fisher::{FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity};

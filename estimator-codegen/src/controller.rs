@@ -1,0 +1,727 @@
+//! The outer loop's design and its verification on the arm (spillover).
+//!
+//! # Why an observer
+//!
+//! The paper's loop (Eq. 41) feeds back θ̂t = θm − Γc/c and its
+//! derivative. Γc carries every bending mode, and above the motor loop's
+//! bandwidth M(jω) = 1/(1 + jαω)² turns the phase by almost 180°: the
+//! derivative path then pumps energy into the second mode (≈ 195 rad/s on
+//! the Table 1 arm) — the instability the paper met on its rig (§5.2).
+//! Measured on the distributed beam (5 modes, no damping, T = 2 ms):
+//! spectral radius 1.063 per sample at 173 rad/s with τ = 0.01 s.
+//!
+//! [`Structure::Observer`] keeps the paper's PD law and its gains
+//! (`model_derive::gains::design`, the Table 7 rule) but applies it to the
+//! tip state estimated by a current-estimator observer of the *design
+//! model* — the motor loop M(s) and the massless beam carrying the row's
+//! payload, state `[θm, θ̇m, δ, δ̇, g1, g2]` with δ = θt − θm — whose Γc
+//! channel passes a second-order low-pass at ω_p (`g1`, `g2` are that
+//! filter's states inside the model, so the model predicts the filtered
+//! torque exactly). The observer is driven by the command θm_ref it
+//! issued, so by the separation principle the design model's closed loop
+//! is the paper's state-feedback loop plus the observer's own poles: the
+//! step response the PD rule promises is kept, whatever the observer's
+//! bandwidths. Those bandwidths are then free to shape what the loop does
+//! to the modes the design model does not have.
+//!
+//! # The design
+//!
+//! Observer poles: the motor pair at 2/α and 2.4/α (θm is a clean
+//! encoder); the deflection pair at ω_d with damping ζ_d and the filter's
+//! two poles at ω_p and 1.05 ω_p (Ackermann's formula on the dual of each
+//! block; the error dynamics are block-triangular). For each row the
+//! design searches ω_d ∈ {0.03, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5, 0.7, 1, 1.4}·ω₁ (ω₁ = √(c/(m l²)), the
+//! design model's mode) × ζ_d ∈ {0.15, 0.3, 0.5, 0.7, 0.99}, and for the table
+//! ω_p ∈ {0.35, 0.5, 0.7, 1, 1.4, 2, 4, 8}·1/(2α), keeping the candidate whose worst damping
+//! margin over the verification plants is largest (the row's own step
+//! specification must hold too). Nothing here is a hand-tuned constant of
+//! one arm: every candidate is scaled by the model's own α and ω₁, and
+//! the choice is made by the verification itself.
+//!
+//! # The verification ([`verify`])
+//!
+//! Every row (and the nominal gains) runs, as the runtime runs it — period
+//! T, zero-order hold, the runtime's own discrete observer/filters — on
+//! (`simulator::closed_loop`):
+//!
+//! - the model's own n-mass plant (the single-mass plant for n = 1);
+//! - the distributed Euler–Bernoulli beam with the model's E, I, l and beam
+//!   mass, 5 modes, without damping;
+//! - the same beam with modal damping ζ = 0.01.
+//!
+//! Margin: every closed-loop pole must be at least as damped as
+//! `min(ζ_plant, ζ_margin)`, ζ_margin = [`DAMPING_MARGIN`] = 0.005: the
+//! loop may take no damping from a mode of an undamped beam (ρ ≤ 1), and
+//! leaves at least ζ = 0.005 where the beam has more. (Eigenvalues are
+//! compared with a 1e−9 allowance on ζ for their rounding.) Step: the
+//! row's own payload, 1 rad, overshoot ≤ `gains::MAX_OVERSHOOT_PCT` and 2 %
+//! settling ≤ `gains::MAX_SETTLING_FACTOR`·ts on every plant. The nominal
+//! gains run during identification with any payload: they must also meet
+//! the margin (not the step specification, which the paper's Fig. 11 shows
+//! they cannot) on every plant at every payload of the table.
+
+use model_derive::Model;
+use model_derive::Structure;
+use model_derive::gains::{Gains, MAX_OVERSHOOT_PCT, MAX_SETTLING_FACTOR, design};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, SampledPlant};
+
+/// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`.
+pub const OBSERVER_STATES: usize = 6;
+
+/// The least damping ratio the closed loop must leave on a mode of a beam
+/// that has at least this much.
+pub const DAMPING_MARGIN: f64 = 0.005;
+
+/// Allowance on ζ for the rounding of the eigenvalues.
+const ZETA_ROUNDING: f64 = 1e-9;
+
+/// ω_d candidates, multiples of the design model's mode ω₁ = √(c/(m l²)).
+pub const OMEGA_D_FACTORS: [f64; 10] = [0.03, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5, 0.7, 1.0, 1.4];
+
+/// ζ_d candidates.
+pub const ZETA_D: [f64; 5] = [0.15, 0.3, 0.5, 0.7, 0.99];
+
+/// Candidates (best margin first) whose step response is simulated.
+const STEP_TRIES: usize = 4;
+
+/// ω_p candidates, multiples of 1/(2α).
+pub const OMEGA_P_FACTORS: [f64; 8] = [0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 4.0, 8.0];
+
+/// Modes of the distributed verification plant.
+pub const VERIFY_MODES: usize = 5;
+
+/// Damping ratios of the distributed verification plants.
+pub const VERIFY_DAMPING: [f64; 2] = [0.0, 0.01];
+
+/// The discrete observer of one row (the runtime's `Observer`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ObserverDesign {
+    /// ω_d, rad/s, of the deflection pair.
+    pub omega_d: f64,
+    /// ζ_d of the deflection pair.
+    pub zeta_d: f64,
+    /// Design model's transition over T (zero-order hold).
+    pub phi: [[f64; OBSERVER_STATES]; OBSERVER_STATES],
+    /// Its input column (θm_ref).
+    pub gamma: [f64; OBSERVER_STATES],
+    /// Current-estimator gains on the innovations of θm and the filtered Γc.
+    pub gain: [[f64; 2]; OBSERVER_STATES],
+}
+
+/// The low-pass on the measured Γc (shared by every row).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Prefilter {
+    /// ω_p, rad/s (a double real pole).
+    pub omega: f64,
+    /// Transition over T.
+    pub phi: [[f64; 2]; 2],
+    /// Input column (Γc held over T).
+    pub gamma: [f64; 2],
+}
+
+/// One verification of one row on one plant.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PlantCheck {
+    /// `lumped:N`, `single` or `distributed:5`.
+    pub plant: String,
+    /// Modal damping of the plant.
+    pub damping: f64,
+    /// Payload of the plant, kg.
+    pub payload: f64,
+    /// Closed-loop spectral radius per sample.
+    pub spectral_radius: f64,
+    /// Frequency of that pole, rad/s.
+    pub radius_omega: f64,
+    /// The least damped pole's ζ.
+    pub min_damping: f64,
+    /// Its frequency, rad/s.
+    pub min_damping_omega: f64,
+    /// The least ζ the margin asks for.
+    pub required_damping: f64,
+    /// Step overshoot, % (`None` where only the poles are checked).
+    pub overshoot_pct: Option<f64>,
+    /// 2 % settling, s (`None`: never settled, or not checked).
+    pub settling_s: Option<f64>,
+    /// Whether the step was checked.
+    pub step_checked: bool,
+    /// All requirements met.
+    pub ok: bool,
+}
+
+/// A designed and verified row.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RowDesign {
+    /// kg.
+    pub payload: f64,
+    /// Kp, Kv.
+    pub gains: Gains,
+    /// The observer (structure `observer`).
+    pub observer: Option<ObserverDesign>,
+    /// Every verification.
+    pub checks: Vec<PlantCheck>,
+}
+
+impl RowDesign {
+    /// The smallest margin (ζ − required) over the checks.
+    pub fn worst_margin(&self) -> f64 {
+        self.checks
+            .iter()
+            .map(|c| c.min_damping - c.required_damping)
+            .fold(f64::INFINITY, f64::min)
+    }
+    /// All checks pass.
+    pub fn ok(&self) -> bool {
+        self.checks.iter().all(|c| c.ok)
+    }
+}
+
+/// The outer loop of a model: structure, shared filters and the verified rows.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ControllerDesign {
+    /// Observer or paper.
+    pub structure: Structure,
+    /// The Γc low-pass (observer structure).
+    pub prefilter: Option<Prefilter>,
+    /// The nominal gains' row (used until the payload is identified).
+    pub nominal: RowDesign,
+    /// The gain table.
+    pub rows: Vec<RowDesign>,
+    /// T/(τ + T) of the paper structure's derivative low-pass.
+    pub derivative_gain: f64,
+    /// e^(−T/τ_b).
+    pub offset_decay: f64,
+    /// Fault threshold of the leaky rejection counter, samples.
+    pub fault_samples: u32,
+}
+
+/// Why the outer loop could not be designed or verified.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerError(pub String);
+
+impl std::fmt::Display for ControllerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+type M6 = SMatrix<f64, 6, 6>;
+
+fn zoh<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SVector<f64, N>,
+    t: f64,
+) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+    let n = N;
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    for i in 0..n {
+        for j in 0..n {
+            m[(i, j)] = a[(i, j)] * t;
+        }
+        m[(i, n)] = b[i] * t;
+    }
+    let e = m.exp();
+    (
+        SMatrix::from_fn(|i, j| e[(i, j)]),
+        SVector::from_fn(|i, _| e[(i, n)]),
+    )
+}
+
+/// The prefilter ω_p²/(s + ω_p)² as a chain, sampled with Γc held.
+pub fn prefilter(omega: f64, period: f64) -> Prefilter {
+    let a = SMatrix::<f64, 2, 2>::new(-omega, 0.0, omega, -omega);
+    let b = SVector::<f64, 2>::new(omega, 0.0);
+    let (p, g) = zoh(&a, &b, period);
+    Prefilter {
+        omega,
+        phi: [[p[(0, 0)], p[(0, 1)]], [p[(1, 0)], p[(1, 1)]]],
+        gamma: [g[0], g[1]],
+    }
+}
+
+/// Characteristic polynomial of the desired discrete poles applied to `a`
+/// (pairs given as (Re z, |z|²), reals as z).
+fn char_poly_of<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    poles: &[nalgebra::Complex<f64>],
+) -> SMatrix<f64, N, N> {
+    let id = SMatrix::<f64, N, N>::identity();
+    let mut p = id;
+    let mut i = 0;
+    while i < poles.len() {
+        let z = poles[i];
+        if z.im.abs() > 0.0 {
+            p *= a * a - a * (2.0 * z.re) + id * z.norm_sqr();
+            i += 2;
+        } else {
+            p *= a - id * z.re;
+            i += 1;
+        }
+    }
+    p
+}
+
+/// Current-estimator gain l (N) for one output row `c`: the eigenvalues of
+/// (I − l c)Φ are `poles` (Ackermann on the dual pair (Φᵀ, (cΦ)ᵀ)).
+fn ackermann<const N: usize>(
+    phi: &SMatrix<f64, N, N>,
+    c: &SVector<f64, N>,
+    poles: &[nalgebra::Complex<f64>],
+) -> Option<SVector<f64, N>> {
+    let at = phi.transpose();
+    let bt = (c.transpose() * phi).transpose();
+    let mut ctrb = SMatrix::<f64, N, N>::zeros();
+    let mut col = bt;
+    for j in 0..N {
+        ctrb.set_column(j, &col);
+        col = at * col;
+    }
+    let inv = ctrb.try_inverse()?;
+    let mut en = SVector::<f64, N>::zeros();
+    en[N - 1] = 1.0;
+    let k = en.transpose() * inv * char_poly_of(&at, poles);
+    let l = k.transpose();
+    l.iter().all(|v| v.is_finite()).then_some(l)
+}
+
+fn pair(omega: f64, zeta: f64, t: f64) -> [nalgebra::Complex<f64>; 2] {
+    let s = nalgebra::Complex::new(-zeta * omega, omega * (1.0 - zeta * zeta).max(0.0).sqrt());
+    let z = (s * t).exp();
+    [z, z.conj()]
+}
+
+fn real(s: f64, t: f64) -> nalgebra::Complex<f64> {
+    nalgebra::Complex::new((s * t).exp(), 0.0)
+}
+
+/// Designs the observer of one row.
+#[allow(clippy::too_many_arguments)]
+pub fn observer(
+    stiffness: f64,
+    length: f64,
+    payload: f64,
+    alpha: f64,
+    period: f64,
+    omega_p: f64,
+    omega_d: f64,
+    zeta_d: f64,
+) -> Option<ObserverDesign> {
+    let w2 = stiffness / (payload * length * length);
+    let ia2 = 1.0 / (alpha * alpha);
+    let mut a = M6::zeros();
+    a[(0, 1)] = 1.0;
+    a[(1, 0)] = -ia2;
+    a[(1, 1)] = -2.0 * alpha * ia2;
+    a[(2, 3)] = 1.0;
+    // δ̈ = −ω²δ − θ̈m
+    a[(3, 0)] = ia2;
+    a[(3, 1)] = 2.0 * alpha * ia2;
+    a[(3, 2)] = -w2;
+    // g1' = ω_p(−cδ − g1), g2' = ω_p(g1 − g2): the prefilter on Γc = −cδ.
+    a[(4, 2)] = -stiffness * omega_p;
+    a[(4, 4)] = -omega_p;
+    a[(5, 4)] = omega_p;
+    a[(5, 5)] = -omega_p;
+    let b = SVector::<f64, 6>::from_column_slice(&[0.0, ia2, 0.0, -ia2, 0.0, 0.0]);
+    let (phi, gam) = zoh(&a, &b, period);
+    let wm = 2.0 / alpha;
+    let pm: SMatrix<f64, 2, 2> = phi.fixed_view::<2, 2>(0, 0).into_owned();
+    let lm = ackermann(
+        &pm,
+        &SVector::<f64, 2>::new(1.0, 0.0),
+        &[real(-wm, period), real(-1.2 * wm, period)],
+    )?;
+    let pd: SMatrix<f64, 4, 4> = phi.fixed_view::<4, 4>(2, 2).into_owned();
+    let [z1, z2] = pair(omega_d, zeta_d, period);
+    let ld = ackermann(
+        &pd,
+        &SVector::<f64, 4>::new(0.0, 0.0, 0.0, 1.0),
+        &[
+            z1,
+            z2,
+            real(-omega_p, period),
+            real(-1.05 * omega_p, period),
+        ],
+    )?;
+    let mut gain = [[0.0; 2]; 6];
+    gain[0][0] = lm[0];
+    gain[1][0] = lm[1];
+    for i in 0..4 {
+        gain[2 + i][1] = ld[i];
+    }
+    Some(ObserverDesign {
+        omega_d,
+        zeta_d,
+        phi: std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)])),
+        gamma: std::array::from_fn(|i| gam[i]),
+        gain,
+    })
+}
+
+/// The paper structure's loop (the runtime's `Structure::Paper`) as a
+/// linear controller: state [θ̂t(k−1), d(k−1)].
+pub fn paper_controller(
+    gains: Gains,
+    stiffness: f64,
+    period: f64,
+    derivative_gain: f64,
+) -> LinearController {
+    let (kp, kv, g, t, c) = (gains.kp, gains.kv, derivative_gain, period, stiffness);
+    LinearController {
+        a: DMatrix::from_row_slice(2, 2, &[0.0, 0.0, -g / t, 1.0 - g]),
+        b: DMatrix::from_row_slice(2, 3, &[0.0, 1.0, -1.0 / c, 0.0, g / t, -g / (c * t)]),
+        c: DVector::from_column_slice(&[kv * g / t, -kv * (1.0 - g)]),
+        d: [1.0 + kp, -kp - kv * g / t, kp / c + kv * g / (c * t)],
+    }
+}
+
+/// The observer structure (the runtime's `Structure::Observer`) as a linear
+/// controller: state [x̂(k|k−1) (6), prefilter (2)].
+pub fn observer_controller(gains: Gains, obs: &ObserverDesign, pf: &Prefilter) -> LinearController {
+    let n = OBSERVER_STATES;
+    let phi = DMatrix::from_fn(n, n, |i, j| obs.phi[i][j]);
+    let gam = DVector::from_fn(n, |i, _| obs.gamma[i]);
+    let l1 = DVector::from_fn(n, |i, _| obs.gain[i][0]);
+    let l2 = DVector::from_fn(n, |i, _| obs.gain[i][1]);
+    // M = I − L C, C = [e0; e5]
+    let mut m = DMatrix::<f64>::identity(n, n);
+    for i in 0..n {
+        m[(i, 0)] -= l1[i];
+        m[(i, 5)] -= l2[i];
+    }
+    let kvec = DVector::from_column_slice(&[-gains.kp, -gains.kv, -gains.kp, -gains.kv, 0.0, 0.0]);
+    let km = m.transpose() * &kvec; // kvecᵀ M as a column
+    let k_l1 = kvec.dot(&l1);
+    let k_l2 = kvec.dot(&l2);
+    let mut a = DMatrix::<f64>::zeros(n + 2, n + 2);
+    let pm = &phi * &m;
+    for i in 0..n {
+        for j in 0..n {
+            a[(i, j)] = pm[(i, j)] + gam[i] * km[j];
+        }
+        let pl2 = (0..n).map(|j| phi[(i, j)] * l2[j]).sum::<f64>();
+        a[(i, n + 1)] = pl2 + gam[i] * k_l2;
+    }
+    for i in 0..2 {
+        for j in 0..2 {
+            a[(n + i, n + j)] = pf.phi[i][j];
+        }
+    }
+    let mut b = DMatrix::<f64>::zeros(n + 2, 3);
+    for i in 0..n {
+        b[(i, 0)] = gam[i] * (1.0 + gains.kp);
+        b[(i, 1)] = (0..n).map(|j| phi[(i, j)] * l1[j]).sum::<f64>() + gam[i] * k_l1;
+    }
+    b[(n, 2)] = pf.gamma[0];
+    b[(n + 1, 2)] = pf.gamma[1];
+    let mut c = DVector::<f64>::zeros(n + 2);
+    for j in 0..n {
+        c[j] = km[j];
+    }
+    c[n + 1] = k_l2;
+    LinearController {
+        a,
+        b,
+        c,
+        d: [1.0 + gains.kp, k_l1, 0.0],
+    }
+}
+
+/// The verification plants of a model at `payload`: (label, config).
+pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantConfig)> {
+    let Some(ctl) = &model.controller else {
+        return Vec::new();
+    };
+    let beam = simulator::Beam {
+        length: model.beam.length,
+        ei: model.beam.ei,
+        beam_mass: model.beam.mass,
+    };
+    let mk = |kind, zeta| PlantConfig {
+        beam,
+        payload,
+        kind,
+        modal_damping: zeta,
+        motor_time_constant: ctl.motor_time_constant,
+    };
+    let n = model.beam.masses;
+    let mut out = Vec::new();
+    if n == 1 {
+        out.push(("single".to_string(), mk(PlantKind::Single, 0.0)));
+    } else {
+        out.push((format!("lumped:{n}"), mk(PlantKind::Lumped(n), 0.0)));
+    }
+    if model.beam.mass > 0.0 {
+        for z in VERIFY_DAMPING {
+            out.push((
+                format!("distributed:{VERIFY_MODES}"),
+                mk(PlantKind::Distributed(VERIFY_MODES), z),
+            ));
+        }
+    }
+    out
+}
+
+/// Runs `ctrl` on every verification plant of `model` at `payload`; the
+/// step specification is checked when `step` is set.
+pub fn verify(
+    model: &Model,
+    payload: f64,
+    ctrl: &LinearController,
+    step: bool,
+) -> Result<Vec<PlantCheck>, ControllerError> {
+    let ctl = model
+        .controller
+        .as_ref()
+        .expect("verify needs a [controller]");
+    let ts = ctl.settling_time;
+    let mut out = Vec::new();
+    for (label, cfg) in verification_plants(model, payload) {
+        let plant = SampledPlant::new(&cfg, model.period).map_err(|e| {
+            ControllerError(format!("{}: verification plant {label}: {e}", model.file))
+        })?;
+        let cl = ClosedLoop::new(&plant, ctrl)
+            .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
+        let p = cl.poles();
+        let required = cfg.modal_damping.min(DAMPING_MARGIN);
+        let mut ok = p.min_damping >= required - ZETA_ROUNDING && p.spectral_radius.is_finite();
+        let (mut os, mut st) = (None, None);
+        if step {
+            let m = cl.step(1.0, 4.0 * ts);
+            os = Some(m.overshoot_pct);
+            st = m.settling_s;
+            ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
+                && m.settling_s.is_some_and(|s| s <= MAX_SETTLING_FACTOR * ts);
+        }
+        out.push(PlantCheck {
+            plant: label,
+            damping: cfg.modal_damping,
+            payload,
+            spectral_radius: p.spectral_radius,
+            radius_omega: p.radius_omega,
+            min_damping: p.min_damping,
+            min_damping_omega: p.min_damping_omega,
+            required_damping: required,
+            overshoot_pct: os,
+            settling_s: st,
+            step_checked: step,
+            ok,
+        });
+    }
+    Ok(out)
+}
+
+fn fmt_check(c: &PlantCheck) -> String {
+    let step = match (c.overshoot_pct, c.settling_s) {
+        (Some(os), Some(ts)) => format!(", overshoot {os:.3} %, 2 % settling {ts:.3} s"),
+        (Some(os), None) => format!(", overshoot {os:.3} %, never settles"),
+        _ => String::new(),
+    };
+    format!(
+        "{} (ζ = {}) at {} kg: spectral radius {:.6} at {:.0} rad/s, least damping ζ = {:.2e} at {:.0} rad/s (need ≥ {}){}",
+        c.plant,
+        c.damping,
+        c.payload,
+        c.spectral_radius,
+        c.radius_omega,
+        c.min_damping,
+        c.min_damping_omega,
+        c.required_damping,
+        step
+    )
+}
+
+fn design_row(
+    model: &Model,
+    payload: f64,
+    structure: Structure,
+    pf: Option<&Prefilter>,
+    derivative_gain: f64,
+    robust_payloads: &[f64],
+) -> Result<RowDesign, ControllerError> {
+    let ctl = model.controller.as_ref().expect("controller");
+    let b = &model.beam;
+    let gains = design(
+        b.stiffness,
+        b.length,
+        payload,
+        ctl.motor_time_constant,
+        ctl.settling_time,
+    )
+    .map_err(|e| ControllerError(format!("{}: key `controller.payloads`: {e}", model.file)))?;
+    let check_all = |ctrl: &LinearController| -> Result<Vec<PlantCheck>, ControllerError> {
+        let mut checks = verify(model, payload, ctrl, true)?;
+        for &m in robust_payloads {
+            if m != payload {
+                checks.extend(verify(model, m, ctrl, false)?);
+            }
+        }
+        Ok(checks)
+    };
+    match (structure, pf) {
+        (Structure::Observer, Some(pf)) => {
+            let w1 = (b.stiffness / (payload * b.length * b.length)).sqrt();
+            // Margins from the poles alone for every candidate, then the
+            // step specification in order of margin until one passes.
+            let mut cands = Vec::new();
+            for fd in OMEGA_D_FACTORS {
+                for zd in ZETA_D {
+                    let Some(obs) = observer(
+                        b.stiffness,
+                        b.length,
+                        payload,
+                        ctl.motor_time_constant,
+                        model.period,
+                        pf.omega,
+                        fd * w1,
+                        zd,
+                    ) else {
+                        continue;
+                    };
+                    let ctrl = observer_controller(gains, &obs, pf);
+                    let mut margin = f64::INFINITY;
+                    for &m in std::iter::once(&payload).chain(robust_payloads) {
+                        for c in verify(model, m, &ctrl, false)? {
+                            margin = margin.min(c.min_damping - c.required_damping);
+                        }
+                    }
+                    cands.push((margin, obs, ctrl));
+                }
+            }
+            cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let mut first: Option<RowDesign> = None;
+            for (_, obs, ctrl) in cands.into_iter().take(STEP_TRIES) {
+                let row = RowDesign {
+                    payload,
+                    gains,
+                    observer: Some(obs),
+                    checks: check_all(&ctrl)?,
+                };
+                if row.ok() {
+                    return Ok(row);
+                }
+                first.get_or_insert(row);
+            }
+            first.ok_or_else(|| {
+                ControllerError(format!(
+                    "{}: payload {payload} kg: no observer could be placed",
+                    model.file
+                ))
+            })
+        }
+        _ => {
+            let ctrl = paper_controller(gains, b.stiffness, model.period, derivative_gain);
+            Ok(RowDesign {
+                payload,
+                gains,
+                observer: None,
+                checks: check_all(&ctrl)?,
+            })
+        }
+    }
+}
+
+/// Designs and verifies the outer loop of `model` (`None` without a
+/// `[controller]`). Structure `observer`: a row that misses its margin or
+/// its step specification on any plant is an error naming the file, the
+/// payload and the numbers. Structure `paper`: the rows are only required
+/// to meet the specification on the design model (the paper's own check);
+/// the arm's checks are returned for `flexid gains` to show.
+pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, ControllerError> {
+    let Some(ctl) = &model.controller else {
+        return Ok(None);
+    };
+    let t = model.period;
+    let derivative_gain = t / (ctl.derivative_filter + t);
+    let offset_decay = (-t / ctl.bumpless_time).exp();
+    let fault_samples = (ctl.fault_time / t).round().clamp(1.0, 1e6) as u32;
+    // The paper's design and exact check on the design model first: its
+    // errors (a too-short settling time, a row that misses) name the key.
+    model_derive::gains::gain_table(
+        model.beam.stiffness,
+        model.beam.length,
+        ctl.motor_time_constant,
+        ctl.settling_time,
+        &ctl.payloads,
+    )
+    .map_err(|e| ControllerError(format!("{}: key `controller`: {e}", model.file)))?;
+    let mut robust = ctl.payloads.clone();
+    if !robust.contains(&ctl.nominal_payload) {
+        robust.push(ctl.nominal_payload);
+    }
+    let nyquist = std::f64::consts::PI / t;
+    let design_with = |pf: Option<&Prefilter>| -> Result<ControllerDesign, ControllerError> {
+        let nominal = design_row(
+            model,
+            ctl.nominal_payload,
+            ctl.structure,
+            pf,
+            derivative_gain,
+            &robust,
+        )?;
+        let rows = ctl
+            .payloads
+            .iter()
+            .map(|&m| design_row(model, m, ctl.structure, pf, derivative_gain, &[]))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(ControllerDesign {
+            structure: ctl.structure,
+            prefilter: pf.cloned(),
+            nominal,
+            rows,
+            derivative_gain,
+            offset_decay,
+            fault_samples,
+        })
+    };
+    let score = |d: &ControllerDesign| -> (bool, f64) {
+        let all = std::iter::once(&d.nominal).chain(&d.rows);
+        let ok = all.clone().all(RowDesign::ok);
+        (
+            ok,
+            all.map(RowDesign::worst_margin)
+                .fold(f64::INFINITY, f64::min),
+        )
+    };
+    let best = match ctl.structure {
+        Structure::Paper => design_with(None)?,
+        Structure::Observer => {
+            let mut best: Option<ControllerDesign> = None;
+            for f in OMEGA_P_FACTORS {
+                let wp = f / (2.0 * ctl.motor_time_constant);
+                if wp >= 0.5 * nyquist {
+                    continue;
+                }
+                let d = design_with(Some(&prefilter(wp, t)))?;
+                if best.as_ref().is_none_or(|b| score(&d) > score(b)) {
+                    best = Some(d);
+                }
+            }
+            let Some(best) = best else {
+                return Err(ControllerError(format!(
+                    "{}: key `controller.motor_time_constant`: no Γc low-pass between 1/α and half the Nyquist frequency",
+                    model.file
+                )));
+            };
+            for row in std::iter::once(&best.nominal).chain(&best.rows) {
+                if let Some(c) = row.checks.iter().find(|c| !c.ok) {
+                    return Err(ControllerError(format!(
+                        "{}: key `controller.payloads`: the gains for {} kg (Kp = {:.6}, Kv = {:.6}) fail on the arm: {}",
+                        model.file,
+                        row.payload,
+                        row.gains.kp,
+                        row.gains.kv,
+                        fmt_check(c)
+                    )));
+                }
+            }
+            best
+        }
+    };
+    Ok(Some(best))
+}
+
+/// A one-line text of a check (for `flexid gains` and errors).
+pub fn describe(c: &PlantCheck) -> String {
+    fmt_check(c)
+}

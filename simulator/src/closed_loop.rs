@@ -1,0 +1,299 @@
+//! The sampled-data closed loop of a plant and a linear discrete outer-loop
+//! controller: its poles and its step response, computed exactly.
+//!
+//! This is how a gain table is verified on the arm rather than on the
+//! design model (the paper's §5.2 met the second bending mode on the rig:
+//! spillover). The plant is any [`PlantConfig`] — the single-mass,
+//! n-lumped-mass or distributed Euler–Bernoulli beam with modal damping —
+//! sampled at T with a zero-order hold on θm_ref, exactly as
+//! [`Simulation`](crate::Simulation) advances it. The controller is given as
+//! a discrete state-space system with inputs `w = [θt_ref, θm, Γc]` and
+//! output `θm_ref`:
+//!
+//! ```text
+//! xc[k+1] = A xc[k] + B w[k],     θm_ref[k] = C xc[k] + D w[k],
+//! ```
+//!
+//! the output applied over [kT, (k+1)T) (no computational delay, as the
+//! runtime's `AdaptiveController::update` is used). Every outer-loop
+//! structure of the runtime is linear between gain switches, so the
+//! closed loop is one LTI system whose eigenvalues decide stability.
+//!
+//! The damping of a closed-loop pole z is that of its continuous
+//! equivalent s = ln(z)/T: ζ = −Re s/|s|.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::config::PlantConfig;
+use crate::error::{SimError, positive};
+use crate::modes::modes;
+
+/// The plant sampled with a zero-order hold on θm_ref, state
+/// `x = [θm, θ̇m, q_1, q̇_1, …, q_k, q̇_k]` (the modal coordinates of
+/// [`modes`](crate::modes())).
+#[derive(Clone, Debug)]
+pub struct SampledPlant {
+    /// Transition e^{A_c T}.
+    pub phi: DMatrix<f64>,
+    /// Input column ∫₀ᵀ e^{A_c τ} dτ B_c.
+    pub gamma: DVector<f64>,
+    /// Output row of θm.
+    pub theta_m: DVector<f64>,
+    /// Output row of Γc (with the damping moment).
+    pub gamma_c: DVector<f64>,
+    /// Output row of the true tip angle θt.
+    pub theta_t: DVector<f64>,
+    /// T, s.
+    pub period: f64,
+}
+
+impl SampledPlant {
+    /// Samples `cfg` at `period` (zero-order hold).
+    pub fn new(cfg: &PlantConfig, period: f64) -> Result<SampledPlant, SimError> {
+        positive("period", period)?;
+        let md = modes(cfg)?;
+        let zeta = cfg.modal_damping;
+        let alpha = cfg.motor_time_constant;
+        let n = 2 + 2 * md.len();
+        let ia2 = 1.0 / (alpha * alpha);
+        // Continuous system augmented with the held input: [[A, B], [0, 0]].
+        let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+        m[(0, 1)] = 1.0;
+        m[(1, 0)] = -ia2;
+        m[(1, 1)] = -2.0 * alpha * ia2;
+        m[(1, n)] = ia2;
+        let mut theta_m = DVector::zeros(n);
+        let mut gamma_c = DVector::zeros(n);
+        let mut theta_t = DVector::zeros(n);
+        theta_m[0] = 1.0;
+        theta_t[0] = 1.0;
+        for (j, mode) in md.iter().enumerate() {
+            let i = 2 + 2 * j;
+            m[(i, i + 1)] = 1.0;
+            // q̈ = −ω²q − 2ζωq̇ − γ θ̈m
+            for col in 0..=n {
+                m[(i + 1, col)] = -mode.gamma * m[(1, col)];
+            }
+            m[(i + 1, i)] += -mode.omega * mode.omega;
+            m[(i + 1, i + 1)] += -2.0 * zeta * mode.omega;
+            gamma_c[i] = -mode.root_moment;
+            gamma_c[i + 1] = -2.0 * zeta * mode.root_moment / mode.omega;
+            theta_t[i] = mode.tip;
+        }
+        // Balance before the exponential: θ̇m by α, q_j by ω_j (as Simulation does).
+        let mut scale = vec![1.0; n + 1];
+        scale[1] = alpha;
+        for (j, mode) in md.iter().enumerate() {
+            scale[2 + 2 * j] = mode.omega;
+        }
+        let scaled = DMatrix::from_fn(n + 1, n + 1, |i, j| {
+            m[(i, j)] * scale[i] / scale[j] * period
+        });
+        let e = scaled.exp();
+        if e.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Numerical("non-finite matrix exponential"));
+        }
+        let e = DMatrix::from_fn(n + 1, n + 1, |i, j| e[(i, j)] * scale[j] / scale[i]);
+        Ok(SampledPlant {
+            phi: e.view((0, 0), (n, n)).into_owned(),
+            gamma: e.view((0, n), (n, 1)).column(0).into_owned(),
+            theta_m,
+            gamma_c,
+            theta_t,
+            period,
+        })
+    }
+
+    /// Number of plant states.
+    pub fn order(&self) -> usize {
+        self.phi.nrows()
+    }
+}
+
+/// A linear discrete controller, inputs `[θt_ref, θm, Γc]`, output θm_ref.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearController {
+    /// State transition (nc × nc).
+    pub a: DMatrix<f64>,
+    /// Input matrix (nc × 3).
+    pub b: DMatrix<f64>,
+    /// Output row (nc).
+    pub c: DVector<f64>,
+    /// Feedthrough of `[θt_ref, θm, Γc]`.
+    pub d: [f64; 3],
+}
+
+/// The closed loop of a [`SampledPlant`] and a [`LinearController`].
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    /// Closed-loop transition, state `[x; xc]`.
+    pub a: DMatrix<f64>,
+    /// Input column of θt_ref.
+    pub b: DVector<f64>,
+    /// Output row of the true tip angle.
+    pub theta_t: DVector<f64>,
+    /// T, s.
+    pub period: f64,
+}
+
+/// What the poles of a closed loop say about its stability.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoleSummary {
+    /// max |z| over the closed-loop poles.
+    pub spectral_radius: f64,
+    /// |Im s| of the pole with the largest |z|, rad/s.
+    pub radius_omega: f64,
+    /// The smallest damping ratio ζ = −Re s/|s| over the poles.
+    pub min_damping: f64,
+    /// |Im s| of that pole, rad/s.
+    pub min_damping_omega: f64,
+}
+
+/// Overshoot and settling of a step of θt_ref.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepMetrics {
+    /// `100·max(0, max θt/angle − 1)`, %.
+    pub overshoot_pct: f64,
+    /// Time of the last sample outside ±2 % of the step, s; `None` if the
+    /// last sample is outside.
+    pub settling_s: Option<f64>,
+    /// The largest |θt| over the run, rad (a diverging loop shows here).
+    pub peak: f64,
+}
+
+impl ClosedLoop {
+    /// Closes `controller` around `plant`.
+    pub fn new(
+        plant: &SampledPlant,
+        controller: &LinearController,
+    ) -> Result<ClosedLoop, SimError> {
+        let n = plant.order();
+        let nc = controller.a.nrows();
+        if controller.a.ncols() != nc
+            || controller.b.nrows() != nc
+            || controller.b.ncols() != 3
+            || controller.c.len() != nc
+        {
+            return Err(SimError::Numerical(
+                "controller matrices of inconsistent size",
+            ));
+        }
+        let mut a = DMatrix::<f64>::zeros(n + nc, n + nc);
+        let d = controller.d;
+        // u = C xc + d0 r + d1 θm + d2 Γc
+        let ux: DVector<f64> = &plant.theta_m * d[1] + &plant.gamma_c * d[2];
+        for i in 0..n {
+            for j in 0..n {
+                a[(i, j)] = plant.phi[(i, j)] + plant.gamma[i] * ux[j];
+            }
+            for j in 0..nc {
+                a[(i, n + j)] = plant.gamma[i] * controller.c[j];
+            }
+        }
+        for i in 0..nc {
+            for j in 0..n {
+                a[(n + i, j)] = controller.b[(i, 1)] * plant.theta_m[j]
+                    + controller.b[(i, 2)] * plant.gamma_c[j];
+            }
+            for j in 0..nc {
+                a[(n + i, n + j)] = controller.a[(i, j)];
+            }
+        }
+        let mut b = DVector::zeros(n + nc);
+        for i in 0..n {
+            b[i] = plant.gamma[i] * d[0];
+        }
+        for i in 0..nc {
+            b[n + i] = controller.b[(i, 0)];
+        }
+        let mut theta_t = DVector::zeros(n + nc);
+        theta_t.rows_mut(0, n).copy_from(&plant.theta_t);
+        if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
+            return Err(SimError::Numerical("non-finite closed-loop matrix"));
+        }
+        Ok(ClosedLoop {
+            a,
+            b,
+            theta_t,
+            period: plant.period,
+        })
+    }
+
+    /// The poles' spectral radius and smallest damping ratio.
+    pub fn poles(&self) -> PoleSummary {
+        let t = self.period;
+        let mut out = PoleSummary {
+            spectral_radius: 0.0,
+            radius_omega: 0.0,
+            min_damping: f64::INFINITY,
+            min_damping_omega: 0.0,
+        };
+        for z in self.a.complex_eigenvalues().iter() {
+            let r = z.norm();
+            let s = z.ln() / t;
+            let omega = s.im.abs();
+            if r > out.spectral_radius {
+                out.spectral_radius = r;
+                out.radius_omega = omega;
+            }
+            let zeta = if r == 0.0 || s.norm() == 0.0 {
+                1.0
+            } else {
+                -s.re / s.norm()
+            };
+            if zeta < out.min_damping {
+                out.min_damping = zeta;
+                out.min_damping_omega = omega;
+            }
+        }
+        if !out.spectral_radius.is_finite() {
+            out.min_damping = f64::NEG_INFINITY;
+        }
+        out
+    }
+
+    /// Step of θt_ref = `angle` from rest, `duration` s: overshoot and 2 %
+    /// settling of the true tip angle, sampled every T.
+    pub fn step(&self, angle: f64, duration: f64) -> StepMetrics {
+        let steps = (duration / self.period).round().max(0.0) as usize;
+        let mut x = DVector::<f64>::zeros(self.a.nrows());
+        let bu = &self.b * angle;
+        let mut peak = 0.0_f64;
+        let mut max_ratio = f64::NEG_INFINITY;
+        let mut last_outside: Option<usize> = None;
+        let mut y = 0.0;
+        for k in 0..=steps {
+            y = self.theta_t.dot(&x);
+            if !y.is_finite() {
+                return StepMetrics {
+                    overshoot_pct: f64::INFINITY,
+                    settling_s: None,
+                    peak: f64::INFINITY,
+                };
+            }
+            peak = peak.max(y.abs());
+            if angle != 0.0 {
+                max_ratio = max_ratio.max(y / angle);
+                if (y - angle).abs() > 0.02 * angle.abs() {
+                    last_outside = Some(k);
+                }
+            }
+            x = &self.a * &x + &bu;
+        }
+        let _ = y;
+        let settling_s = match last_outside {
+            None => Some(0.0),
+            Some(k) if k == steps => None,
+            Some(k) => Some(k as f64 * self.period),
+        };
+        StepMetrics {
+            overshoot_pct: if angle == 0.0 {
+                0.0
+            } else {
+                (100.0 * (max_ratio - 1.0)).max(0.0)
+            },
+            settling_s,
+            peak,
+        }
+    }
+}
