@@ -462,6 +462,29 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
     out
 }
 
+/// The verification plants of a model at one payload, sampled once (the
+/// zero-order hold of a plant does not depend on the controller).
+pub struct SampledPlants {
+    payload: f64,
+    plants: Vec<(String, PlantConfig, SampledPlant)>,
+}
+
+impl SampledPlants {
+    /// Samples every verification plant of `model` at `payload`.
+    pub fn new(model: &Model, payload: f64) -> Result<SampledPlants, ControllerError> {
+        let plants = verification_plants(model, payload)
+            .into_iter()
+            .map(|(label, cfg)| {
+                let plant = SampledPlant::new(&cfg, model.period).map_err(|e| {
+                    ControllerError(format!("{}: verification plant {label}: {e}", model.file))
+                })?;
+                Ok((label, cfg, plant))
+            })
+            .collect::<Result<Vec<_>, ControllerError>>()?;
+        Ok(SampledPlants { payload, plants })
+    }
+}
+
 /// Runs `ctrl` on every verification plant of `model` at `payload`; the
 /// step specification is checked when `step` is set.
 pub fn verify(
@@ -470,17 +493,25 @@ pub fn verify(
     ctrl: &LinearController,
     step: bool,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
+    verify_on(model, &SampledPlants::new(model, payload)?, ctrl, step)
+}
+
+/// [`verify`] on plants sampled beforehand.
+pub fn verify_on(
+    model: &Model,
+    plants: &SampledPlants,
+    ctrl: &LinearController,
+    step: bool,
+) -> Result<Vec<PlantCheck>, ControllerError> {
     let ctl = model
         .controller
         .as_ref()
         .expect("verify needs a [controller]");
     let ts = ctl.settling_time;
+    let payload = plants.payload;
     let mut out = Vec::new();
-    for (label, cfg) in verification_plants(model, payload) {
-        let plant = SampledPlant::new(&cfg, model.period).map_err(|e| {
-            ControllerError(format!("{}: verification plant {label}: {e}", model.file))
-        })?;
-        let cl = ClosedLoop::new(&plant, ctrl)
+    for (label, cfg, plant) in &plants.plants {
+        let cl = ClosedLoop::new(plant, ctrl)
             .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
         let p = cl.poles();
         let required = cfg.modal_damping.min(DAMPING_MARGIN);
@@ -494,7 +525,7 @@ pub fn verify(
                 && m.settling_s.is_some_and(|s| s <= MAX_SETTLING_FACTOR * ts);
         }
         out.push(PlantCheck {
-            plant: label,
+            plant: label.clone(),
             damping: cfg.modal_damping,
             payload,
             spectral_radius: p.spectral_radius,
@@ -537,7 +568,8 @@ fn design_row(
     structure: Structure,
     pf: Option<&Prefilter>,
     derivative_gain: f64,
-    robust_payloads: &[f64],
+    own: &SampledPlants,
+    robust: &[&SampledPlants],
 ) -> Result<RowDesign, ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let b = &model.beam;
@@ -550,10 +582,10 @@ fn design_row(
     )
     .map_err(|e| ControllerError(format!("{}: key `controller.payloads`: {e}", model.file)))?;
     let check_all = |ctrl: &LinearController| -> Result<Vec<PlantCheck>, ControllerError> {
-        let mut checks = verify(model, payload, ctrl, true)?;
-        for &m in robust_payloads {
-            if m != payload {
-                checks.extend(verify(model, m, ctrl, false)?);
+        let mut checks = verify_on(model, own, ctrl, true)?;
+        for p in robust {
+            if p.payload != payload {
+                checks.extend(verify_on(model, p, ctrl, false)?);
             }
         }
         Ok(checks)
@@ -580,8 +612,8 @@ fn design_row(
                     };
                     let ctrl = observer_controller(gains, &obs, pf);
                     let mut margin = f64::INFINITY;
-                    for &m in std::iter::once(&payload).chain(robust_payloads) {
-                        for c in verify(model, m, &ctrl, false)? {
+                    for p in std::iter::once(&own).chain(robust) {
+                        for c in verify_on(model, p, &ctrl, false)? {
                             margin = margin.min(c.min_damping - c.required_damping);
                         }
                     }
@@ -645,10 +677,17 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
         &ctl.payloads,
     )
     .map_err(|e| ControllerError(format!("{}: key `controller`: {e}", model.file)))?;
-    let mut robust = ctl.payloads.clone();
-    if !robust.contains(&ctl.nominal_payload) {
-        robust.push(ctl.nominal_payload);
+    check_frequencies(model)?;
+    let mut robust_payloads = ctl.payloads.clone();
+    if !robust_payloads.contains(&ctl.nominal_payload) {
+        robust_payloads.push(ctl.nominal_payload);
     }
+    let robust = robust_payloads
+        .iter()
+        .map(|&m| SampledPlants::new(model, m))
+        .collect::<Result<Vec<_>, _>>()?;
+    let robust_refs: Vec<&SampledPlants> = robust.iter().collect();
+    let at = |m: f64| robust.iter().find(|p| p.payload == m).expect("sampled");
     let nyquist = std::f64::consts::PI / t;
     let design_with = |pf: Option<&Prefilter>| -> Result<ControllerDesign, ControllerError> {
         let nominal = design_row(
@@ -657,12 +696,13 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
             ctl.structure,
             pf,
             derivative_gain,
-            &robust,
+            at(ctl.nominal_payload),
+            &robust_refs,
         )?;
         let rows = ctl
             .payloads
             .iter()
-            .map(|&m| design_row(model, m, ctl.structure, pf, derivative_gain, &[]))
+            .map(|&m| design_row(model, m, ctl.structure, pf, derivative_gain, at(m), &[]))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(ControllerDesign {
             structure: ctl.structure,
@@ -719,6 +759,36 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
         }
     };
     Ok(Some(best))
+}
+
+/// Refuses a model whose loop frequencies no sampled controller can mean:
+/// the design model's mode ω₁ = √(c/(m l²)) at every payload of the table
+/// and the motor loop's 1/α outside 1e-6 … 1e12 rad/s (the bound of
+/// `model_derive::estimator::derive`): such a file has its units wrong, and
+/// the eigen-solvers and matrix exponentials of the design would lose it.
+fn check_frequencies(model: &Model) -> Result<(), ControllerError> {
+    let ctl = model.controller.as_ref().expect("controller");
+    let b = &model.beam;
+    let range = 1e-6..=1e12;
+    let mut payloads = ctl.payloads.clone();
+    payloads.push(ctl.nominal_payload);
+    for m in payloads {
+        let w1 = (b.stiffness / (m * b.length * b.length)).sqrt();
+        if !w1.is_finite() || !range.contains(&w1) {
+            return Err(ControllerError(format!(
+                "{}: keys `beam.youngs_modulus`/`beam.second_moment`/`beam.stiffness`, `beam.length`, `controller.payloads`: the arm's mode ω₁ = √(c/(m l²)) = {w1:e} rad/s at {m} kg is outside 1e-6 … 1e12 rad/s; check the units (kg, m, Pa, m⁴)",
+                model.file
+            )));
+        }
+    }
+    let wm = 1.0 / ctl.motor_time_constant;
+    if !wm.is_finite() || !range.contains(&wm) {
+        return Err(ControllerError(format!(
+            "{}: key `controller.motor_time_constant`: 1/α = {wm:e} rad/s is outside 1e-6 … 1e12 rad/s",
+            model.file
+        )));
+    }
+    Ok(())
 }
 
 /// A one-line text of a check (for `flexid gains` and errors).

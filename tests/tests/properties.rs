@@ -577,6 +577,44 @@ fn zoh_discretization_terminates_on_a_huge_mass() {
     }
 }
 
+/// Found by `parser_never_panics_on_mutated_valid_files` (CI, session 4):
+/// `lab_arm.toml` with `youngs_modulus = 3.455443920505741e290` (finite,
+/// valid) made the outer loop's design run for minutes: the design model's
+/// mode ω₁ = √(c/(m l²)) ≈ 6.5e140 rad/s, and every candidate observer's
+/// matrix exponential scaled and squared hundreds of times. Fixed:
+/// `estimator_codegen::controller` refuses ω₁ (at every payload) and 1/α
+/// outside 1e-6 … 1e12 rad/s, naming the keys, before any design.
+#[test]
+fn controller_design_refuses_an_absurd_stiffness_at_once() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("youngs_modulus") {
+                "youngs_modulus = 3.455443920505741e290".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let m = Model::from_str_named(&text, "huge_e.toml", "huge_e").unwrap();
+    let r = discretize_within(&m, DISCRETIZE_TIMEOUT);
+    assert!(
+        r.is_some(),
+        "discretize_default did not return within {DISCRETIZE_TIMEOUT:?}"
+    );
+    let e = r.unwrap().unwrap_err();
+    assert!(
+        e.starts_with("huge_e.toml")
+            && e.contains("beam.youngs_modulus")
+            && e.contains("controller.payloads")
+            && e.contains("outside 1e-6"),
+        "{e}"
+    );
+}
+
 fn valid_files() -> Vec<String> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
     let mut files: Vec<String> = std::fs::read_dir(&dir)
