@@ -66,6 +66,21 @@ use model_derive::gains::{Gains, MAX_OVERSHOOT_PCT, MAX_SETTLING_FACTOR, design}
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, SampledPlant};
 
+pub use crate::switching::SWITCH_FACTORS;
+use crate::switching::{SwitchRow, switched_step};
+
+/// The switch a table row is verified with: from the nominal row, with the
+/// shared Γc low-pass and the bumpless offset's decay.
+#[derive(Clone, Copy, Debug)]
+pub struct SwitchFrom<'a> {
+    /// The nominal row (gains and observer).
+    pub nominal: SwitchRow<'a>,
+    /// The Γc low-pass.
+    pub prefilter: &'a Prefilter,
+    /// e^(−T/τ_b).
+    pub offset_decay: f64,
+}
+
 /// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`.
 pub const OBSERVER_STATES: usize = 6;
 
@@ -81,9 +96,6 @@ pub const OMEGA_D_FACTORS: [f64; 10] = [0.03, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5, 
 
 /// ζ_d candidates.
 pub const ZETA_D: [f64; 5] = [0.15, 0.3, 0.5, 0.7, 0.99];
-
-/// Candidates (best margin first) whose step response is simulated.
-const STEP_TRIES: usize = 4;
 
 /// ω_p candidates, multiples of 1/(2α).
 pub const OMEGA_P_FACTORS: [f64; 8] = [0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 4.0, 8.0];
@@ -145,8 +157,29 @@ pub struct PlantCheck {
     pub settling_s: Option<f64>,
     /// Whether the step was checked.
     pub step_checked: bool,
+    /// The step with the gains switched from the nominal row to this one
+    /// at each time of [`SWITCH_FACTORS`]·t_s (table rows of the observer
+    /// structure): its worst case.
+    pub switched: Option<SwitchCheck>,
     /// All requirements met.
     pub ok: bool,
+}
+
+/// The worst case of a row's step over the switch times.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SwitchCheck {
+    /// The switch times simulated, s.
+    pub switch_times_s: Vec<f64>,
+    /// The largest overshoot, %.
+    pub overshoot_pct: f64,
+    /// The 2 % settling of the worst switch (the longest after its switch
+    /// time), s from the step (`None`: some switch never settles); required:
+    /// ≤ t_sw + 1.6 t_s for each switch time t_sw.
+    pub settling_s: Option<f64>,
+    /// The switch time of that worst case, s.
+    pub worst_switch_s: f64,
+    /// 1.6 t_s: the settling allowed after a switch, s.
+    pub allowed_after_switch_s: f64,
 }
 
 /// A designed and verified row.
@@ -493,7 +526,13 @@ pub fn verify(
     ctrl: &LinearController,
     step: bool,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
-    verify_on(model, &SampledPlants::new(model, payload)?, ctrl, step)
+    verify_on(
+        model,
+        &SampledPlants::new(model, payload)?,
+        ctrl,
+        step,
+        None,
+    )
 }
 
 /// [`verify`] on plants sampled beforehand.
@@ -502,6 +541,7 @@ pub fn verify_on(
     plants: &SampledPlants,
     ctrl: &LinearController,
     step: bool,
+    switch: Option<(SwitchFrom<'_>, SwitchRow<'_>)>,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
     let ctl = model
         .controller
@@ -524,6 +564,46 @@ pub fn verify_on(
             ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
                 && m.settling_s.is_some_and(|s| s <= MAX_SETTLING_FACTOR * ts);
         }
+        let mut switched = None;
+        if let (true, Some((from, to))) = (step, switch) {
+            let mut sc = SwitchCheck {
+                switch_times_s: Vec::new(),
+                overshoot_pct: 0.0,
+                settling_s: Some(0.0),
+                worst_switch_s: 0.0,
+                allowed_after_switch_s: MAX_SETTLING_FACTOR * ts,
+            };
+            for f in SWITCH_FACTORS {
+                let k = (f * ts / model.period).round() as usize;
+                let t_sw = k as f64 * model.period;
+                let m = switched_step(
+                    plant,
+                    from.prefilter,
+                    from.nominal,
+                    to,
+                    k,
+                    from.offset_decay,
+                    1.0,
+                    4.0 * ts,
+                );
+                sc.switch_times_s.push(t_sw);
+                sc.overshoot_pct = sc.overshoot_pct.max(m.overshoot_pct);
+                ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
+                    && m.settling_s
+                        .is_some_and(|s| s <= t_sw + MAX_SETTLING_FACTOR * ts);
+                // The worst switch: the longest settling after it.
+                let later = match (m.settling_s, sc.settling_s) {
+                    (_, None) => false,
+                    (None, Some(_)) => true,
+                    (Some(a), Some(b)) => a - t_sw > b - sc.worst_switch_s,
+                };
+                if later {
+                    sc.settling_s = m.settling_s;
+                    sc.worst_switch_s = t_sw;
+                }
+            }
+            switched = Some(sc);
+        }
         out.push(PlantCheck {
             plant: label.clone(),
             damping: cfg.modal_damping,
@@ -536,6 +616,7 @@ pub fn verify_on(
             overshoot_pct: os,
             settling_s: st,
             step_checked: step,
+            switched,
             ok,
         });
     }
@@ -547,6 +628,22 @@ fn fmt_check(c: &PlantCheck) -> String {
         (Some(os), Some(ts)) => format!(", overshoot {os:.3} %, 2 % settling {ts:.3} s"),
         (Some(os), None) => format!(", overshoot {os:.3} %, never settles"),
         _ => String::new(),
+    };
+    let step = match &c.switched {
+        Some(sw) => format!(
+            "{step}; switched from the nominal gains at {} s: overshoot ≤ {:.3} %, worst 2 % settling {} (switch at {} s, need ≤ switch + {} s)",
+            sw.switch_times_s
+                .iter()
+                .map(|t| format!("{t}"))
+                .collect::<Vec<_>>()
+                .join("/"),
+            sw.overshoot_pct,
+            sw.settling_s
+                .map_or("never".to_string(), |v| format!("{v:.3} s")),
+            sw.worst_switch_s,
+            sw.allowed_after_switch_s,
+        ),
+        None => step,
     };
     format!(
         "{} (ζ = {}) at {} kg: spectral radius {:.6} at {:.0} rad/s, least damping ζ = {:.2e} at {:.0} rad/s (need ≥ {}){}",
@@ -570,6 +667,7 @@ fn design_row(
     derivative_gain: f64,
     own: &SampledPlants,
     robust: &[&SampledPlants],
+    from: Option<SwitchFrom<'_>>,
 ) -> Result<RowDesign, ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let b = &model.beam;
@@ -581,11 +679,16 @@ fn design_row(
         ctl.settling_time,
     )
     .map_err(|e| ControllerError(format!("{}: key `controller.payloads`: {e}", model.file)))?;
-    let check_all = |ctrl: &LinearController| -> Result<Vec<PlantCheck>, ControllerError> {
-        let mut checks = verify_on(model, own, ctrl, true)?;
+    let check_all = |ctrl: &LinearController,
+                     obs: Option<&ObserverDesign>|
+     -> Result<Vec<PlantCheck>, ControllerError> {
+        let switch = from
+            .zip(obs)
+            .map(|(f, o)| (f, SwitchRow { gains, observer: o }));
+        let mut checks = verify_on(model, own, ctrl, true, switch)?;
         for p in robust {
             if p.payload != payload {
-                checks.extend(verify_on(model, p, ctrl, false)?);
+                checks.extend(verify_on(model, p, ctrl, false, None)?);
             }
         }
         Ok(checks)
@@ -613,7 +716,7 @@ fn design_row(
                     let ctrl = observer_controller(gains, &obs, pf);
                     let mut margin = f64::INFINITY;
                     for p in std::iter::once(&own).chain(robust) {
-                        for c in verify_on(model, p, &ctrl, false)? {
+                        for c in verify_on(model, p, &ctrl, false, None)? {
                             margin = margin.min(c.min_damping - c.required_damping);
                         }
                     }
@@ -622,12 +725,13 @@ fn design_row(
             }
             cands.sort_by(|a, b| b.0.total_cmp(&a.0));
             let mut first: Option<RowDesign> = None;
-            for (_, obs, ctrl) in cands.into_iter().take(STEP_TRIES) {
+            for (_, obs, ctrl) in cands {
+                let checks = check_all(&ctrl, Some(&obs))?;
                 let row = RowDesign {
                     payload,
                     gains,
                     observer: Some(obs),
-                    checks: check_all(&ctrl)?,
+                    checks,
                 };
                 if row.ok() {
                     return Ok(row);
@@ -647,7 +751,7 @@ fn design_row(
                 payload,
                 gains,
                 observer: None,
-                checks: check_all(&ctrl)?,
+                checks: check_all(&ctrl, None)?,
             })
         }
     }
@@ -698,11 +802,33 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
             derivative_gain,
             at(ctl.nominal_payload),
             &robust_refs,
+            None,
         )?;
+        let from = pf.and_then(|pf| {
+            nominal.observer.as_ref().map(|o| SwitchFrom {
+                nominal: SwitchRow {
+                    gains: nominal.gains,
+                    observer: o,
+                },
+                prefilter: pf,
+                offset_decay,
+            })
+        });
         let rows = ctl
             .payloads
             .iter()
-            .map(|&m| design_row(model, m, ctl.structure, pf, derivative_gain, at(m), &[]))
+            .map(|&m| {
+                design_row(
+                    model,
+                    m,
+                    ctl.structure,
+                    pf,
+                    derivative_gain,
+                    at(m),
+                    &[],
+                    from,
+                )
+            })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(ControllerDesign {
             structure: ctl.structure,

@@ -27,6 +27,7 @@ pub mod controller;
 pub mod discretize;
 pub mod review;
 pub mod sos;
+pub mod switching;
 
 use model_derive::error::{DeriveError, ModelError};
 use model_derive::estimator::{FilterSpec, Zpk, derive};

@@ -258,42 +258,79 @@ impl ClosedLoop {
         let steps = (duration / self.period).round().max(0.0) as usize;
         let mut x = DVector::<f64>::zeros(self.a.nrows());
         let bu = &self.b * angle;
-        let mut peak = 0.0_f64;
-        let mut max_ratio = f64::NEG_INFINITY;
-        let mut last_outside: Option<usize> = None;
-        let mut y = 0.0;
+        let mut track = StepTracker::new(angle);
         for k in 0..=steps {
-            y = self.theta_t.dot(&x);
-            if !y.is_finite() {
-                return StepMetrics {
-                    overshoot_pct: f64::INFINITY,
-                    settling_s: None,
-                    peak: f64::INFINITY,
-                };
-            }
-            peak = peak.max(y.abs());
-            if angle != 0.0 {
-                max_ratio = max_ratio.max(y / angle);
-                if (y - angle).abs() > 0.02 * angle.abs() {
-                    last_outside = Some(k);
-                }
+            if !track.push(k, self.theta_t.dot(&x)) {
+                break;
             }
             x = &self.a * &x + &bu;
         }
-        let _ = y;
-        let settling_s = match last_outside {
+        track.finish(steps, self.period)
+    }
+}
+
+/// Overshoot and 2 % settling of a step response fed sample by sample
+/// (shared by [`ClosedLoop::step`] and any other exact step simulation, such
+/// as a loop whose gains switch mid-step).
+#[derive(Clone, Copy, Debug)]
+pub struct StepTracker {
+    angle: f64,
+    peak: f64,
+    max_ratio: f64,
+    last_outside: Option<usize>,
+    diverged: bool,
+}
+
+impl StepTracker {
+    /// A tracker for a step of `angle`.
+    pub fn new(angle: f64) -> StepTracker {
+        StepTracker {
+            angle,
+            peak: 0.0,
+            max_ratio: f64::NEG_INFINITY,
+            last_outside: None,
+            diverged: false,
+        }
+    }
+
+    /// Sample `k` of θt; false once it is not finite (stop feeding).
+    pub fn push(&mut self, k: usize, theta_t: f64) -> bool {
+        if !theta_t.is_finite() {
+            self.diverged = true;
+            return false;
+        }
+        self.peak = self.peak.max(theta_t.abs());
+        if self.angle != 0.0 {
+            self.max_ratio = self.max_ratio.max(theta_t / self.angle);
+            if (theta_t - self.angle).abs() > 0.02 * self.angle.abs() {
+                self.last_outside = Some(k);
+            }
+        }
+        true
+    }
+
+    /// The metrics of samples 0..=`steps`, T = `period`.
+    pub fn finish(&self, steps: usize, period: f64) -> StepMetrics {
+        if self.diverged {
+            return StepMetrics {
+                overshoot_pct: f64::INFINITY,
+                settling_s: None,
+                peak: f64::INFINITY,
+            };
+        }
+        let settling_s = match self.last_outside {
             None => Some(0.0),
             Some(k) if k == steps => None,
-            Some(k) => Some(k as f64 * self.period),
+            Some(k) => Some(k as f64 * period),
         };
         StepMetrics {
-            overshoot_pct: if angle == 0.0 {
+            overshoot_pct: if self.angle == 0.0 {
                 0.0
             } else {
-                (100.0 * (max_ratio - 1.0)).max(0.0)
+                (100.0 * (self.max_ratio - 1.0)).max(0.0)
             },
             settling_s,
-            peak,
+            peak: self.peak,
         }
     }
 }

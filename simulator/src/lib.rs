@@ -47,7 +47,9 @@ mod response;
 mod sensor;
 mod sim;
 
-pub use closed_loop::{ClosedLoop, LinearController, PoleSummary, SampledPlant, StepMetrics};
+pub use closed_loop::{
+    ClosedLoop, LinearController, PoleSummary, SampledPlant, StepMetrics, StepTracker,
+};
 pub use config::{Beam, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
 pub use fisher::{FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity};

@@ -1,0 +1,108 @@
+//! The gain switch of the adaptive loop, simulated exactly.
+//!
+//! Between switches the observer-structure loop is linear, and
+//! [`simulator::ClosedLoop`] verifies it from its poles and its step. The
+//! switch itself is not: at the sample the estimator converges, the runtime
+//! (`runtime::adaptive::AdaptiveController::update`) keeps the observer's
+//! state, changes the row (gains, Φ, Γ, observer gains) and adds a bumpless
+//! offset that then decays. An observer whose poles are slow carries the
+//! nominal observer's model error over the switch and lets it decay at its
+//! own rate: the tip creeps in long after t_s (measured before this check
+//! existed: the Table 1 arm at 199.92 g, switched at 0.084 s to a row with
+//! ω_d = 1.41 rad/s, settled at 2.33 s on its own single-mass plant).
+//!
+//! [`switched_step`] runs that sequence sample for sample, as the runtime
+//! does: the nominal row from rest, the switch at a given sample, then the
+//! identified row. [`crate::controller`] requires, of every row and for
+//! every switch time t_sw of [`SWITCH_FACTORS`]: overshoot within the
+//! specification, and 2 % settling by t_sw + 1.6 t_s.
+//!
+//! Why t_sw + 1.6 t_s and not 1.6 t_s: until the switch the arm moves with
+//! the nominal gains, which are wrong for it (Fig. 11); from the switch on,
+//! the row's closed loop has the poles of its design and needs about its
+//! own settling time from wherever the arm is. Measured on the Table 1 arm
+//! at 199.92 g with the observer's estimate handed over perfectly (every
+//! row's observer run from the start): 2 % settling 1.57 s + 0.5·t_sw; the
+//! paper's own loop on its own plant, switched at 0.084 s: 1.69 s. No
+//! choice of observer makes a late switch settle by 1.6 t_s; a slow one
+//! makes it settle much later, and that is what this check refuses.
+
+use crate::controller::{ObserverDesign, Prefilter};
+use model_derive::gains::Gains;
+use simulator::{SampledPlant, StepMetrics, StepTracker};
+
+/// Switch times verified, multiples of the settling time t_s: the
+/// identification converges within t_s/2 (the paper's runs: 0.1–0.4 s for
+/// t_s = 1 s; flexid's goal in closed loop: 0.5 s).
+pub const SWITCH_FACTORS: [f64; 6] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5];
+
+/// One row of the observer structure: its PD gains and its observer.
+#[derive(Clone, Copy, Debug)]
+pub struct SwitchRow<'a> {
+    /// Kp, Kv.
+    pub gains: Gains,
+    /// The row's observer.
+    pub observer: &'a ObserverDesign,
+}
+
+fn law(g: Gains, r: f64, theta_hat: f64, rate: f64) -> f64 {
+    r + g.kp * (r - theta_hat) - g.kv * rate
+}
+
+/// A step of θt_ref = `angle` from rest on `plant`, `duration` s, with the
+/// `first` row until sample `switch_sample` and the `second` row from it on
+/// (switched inside that sample's update, bumplessly, the offset decaying
+/// by `offset_decay` per sample), exactly as the runtime updates:
+/// overshoot and 2 % settling of the true tip angle.
+pub fn switched_step(
+    plant: &SampledPlant,
+    prefilter: &Prefilter,
+    first: SwitchRow<'_>,
+    second: SwitchRow<'_>,
+    switch_sample: usize,
+    offset_decay: f64,
+    angle: f64,
+    duration: f64,
+) -> StepMetrics {
+    const N: usize = crate::controller::OBSERVER_STATES;
+    let steps = (duration / plant.period).round().max(0.0) as usize;
+    let mut x = nalgebra::DVector::<f64>::zeros(plant.order());
+    // From rest: the runtime's first-sample initialisation gives zeros.
+    let mut xhat = [0.0; N];
+
+    let mut xf = [0.0; 2];
+    let mut offset = 0.0;
+    let mut row = first;
+    let mut track = StepTracker::new(angle);
+    for k in 0..=steps {
+        if !track.push(k, plant.theta_t.dot(&x)) {
+            break;
+        }
+        let theta_m = plant.theta_m.dot(&x);
+        let gamma_c = plant.gamma_c.dot(&x);
+        let o = row.observer;
+        let e1 = theta_m - xhat[0];
+        let e2 = xf[1] - xhat[5];
+        let xc: [f64; N] = std::array::from_fn(|i| xhat[i] + o.gain[i][0] * e1 + o.gain[i][1] * e2);
+        let (theta_hat, rate) = (xc[0] + xc[2], xc[1] + xc[3]);
+        if k == switch_sample {
+            offset +=
+                law(row.gains, angle, theta_hat, rate) - law(second.gains, angle, theta_hat, rate);
+            row = second;
+        }
+        let u = law(row.gains, angle, theta_hat, rate) + offset;
+        offset *= offset_decay;
+        let o = row.observer;
+        xhat = std::array::from_fn(|i| {
+            o.gamma[i] * u + (0..N).map(|j| o.phi[i][j] * xc[j]).sum::<f64>()
+        });
+        let p = &prefilter.phi;
+        let g = &prefilter.gamma;
+        xf = [
+            p[0][0] * xf[0] + p[0][1] * xf[1] + g[0] * gamma_c,
+            p[1][0] * xf[0] + p[1][1] * xf[1] + g[1] * gamma_c,
+        ];
+        x = &plant.phi * &x + &plant.gamma * u;
+    }
+    track.finish(steps, plant.period)
+}
