@@ -364,9 +364,22 @@ pub fn reproduce(
     } else {
         vec![]
     };
+    let t8d = if tables.iter().any(|t| t == "8d") {
+        eprintln!(
+            "table 8d: {seeds} seeds x 5 payloads x {} models (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
+            crate::table8d::MODELS.len(),
+            crate::table8d::MODES,
+            crate::table8d::DAMPING,
+            crate::table8d::NOISE_VARIANCE,
+            crate::table8d::ENCODER_STEP
+        );
+        crate::table8d::table8d(seeds, &progress("8d"))?
+    } else {
+        vec![]
+    };
     let total = tables
         .iter()
-        .filter(|t| *t != "7" && *t != "8" && *t != "8+")
+        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d")
         .count()
         * 5;
     let mut done = 0usize;
@@ -486,6 +499,47 @@ pub fn reproduce(
             }),
         )?;
     }
+    if !t8d.is_empty() {
+        render(&crate::table8d::figure()?, &out.join("table8d.svg"))?;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+        crate::csvout::write_table_csv(
+            &out.join("table8d.csv"),
+            &[
+                "model",
+                "payload_g",
+                "runs",
+                "converged_runs",
+                "wrong_runs",
+                "faults",
+                "estimate_g_mean",
+                "estimate_g_std",
+                "error_pct",
+                "time_s",
+                "time_p95_s",
+                "overshoot_pct_max",
+                "settling_s_max",
+                "settling_after_switch_s_max",
+            ],
+            t8d.iter().map(|r| {
+                vec![
+                    r.model.clone(),
+                    format!("{}", r.payload_g),
+                    format!("{}", r.runs),
+                    format!("{}", r.converged_runs),
+                    format!("{}", r.wrong_runs),
+                    format!("{}", r.faults),
+                    opt(r.estimate_g_mean),
+                    opt(r.estimate_g_std),
+                    opt(r.error_pct),
+                    opt(r.time_s),
+                    opt(r.time_p95_s),
+                    format!("{}", r.overshoot_pct_max),
+                    opt(r.settling_s_max),
+                    opt(r.settling_after_switch_s_max),
+                ]
+            }),
+        )?;
+    }
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
@@ -501,6 +555,9 @@ pub fn reproduce(
             if !t8p.is_empty() {
                 a.push(json!({"table": "8+", "title": "estimators against the Cramér–Rao bound", "rows": t8p}));
             }
+            if !t8d.is_empty() {
+                a.push(json!({"table": "8d", "title": "the adaptive loop on the arm (distributed beam, damping, noise, encoder steps), Monte Carlo", "rows": t8d}));
+            }
         }
         println!(
             "{}",
@@ -510,6 +567,7 @@ pub fn reproduce(
         print!("{}", format_tables(&tabs));
         print!("{}", crate::reproduce::format_closed_loop(&t7, &t8));
         print!("{}", crate::table8plus::format(&t8p));
+        print!("{}", crate::table8d::format(&t8d));
         println!("\nCSVs and figures in {}", out.display());
     }
     Ok(())
@@ -770,14 +828,14 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                 estimator_codegen::controller::DAMPING_MARGIN
             );
             println!(
-                "  row        | plant            | ζ plant | payload kg | spectral radius @ rad/s | least ζ @ rad/s      | overshoot % | 2 % settling s | ok"
+                "  row        | plant            | ζ plant | payload kg | spectral radius @ rad/s | least ζ @ rad/s      | overshoot % | 2 % settling s | switched: overshoot % / worst settling s (at t_sw) | ok"
             );
             for (kind, r) in
                 std::iter::once(("nominal", &cd.nominal)).chain(cd.rows.iter().map(|r| ("row", r)))
             {
                 for c in &r.checks {
                     println!(
-                        "  {:7} {:.3} | {:16} | {:7} | {:10.5} | {:.6} @ {:6.0}       | {:+.2e} @ {:6.0} | {:>11} | {:>14} | {}",
+                        "  {:7} {:.3} | {:16} | {:7} | {:10.5} | {:.6} @ {:6.0}       | {:+.2e} @ {:6.0} | {:>11} | {:>14} | {:>50} | {}",
                         kind,
                         r.payload,
                         c.plant,
@@ -795,6 +853,13 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                         } else {
                             "—".to_string()
                         },
+                        c.switched.as_ref().map_or("—".to_string(), |sw| format!(
+                            "{:.3} / {} (at {} s)",
+                            sw.overshoot_pct,
+                            sw.settling_s
+                                .map_or("never".to_string(), |v| format!("{v:.3}")),
+                            sw.worst_switch_s
+                        )),
                         if c.ok { "yes" } else { "NO" }
                     );
                 }

@@ -14,5 +14,6 @@ pub mod load;
 pub mod plot;
 pub mod reproduce;
 pub mod scenario;
+pub mod table8d;
 pub mod table8plus;
 pub mod trace;

@@ -31,10 +31,12 @@ use crate::controller::{ObserverDesign, Prefilter};
 use model_derive::gains::Gains;
 use simulator::{SampledPlant, StepMetrics, StepTracker};
 
-/// Switch times verified, multiples of the settling time t_s: the
-/// identification converges within t_s/2 (the paper's runs: 0.1–0.4 s for
-/// t_s = 1 s; flexid's goal in closed loop: 0.5 s).
-pub const SWITCH_FACTORS: [f64; 6] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5];
+/// Switch times verified, multiples of the settling time t_s. The paper's
+/// runs converge in 0.1–0.4 s for t_s = 1 s; on the arm (distributed beam,
+/// damping) flexid's converge later: the Table 1 arm 0.35–0.9 s, the
+/// aluminium strip at 0.5 kg 1.49 s = 0.75 t_s (measured, issue 13), so
+/// the grid runs to 0.75 t_s.
+pub const SWITCH_FACTORS: [f64; 7] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75];
 
 /// One row of the observer structure: its PD gains and its observer.
 #[derive(Clone, Copy, Debug)]
