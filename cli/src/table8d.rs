@@ -149,7 +149,10 @@ pub fn summarise(model: &str, payload: f64, settling_time: f64, runs: &[Outcome]
         converged_runs: conv.len(),
         wrong_runs: conv
             .iter()
-            .filter(|o| !(((o.estimate_kg - payload) / payload).abs() <= 0.10))
+            .filter(|o| {
+                let e = ((o.estimate_kg - payload) / payload).abs();
+                e.is_nan() || e > 0.10
+            })
             .count(),
         faults: runs.iter().filter(|o| o.fault_s.is_some()).count(),
         estimate_g_mean: mean.map(|m| m * 1e3),

@@ -67,19 +67,8 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, SampledPlant};
 
 pub use crate::switching::SWITCH_FACTORS;
-use crate::switching::{SwitchRow, switched_step};
-
-/// The switch a table row is verified with: from the nominal row, with the
-/// shared Γc low-pass and the bumpless offset's decay.
-#[derive(Clone, Copy, Debug)]
-pub struct SwitchFrom<'a> {
-    /// The nominal row (gains and observer).
-    pub nominal: SwitchRow<'a>,
-    /// The Γc low-pass.
-    pub prefilter: &'a Prefilter,
-    /// e^(−T/τ_b).
-    pub offset_decay: f64,
-}
+use crate::switching::switched_step;
+pub use crate::switching::{SwitchFrom, SwitchRow};
 
 /// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`.
 pub const OBSERVER_STATES: usize = 6;
@@ -576,16 +565,7 @@ pub fn verify_on(
             for f in SWITCH_FACTORS {
                 let k = (f * ts / model.period).round() as usize;
                 let t_sw = k as f64 * model.period;
-                let m = switched_step(
-                    plant,
-                    from.prefilter,
-                    from.nominal,
-                    to,
-                    k,
-                    from.offset_decay,
-                    1.0,
-                    4.0 * ts,
-                );
+                let m = switched_step(plant, from, to, k, 1.0, 4.0 * ts);
                 sc.switch_times_s.push(t_sw);
                 sc.overshoot_pct = sc.overshoot_pct.max(m.overshoot_pct);
                 ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
@@ -659,6 +639,7 @@ fn fmt_check(c: &PlantCheck) -> String {
     )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn design_row(
     model: &Model,
     payload: f64,

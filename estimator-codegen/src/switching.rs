@@ -38,6 +38,18 @@ use simulator::{SampledPlant, StepMetrics, StepTracker};
 /// the grid runs to 0.75 t_s.
 pub const SWITCH_FACTORS: [f64; 7] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75];
 
+/// The switch a table row is verified with: from the nominal row, with the
+/// shared Γc low-pass and the bumpless offset's decay.
+#[derive(Clone, Copy, Debug)]
+pub struct SwitchFrom<'a> {
+    /// The nominal row (gains and observer).
+    pub nominal: SwitchRow<'a>,
+    /// The Γc low-pass.
+    pub prefilter: &'a Prefilter,
+    /// e^(−T/τ_b).
+    pub offset_decay: f64,
+}
+
 /// One row of the observer structure: its PD gains and its observer.
 #[derive(Clone, Copy, Debug)]
 pub struct SwitchRow<'a> {
@@ -51,21 +63,20 @@ fn law(g: Gains, r: f64, theta_hat: f64, rate: f64) -> f64 {
     r + g.kp * (r - theta_hat) - g.kv * rate
 }
 
-/// A step of θt_ref = `angle` from rest on `plant`, `duration` s, with the
-/// `first` row until sample `switch_sample` and the `second` row from it on
-/// (switched inside that sample's update, bumplessly, the offset decaying
-/// by `offset_decay` per sample), exactly as the runtime updates:
-/// overshoot and 2 % settling of the true tip angle.
+/// A step of θt_ref = `angle` from rest on `plant`, `duration` s, with
+/// `from`'s nominal row until sample `switch_sample` and the `second` row
+/// from it on (switched inside that sample's update, bumplessly, the offset
+/// decaying by `from.offset_decay` per sample), exactly as the runtime
+/// updates: overshoot and 2 % settling of the true tip angle.
 pub fn switched_step(
     plant: &SampledPlant,
-    prefilter: &Prefilter,
-    first: SwitchRow<'_>,
+    from: SwitchFrom<'_>,
     second: SwitchRow<'_>,
     switch_sample: usize,
-    offset_decay: f64,
     angle: f64,
     duration: f64,
 ) -> StepMetrics {
+    let (prefilter, first, offset_decay) = (from.prefilter, from.nominal, from.offset_decay);
     const N: usize = crate::controller::OBSERVER_STATES;
     let steps = (duration / plant.period).round().max(0.0) as usize;
     let mut x = nalgebra::DVector::<f64>::zeros(plant.order());

@@ -84,7 +84,7 @@ fn check(label: &str, m: &Model, payload: f64, o: &Outcome) -> Result<(), String
         s => why.push(format!("2 % settling {s:?} s after a switch at {switch} s")),
     }
     let end = o.rows.last().map_or(f64::NAN, |r| r.theta_t);
-    if !((end - 1.0).abs() <= 0.005) {
+    if end.is_nan() || (end - 1.0).abs() > 0.005 {
         why.push(format!("θt = {end} at the end"));
     }
     if why.is_empty() {
