@@ -68,6 +68,17 @@ pub struct Row {
     /// the latest 2 % settling of θt over all runs, s (`None`: some run
     /// never settled within the run)
     pub settling_s_max: Option<f64>,
+    /// the longest time to converge, s (flexid's extension)
+    pub time_max_s: Option<f64>,
+    /// runs whose overshoot exceeds 1 % (the goal)
+    pub overshoot_runs: usize,
+    /// runs not settled by 1.6 t_s (the goal)
+    pub late_settling_runs: usize,
+    /// the seed of the run with the largest overshoot (replay it with
+    /// `flexid simulate … --seed N`)
+    pub worst_overshoot_seed: Option<u64>,
+    /// the seed of the run that settled last (or never)
+    pub worst_settling_seed: Option<u64>,
     /// the model's settling time t_s, s (the goal is 1.6 t_s)
     pub settling_time_s: f64,
     /// the latest settling after the gain switch, s after the switch
@@ -119,7 +130,23 @@ fn percentile(v: &mut [f64], p: f64) -> Option<f64> {
 }
 
 /// Summarises the runs of one model and payload.
-pub fn summarise(model: &str, payload: f64, settling_time: f64, runs: &[Outcome]) -> Row {
+pub fn summarise(model: &str, payload: f64, settling_time: f64, runs: &[(u64, Outcome)]) -> Row {
+    let worst_overshoot_seed = runs
+        .iter()
+        .max_by(|a, b| {
+            let o = |x: &Outcome| x.overshoot_pct.unwrap_or(f64::INFINITY);
+            o(&a.1).total_cmp(&o(&b.1))
+        })
+        .map(|(s, _)| *s);
+    let worst_settling_seed = runs
+        .iter()
+        .max_by(|a, b| {
+            let t = |x: &Outcome| x.settling_s.unwrap_or(f64::INFINITY);
+            t(&a.1).total_cmp(&t(&b.1))
+        })
+        .map(|(s, _)| *s);
+    let runs: Vec<Outcome> = runs.iter().map(|(_, o)| o.clone()).collect();
+    let runs = &runs[..];
     let conv: Vec<&Outcome> = runs.iter().filter(|o| o.converged).collect();
     let est: Vec<f64> = conv
         .iter()
@@ -160,6 +187,17 @@ pub fn summarise(model: &str, payload: f64, settling_time: f64, runs: &[Outcome]
         error_pct: mean.map(|m| 100.0 * (m - payload) / payload),
         time_s,
         time_p95_s: percentile(&mut times, 0.95),
+        time_max_s: times.iter().copied().reduce(f64::max),
+        overshoot_runs: runs
+            .iter()
+            .filter(|o| !o.overshoot_pct.is_some_and(|v| v <= 1.0))
+            .count(),
+        late_settling_runs: runs
+            .iter()
+            .filter(|o| !o.settling_s.is_some_and(|v| v <= 1.6 * settling_time))
+            .count(),
+        worst_overshoot_seed,
+        worst_settling_seed,
         overshoot_pct_max: runs
             .iter()
             .map(|o| o.overshoot_pct.unwrap_or(f64::INFINITY))
@@ -191,11 +229,12 @@ pub fn table8d_models(
             .map(|c| c.settling_time)
             .unwrap_or(f64::NAN);
         for &payload in TABLE1_PAYLOADS.iter() {
-            let runs: Vec<Result<Outcome, String>> = (0..seeds)
+            let runs: Vec<Result<(u64, Outcome), String>> = (0..seeds)
                 .into_par_iter()
-                .map(|seed| {
-                    let sc = scenario(&m, payload, seed as u64 + 1)?;
-                    let r = run::<f64>(&d, &sc, None, false);
+                .map(|i| {
+                    let seed = i as u64 + 1;
+                    let sc = scenario(&m, payload, seed)?;
+                    let r = run::<f64>(&d, &sc, None, false).map(|o| (seed, o));
                     let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                     if k.is_multiple_of((total / 20).max(1)) || k == total {
                         progress(k, total);
@@ -203,7 +242,7 @@ pub fn table8d_models(
                     r
                 })
                 .collect();
-            let runs: Vec<Outcome> = runs.into_iter().collect::<Result<_, _>>()?;
+            let runs: Vec<(u64, Outcome)> = runs.into_iter().collect::<Result<_, _>>()?;
             out.push(summarise(name, payload, ts, &runs));
         }
     }
@@ -289,12 +328,12 @@ pub fn format(rows: &[Row]) -> String {
     );
     let _ = writeln!(
         s,
-        "  model              | payload g | runs | converged | wrong | faults | mean g | std g | error % | time s | p95 s | overshoot % max | settling s max | after switch s max"
+        "  model              | payload g | runs | converged | wrong | faults | mean g | std g | error % | time s | p95 s | overshoot % max | > 1 % | settling s max | > 1.6 t_s | after switch s max | time s max"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "  {:18} | {:9.2} | {:4} | {:9} | {:5} | {:6} | {:>6} | {:>5} | {:>7} | {:>6} | {:>5} | {:15.3} | {:>14} | {:>18}",
+            "  {:18} | {:9.2} | {:4} | {:9} | {:5} | {:6} | {:>6} | {:>5} | {:>7} | {:>6} | {:>5} | {:15.3} | {:5} | {:>14} | {:9} | {:>18} | {:>10}",
             r.model,
             r.payload_g,
             r.runs,
@@ -307,10 +346,13 @@ pub fn format(rows: &[Row]) -> String {
             opt(r.time_s, 3),
             opt(r.time_p95_s, 3),
             r.overshoot_pct_max,
+            r.overshoot_runs,
             r.settling_s_max
                 .map_or("never".into(), |v| format!("{v:.3}")),
+            r.late_settling_runs,
             r.settling_after_switch_s_max
                 .map_or("never".into(), |v| format!("{v:.3}")),
+            opt(r.time_max_s, 3),
         );
     }
     s
