@@ -47,6 +47,9 @@ fn cargo(krate: &Path, models: &Path, target: &Path, args: &[&str]) -> std::proc
         // cache (disk on CI machines is small).
         .env("CARGO_PROFILE_DEV_DEBUG", "false")
         .env("CARGO_INCREMENTAL", "0")
+        // What README asks of a crate that depends on `runtime`: an
+        // optimised build script (it designs and verifies the outer loop).
+        .env("CARGO_PROFILE_DEV_BUILD_OVERRIDE_OPT_LEVEL", "2")
         .output()
         .unwrap()
 }
