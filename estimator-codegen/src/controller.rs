@@ -568,9 +568,10 @@ pub fn verify_on(
                 let m = switched_step(plant, from, to, k, 1.0, 4.0 * ts);
                 sc.switch_times_s.push(t_sw);
                 sc.overshoot_pct = sc.overshoot_pct.max(m.overshoot_pct);
-                ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
+                let passed = m.overshoot_pct <= MAX_OVERSHOOT_PCT
                     && m.settling_s
                         .is_some_and(|s| s <= t_sw + MAX_SETTLING_FACTOR * ts);
+                ok &= passed;
                 // The worst switch: the longest settling after it.
                 let later = match (m.settling_s, sc.settling_s) {
                     (_, None) => false,
@@ -580,6 +581,13 @@ pub fn verify_on(
                 if later {
                     sc.settling_s = m.settling_s;
                     sc.worst_switch_s = t_sw;
+                }
+                if !passed {
+                    // A failed switch fails the row: the later ones are
+                    // not simulated (keeps the design's search cheap).
+                    sc.settling_s = m.settling_s;
+                    sc.worst_switch_s = t_sw;
+                    break;
                 }
             }
             switched = Some(sc);
@@ -706,7 +714,21 @@ fn design_row(
             }
             cands.sort_by(|a, b| b.0.total_cmp(&a.0));
             let mut first: Option<RowDesign> = None;
-            for (_, obs, ctrl) in cands {
+            for (margin, obs, ctrl) in cands {
+                // Sorted by margin: once a candidate misses it, so do the
+                // rest (the best one is kept for the error message).
+                if margin < -ZETA_ROUNDING && first.is_some() {
+                    break;
+                }
+                // The row's own steps first (three simulations): a
+                // candidate that misses them is not simulated further.
+                if first.is_some()
+                    && !verify_on(model, own, &ctrl, true, None)?
+                        .iter()
+                        .all(|c| c.ok)
+                {
+                    continue;
+                }
                 let checks = check_all(&ctrl, Some(&obs))?;
                 let row = RowDesign {
                     payload,
