@@ -13,7 +13,8 @@
 //!   difference: not the same thing). For n = 1 their numerators are
 //!   k_n(1 + z⁻¹)² (n_Γ) and k(1 − z⁻¹)² (d_θ, d_Γ), so b1 = ±2·b0 is one
 //!   addition and b2 = b0 is reused: 2 products per section instead of 5.
-//! - The settings are compile-time constants (IV, no correction, no
+//! - The settings are compile-time constants (IV, the file's beam-mass
+//!   correction, no
 //!   excitation guard: `min_excitation = 0` makes it vacuous; the
 //!   correlation guard `min_correlation = 0.9` is not, and is kept); window
 //!   indices are bytes.
@@ -65,6 +66,8 @@ pub trait SingleMass: Real {
     const BLANKING: u32;
     /// The correlation guard's threshold on ρ² of Ñ and D̃.
     const MIN_CORR: Self;
+    /// The beam-mass correction subtracted from the estimate, kg.
+    const CORR: Self;
 }
 
 macro_rules! single_mass {
@@ -82,6 +85,7 @@ macro_rules! single_mass {
             const GAMMA_STEP: $t = lab_arm::$t::CONFIG.gamma_step_limit;
             const BLANKING: u32 = lab_arm::$t::CONFIG.fault_blanking;
             const MIN_CORR: $t = lab_arm::$t::CONFIG.min_correlation;
+            const CORR: $t = lab_arm::$t::CONFIG.correction;
         }
     };
 }
@@ -278,6 +282,7 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
     #[cold]
     fn rejected(&self, n: T, d: T) -> Step<T> {
         let (mean, std) = self.stats.stats(&self.window);
+        let mean = mean - T::CORR;
         Step {
             n,
             d,
@@ -290,6 +295,8 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             std,
             accepted: false,
             status: self.status,
+            damping: T::NAN,
+            damping_information: T::ZERO,
         }
     }
 
@@ -396,27 +403,30 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             self.filled = (self.filled + 1).min(W as u8);
         }
         let (mean, std) = self.stats.stats(&self.window);
+        let est = inst - T::CORR;
         if let Status::Running = self.status
             && self.filled as usize >= W
             && std < T::SIGMA
-            && std < T::REL * inst.abs()
+            && std < T::REL * est.abs()
             && correlated
-            && inst.is_finite()
+            && est.is_finite()
         {
             self.status = Status::Converged {
                 sample: k,
-                estimate: inst,
+                estimate: est,
             };
         }
         Step {
             n,
             d,
             instantaneous: inst,
-            mean,
-            estimate: inst,
+            mean: mean - T::CORR,
+            estimate: est,
             std,
             accepted,
             status: self.status,
+            damping: T::NAN,
+            damping_information: T::ZERO,
         }
     }
 

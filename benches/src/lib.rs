@@ -135,7 +135,7 @@ mod tests {
             assert!(rel(s[1], -2.0 * s[0]) && rel(s[2], s[0]));
         }
         assert_eq!(g::CONFIG.method, runtime::Method::Oe);
-        assert_eq!((g::CONFIG.correction, g::CONFIG.min_excitation), (0.0, 0.0));
+        assert_eq!(g::CONFIG.min_excitation, 0.0);
 
         let d = discretized("lab_arm");
         let input = inputs::trajectory(&d, 1500);

@@ -25,8 +25,8 @@ pub struct SimulateArgs {
     pub seed: u64,
     /// rad
     pub encoder_step: Option<f64>,
-    /// ζ
-    pub damping: f64,
+    /// ζ of every plant mode; `None`: the model's `beam.damping`.
+    pub damping: Option<f64>,
     /// ratio | lsq
     pub estimator: Option<String>,
     /// open
@@ -79,6 +79,17 @@ pub fn parse_reference(s: &str) -> Result<Reference, String> {
     }
 }
 
+/// The plant's damping from the model file's `beam.damping` (a plant
+/// built from a file is the arm the file describes): the per-mode ratios
+/// as given; none where the file asks to estimate it.
+pub fn apply_model_damping(cfg: &mut PlantConfig, m: &Model) {
+    if let model_derive::Damping::Known(v) = &m.beam.damping
+        && let Some(p) = simulator::DampingProfile::per_mode(v)
+    {
+        cfg.damping_profile = p;
+    }
+}
+
 fn check_positive(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
@@ -115,7 +126,15 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         payload,
         plant,
     );
-    cfg.modal_damping = a.damping;
+    match a.damping {
+        Some(z) => {
+            if !(z.is_finite() && (0.0..1.0).contains(&z)) {
+                return Err(format!("--damping must be a ratio in [0, 1), got {z}"));
+            }
+            cfg.modal_damping = z;
+        }
+        None => apply_model_damping(&mut cfg, m),
+    }
     if let Some(c) = &m.controller {
         cfg.motor_time_constant = c.motor_time_constant;
     }
@@ -169,6 +188,14 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         }
         _ => None,
     };
+    // ζ identified with the payload (`damping = "estimate"`): its own
+    // standard deviation from the profile cost's curvature.
+    let damping_std = match (o.sample, o.damping.0.is_finite()) {
+        (Some(k), true) => {
+            crate::scenario::oe_std_kg(o.at_stop.0, o.damping.1, k, m.estimator.bank_forgetting)
+        }
+        _ => None,
+    };
     let crlb_json = if crlb.is_finite() {
         json!(crlb)
     } else {
@@ -199,6 +226,8 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
             "crlb_std_pct": if crlb.is_finite() { json!(100.0 * crlb / payload) } else { json!(null) },
             "crlb_data_s": upto as f64 * m.period,
             "estimated_std_kg": own_std,
+            "damping": o.damping.0.is_finite().then_some(o.damping.0),
+            "damping_std": damping_std,
             "horizon_s": a.horizon,
             "horizon_estimate_kg": a.horizon.map(|_| o.final_estimate_kg),
             "horizon_error_pct": a.horizon.map(|_| 100.0 * (o.final_estimate_kg - payload) / payload),
@@ -577,8 +606,11 @@ pub fn reproduce(
 /// five payloads, the control signal, and the mass identification (one seed
 /// of the Table 8 setup).
 fn closed_loop_figures(out: &Path) -> Result<(), String> {
-    let m = Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
-        .map_err(|e| e.to_string())?;
+    let mut m =
+        Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
+            .map_err(|e| e.to_string())?;
+    // The Table 8 setup's plant is the massless beam: no beam mass to correct.
+    m.estimator.beam_mass_correction = 0.0;
     let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
     let mut tip = [Vec::new(), Vec::new()];
     let mut control = [Vec::new(), Vec::new()];

@@ -89,8 +89,14 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
             "method_is_oe": m.estimator.method == model_derive::Method::Oe,
             "forgetting": m.estimator.bank_forgetting,
             "hypotheses_kg": b.hypotheses,
+            "beam_model": m.estimator.beam_model.as_str(),
+            "damping_hypotheses": b.dampings,
+            "modes_per_hypothesis": b.modes_per_hypothesis,
             "modes": b.modes,
-            "sections": b.sections.iter().map(|(p, r)| json!({"predictor": p, "resonator": r})).collect::<Vec<_>>(),
+            "sections": b.sections.iter().map(|sec| {
+                let (p, d) = model_derive::output_error::mode_sections_of(sec);
+                json!({"predictor": p, "derivative": d, "gain_ratio": sec.gain_ratio})
+            }).collect::<Vec<_>>(),
         })),
     })
 }

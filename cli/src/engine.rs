@@ -21,6 +21,10 @@ pub trait Sample: Real {
     fn generated_sections(any: &Self::Any) -> &'static [&'static [[Self; 5]]; 4];
     /// Its output-error bank's hypotheses (empty: no bank).
     fn generated_hypotheses(any: &Self::Any) -> &'static [Self];
+    /// The generated bank's sections and damping hypotheses.
+    fn generated_bank(
+        any: &Self::Any,
+    ) -> (&'static [runtime::bank::BankMode<Self>], &'static [Self]);
 }
 
 impl Sample for f64 {
@@ -34,6 +38,11 @@ impl Sample for f64 {
     fn generated_hypotheses(any: &Self::Any) -> &'static [f64] {
         any.bank_hypotheses()
     }
+    fn generated_bank(
+        any: &Self::Any,
+    ) -> (&'static [runtime::bank::BankMode<f64>], &'static [f64]) {
+        (any.bank_sections(), any.bank_damping_hypotheses())
+    }
 }
 
 impl Sample for f32 {
@@ -46,6 +55,11 @@ impl Sample for f32 {
     }
     fn generated_hypotheses(any: &Self::Any) -> &'static [f32] {
         any.bank_hypotheses()
+    }
+    fn generated_bank(
+        any: &Self::Any,
+    ) -> (&'static [runtime::bank::BankMode<f32>], &'static [f32]) {
+        (any.bank_sections(), any.bank_damping_hypotheses())
     }
 }
 
@@ -66,6 +80,7 @@ pub struct OwnedBank<T> {
     modes: Vec<runtime::bank::BankMode<T>>,
     state: Vec<runtime::bank::ModeState<T>>,
     sums: Vec<runtime::bank::BankSums<T>>,
+    dampings: Vec<T>,
     finite: bool,
 }
 
@@ -73,17 +88,18 @@ impl<T: Real> OwnedBank<T> {
     /// From a discretised model's bank, rounded to `T` exactly as the
     /// generated code rounds its literals.
     pub fn from_bank(b: &estimator_codegen::Bank) -> Self {
-        let mut modes = Vec::with_capacity(b.sections.len());
-        let flat: Vec<_> = b.modes.iter().flatten().collect();
-        for ((p, r), m) in b.sections.iter().zip(flat) {
-            modes.push(runtime::bank::BankMode {
-                gain: T::from_f64(p[0]),
-                resonator_gain: T::from_f64(r[0]),
-                a1: T::from_f64(p[3]),
-                weight_ratio: T::from_f64(m.d_weight / m.weight),
-                d_omega2: T::from_f64(m.d_omega2),
-            });
-        }
+        let modes: Vec<runtime::bank::BankMode<T>> = b
+            .sections
+            .iter()
+            .map(|m| runtime::bank::BankMode {
+                gain: T::from_f64(m.gain),
+                a1: T::from_f64(m.a1),
+                a2: T::from_f64(m.a2),
+                gain_ratio: T::from_f64(m.gain_ratio),
+                d_a1: T::from_f64(m.d_a1),
+                d_a2: T::from_f64(m.d_a2),
+            })
+            .collect();
         Self {
             coords: b
                 .hypotheses
@@ -98,7 +114,8 @@ impl<T: Real> OwnedBank<T> {
                 .collect(),
             n: b.modes_per_hypothesis,
             state: vec![[[T::ZERO; 2]; 2]; modes.len()],
-            sums: vec![[T::ZERO; 3]; b.hypotheses.len()],
+            sums: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
+            dampings: b.dampings.iter().map(|&z| T::from_f64(z)).collect(),
             finite: true,
             modes,
         }
@@ -214,7 +231,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             gamma_c,
             lambda,
         );
-        runtime::bank::estimate(&b.coords, &b.sums, energy)
+        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.sums, energy)
     }
     fn bank_restart(&mut self) {
         if let Some(b) = &mut self.bank {
@@ -324,13 +341,32 @@ pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> 
     }
     if let Some(any) = T::generated(&d.model.name) {
         let gen_h = T::generated_hypotheses(&any);
+        let (gen_b, gen_z) = T::generated_bank(&any);
+        let bits = |x: T, y: T| x.to_f64().to_bits() == y.to_f64().to_bits();
+        // The generated bank only where it is this model's bank, bit for
+        // bit: a file that shares a shipped model's name but not its beam
+        // (another beam_model, damping, …) runs on the interpreter.
         let bank_ok = !bank
             || d.bank.as_ref().is_some_and(|b| {
+                let own = owned.bank.as_ref();
                 b.hypotheses.len() == gen_h.len()
                     && b.hypotheses
                         .iter()
                         .zip(gen_h)
-                        .all(|(x, y)| T::from_f64(*x).to_f64().to_bits() == y.to_f64().to_bits())
+                        .all(|(x, y)| bits(T::from_f64(*x), *y))
+                    && own.is_some_and(|o| {
+                        o.modes.len() == gen_b.len()
+                            && o.modes.iter().zip(gen_b).all(|(p, q)| {
+                                bits(p.gain, q.gain)
+                                    && bits(p.a1, q.a1)
+                                    && bits(p.a2, q.a2)
+                                    && bits(p.gain_ratio, q.gain_ratio)
+                                    && bits(p.d_a1, q.d_a1)
+                                    && bits(p.d_a2, q.d_a2)
+                            })
+                            && o.dampings.len() == gen_z.len()
+                            && o.dampings.iter().zip(gen_z).all(|(p, q)| bits(*p, *q))
+                    })
             });
         let gen_secs = T::generated_sections(&any);
         let same = (0..4).all(|i| {

@@ -116,6 +116,18 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
             .and_then(|r| crate::scenario::oe_std_kg(r.n, r.d, k, m.estimator.bank_forgetting)),
         _ => None,
     };
+    // ζ identified with the payload (`damping = "estimate"`) and its own std.
+    let at = o.sample.or(o.rows.len().checked_sub(1));
+    let damping = at
+        .and_then(|k| o.rows.get(k))
+        .map(|r| r.damping)
+        .filter(|z| z.is_finite());
+    let damping_std = match (o.sample, damping) {
+        (Some(k), Some(_)) => o.rows.get(k).and_then(|r| {
+            crate::scenario::oe_std_kg(r.n, r.damping_information, k, m.estimator.bank_forgetting)
+        }),
+        _ => None,
+    };
     if a.json {
         let v = json!({
             "model": m.name,
@@ -135,6 +147,8 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
             "reference_payload_kg": a.reference_payload,
             "error_pct": error_pct,
             "estimated_std_kg": own_std,
+            "damping": damping,
+            "damping_std": damping_std,
         });
         println!(
             "{}",

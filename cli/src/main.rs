@@ -112,9 +112,10 @@ enum Command {
         /// Encoder step of θm, rad (e.g. 7e-5); none by default.
         #[arg(long)]
         encoder_step: Option<f64>,
-        /// Modal damping ratio of the plant.
-        #[arg(long, default_value_t = 0.0)]
-        damping: f64,
+        /// Modal damping ratio of the plant, every mode (default: the model
+        /// file's `beam.damping`; 0 where it is "estimate" or absent).
+        #[arg(long)]
+        damping: Option<f64>,
         /// ratio | lsq | iv | oe (default: the model file's).
         #[arg(long)]
         estimator: Option<String>,

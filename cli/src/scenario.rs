@@ -186,6 +186,10 @@ pub struct Outcome {
     /// `Step::n` and `Step::d` at the stopping sample (oe: the cost J and
     /// the information Σŝ² there), NaN without convergence.
     pub at_stop: (f64, f64),
+    /// `Step::damping` and `Step::damping_information` at the stopping
+    /// sample (or after the last one without convergence): ζ identified
+    /// with the payload, NaN where the model gives it.
+    pub damping: (f64, f64),
 }
 
 /// The output-error estimator's own standard deviation of its estimate, kg:
@@ -263,6 +267,7 @@ pub fn run<T: Real>(
     let mut held = None;
     let mut inputs = Vec::with_capacity(steps);
     let mut at_stop = (f64::NAN, f64::NAN);
+    let mut damping = (f64::NAN, 0.0);
     let mut samples = 0usize;
     for k in 0..=steps {
         samples = k + 1;
@@ -291,8 +296,11 @@ pub fn run<T: Real>(
             }
         };
         last = step.estimate.to_f64();
-        if matches!(status, Status::Running) && matches!(step.status, Status::Converged { .. }) {
-            at_stop = (step.n.to_f64(), step.d.to_f64());
+        if matches!(status, Status::Running) {
+            damping = (step.damping.to_f64(), step.damping_information.to_f64());
+            if matches!(step.status, Status::Converged { .. }) {
+                at_stop = (step.n.to_f64(), step.d.to_f64());
+            }
         }
         status = step.status;
         if target.is_finite() && target != 0.0 {
@@ -371,6 +379,7 @@ pub fn run<T: Real>(
         samples,
         inputs,
         at_stop,
+        damping,
     })
 }
 

@@ -431,6 +431,11 @@ pub struct TraceRow {
     pub estimate: f64,
     /// Window std, kg.
     pub std: f64,
+    /// ζ identified with the payload ([`runtime::Step::damping`]; NaN where
+    /// the model gives it).
+    pub damping: f64,
+    /// [`runtime::Step::damping_information`].
+    pub damping_information: f64,
 }
 
 /// What the estimator made of a trace (as [`crate::scenario::Outcome`]).
@@ -472,6 +477,8 @@ pub fn run_trace<T: Sample>(
             d: step.d.to_f64(),
             estimate: last,
             std: step.std.to_f64(),
+            damping: step.damping.to_f64(),
+            damping_information: step.damping_information.to_f64(),
         });
     }
     let (estimate_kg, converged, sample, time_s) = match est.status() {
@@ -555,7 +562,8 @@ mod tests {
                     beam_mass: m.beam.mass,
                 },
                 0.06082,
-                PlantKind::Single,
+                // The arm the file describes (its beam has mass).
+                PlantKind::Distributed(5),
             ),
             reference: Reference::Ramp { rate: 1.0 },
             duration: 2.0,

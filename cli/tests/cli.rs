@@ -90,7 +90,14 @@ fn bad_files_and_flags_get_clear_errors() {
 #[test]
 fn simulate_json_contract() {
     let out = flexid()
-        .args(["simulate", "--payload", "0.06082", "--json"])
+        .args([
+            "simulate",
+            "--payload",
+            "0.06082",
+            "--plant",
+            "distributed:5",
+            "--json",
+        ])
         .arg(root().join("models/lab_arm.toml"))
         .output()
         .unwrap();
@@ -101,7 +108,13 @@ fn simulate_json_contract() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["converged"], true);
-    assert!(v["error_pct"].as_f64().unwrap().abs() < 0.1);
+    // The single-mass file on the distributed beam it describes, with the
+    // default m_b/4 correction: within 1 % (issue 14, item 3).
+    assert!(
+        v["error_pct"].as_f64().unwrap().abs() < 1.0,
+        "{}",
+        v["error_pct"]
+    );
     for k in [
         "payload_kg",
         "estimate_kg",
@@ -151,6 +164,8 @@ fn estimate_on_a_simulated_trace_gives_the_simulations_estimate() {
                 .args([
                     "--payload",
                     "0.09982",
+                    "--plant",
+                    "distributed:5",
                     "--noise-var",
                     "1e-6",
                     "--seed",

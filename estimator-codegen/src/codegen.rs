@@ -206,29 +206,21 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
     }
     let t = ft.ident();
     let k = Literal::usize_unsuffixed(b.hypotheses.len());
+    let rows_total = Literal::usize_unsuffixed(b.hypotheses.len() * b.damping_rows());
+    let z = Literal::usize_unsuffixed(b.dampings.len());
     let n = Literal::usize_unsuffixed(b.modes_per_hypothesis);
     let total = Literal::usize_unsuffixed(b.sections.len());
     let hyps = b.hypotheses.iter().map(|&h| ft.lit(ft.round(h)));
+    let dampings = b.dampings.iter().map(|&h| ft.lit(ft.round(h)));
     let coords = b.hypotheses.iter().map(|&h| {
         let c = runtime_coordinate(h);
         let (u, d) = (ft.lit(ft.round(c.0)), ft.lit(ft.round(c.1)));
         quote!(crate::bank::Coordinate { u: #u, dm_du: #d })
     });
-    let mut flat = Vec::new();
-    for ms in &b.modes {
-        for m in ms {
-            flat.push(*m);
-        }
-    }
-    let rows = b.sections.iter().zip(&flat).map(|((p, r), m)| {
-        let (g, rg, a1) = (
-            ft.lit(ft.round(p[0])),
-            ft.lit(ft.round(r[0])),
-            ft.lit(ft.round(p[3])),
-        );
-        let ratio = ft.lit(ft.round(m.d_weight / m.weight));
-        let dw = ft.lit(ft.round(m.d_omega2));
-        quote!(crate::bank::BankMode { gain: #g, resonator_gain: #rg, a1: #a1, weight_ratio: #ratio, d_omega2: #dw })
+    let rows = b.sections.iter().map(|m| {
+        let [g, a1, a2, ratio, da1, da2] = [m.gain, m.a1, m.a2, m.gain_ratio, m.d_a1, m.d_a2]
+            .map(|v| ft.lit(ft.round(v)));
+        quote!(crate::bank::BankMode { gain: #g, a1: #a1, a2: #a2, gain_ratio: #ratio, d_a1: #da1, d_a2: #da2 })
     });
     let zero = ft.lit(0.0);
     let doc_h = format!(
@@ -243,20 +235,24 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             pub const HYPOTHESES: [#t; #k] = [#(#hyps),*];
             /// The hypotheses' interpolation coordinates u = 1/√m, dm/du.
             pub const BANK_COORDINATES: [crate::bank::Coordinate<#t>; #k] = [#(#coords),*];
-            /// Loaded modes per hypothesis (the model's n).
+            /// The bank's damping hypotheses ζ (`beam.damping = "estimate"`;
+            /// empty: the file gives the damping).
+            pub const BANK_DAMPINGS: [#t; #z] = [#(#dampings),*];
+            /// Loaded modes per hypothesis.
             pub const BANK_MODES_PER_HYPOTHESIS: usize = #n;
-            /// Per hypothesis and loaded mode: the predictor s²a/(s² + ω²) and
-            /// the resonator 1/(s² + ω²), Tustin with the pole pre-warped.
+            /// Per (damping, payload) hypothesis and loaded mode: the
+            /// predictor of s²a/(s² + 2ζωs + ω²), Tustin with the pole
+            /// pre-warped, and its derivative in the payload.
             pub const BANK: [crate::bank::BankMode<#t>; #total] = [#(#rows),*];
         },
         fields: quote! {
             bank_state: [crate::bank::ModeState<#t>; #total],
-            bank_sums: [crate::bank::BankSums<#t>; #k],
+            bank_sums: [crate::bank::BankSums<#t>; #rows_total],
             bank_finite: bool,
         },
         new: quote! {
             bank_state: [[[#zero; 2]; 2]; #total],
-            bank_sums: [[#zero; 3]; #k],
+            bank_sums: [[#zero; 3]; #rows_total],
             bank_finite: true,
         },
         finite: quote! {
@@ -269,10 +265,10 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             #[inline]
             fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
                 self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, theta_m, gamma_c, lambda);
-                crate::bank::estimate(&BANK_COORDINATES, &self.bank_sums, energy)
+                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy)
             }
             fn bank_restart(&mut self) {
-                self.bank_sums = [[#zero; 3]; #k];
+                self.bank_sums = [[#zero; 3]; #rows_total];
             }
             fn bank_is_finite(&self) -> bool {
                 self.bank_finite
@@ -348,10 +344,10 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let forgetting = ft.lit(ft.round(e.forgetting));
     let bank_forgetting = ft.lit(ft.round(e.bank_forgetting));
     let bank = bank_code(ft, d);
-    let bank_hyps = if bank.is_some() {
-        quote!(&HYPOTHESES)
+    let (bank_hyps, bank_rows, bank_zetas) = if bank.is_some() {
+        (quote!(&HYPOTHESES), quote!(&BANK), quote!(&BANK_DAMPINGS))
     } else {
-        quote!(&[])
+        (quote!(&[]), quote!(&[]), quote!(&[]))
     };
     let (bank_consts, bank_fields, bank_new, bank_finite, bank_impl) = match &bank {
         Some(b) => (
@@ -518,6 +514,10 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             #bank_consts
             /// The output-error bank's hypotheses, kg (empty: no bank generated).
             pub const BANK_HYPOTHESES: &[#t] = #bank_hyps;
+            /// The output-error bank's sections (empty: no bank generated).
+            pub const BANK_SECTIONS: &[crate::bank::BankMode<#t>] = #bank_rows;
+            /// The output-error bank's damping hypotheses (empty: given, or no bank).
+            pub const BANK_DAMPING_HYPOTHESES: &[#t] = #bank_zetas;
 
             #[derive(Clone, Copy, Debug, PartialEq)]
             pub struct Filters {
@@ -749,6 +749,14 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 /// The output-error bank's hypotheses (empty without a bank).
                 pub fn bank_hypotheses(&self) -> &'static [#t] {
                     match self { #(Self::#idents(_) => #idents::#t::BANK_HYPOTHESES,)* }
+                }
+                /// The output-error bank's sections (empty without a bank).
+                pub fn bank_sections(&self) -> &'static [crate::bank::BankMode<#t>] {
+                    match self { #(Self::#idents(_) => #idents::#t::BANK_SECTIONS,)* }
+                }
+                /// The output-error bank's damping hypotheses (empty: given, or no bank).
+                pub fn bank_damping_hypotheses(&self) -> &'static [#t] {
+                    match self { #(Self::#idents(_) => #idents::#t::BANK_DAMPING_HYPOTHESES,)* }
                 }
             }
 

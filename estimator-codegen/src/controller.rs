@@ -464,6 +464,7 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
         payload,
         kind,
         modal_damping: zeta,
+        damping_profile: simulator::DampingProfile::UNIFORM,
         motor_time_constant: ctl.motor_time_constant,
     };
     let n = model.beam.masses;

@@ -157,46 +157,89 @@ pub struct Discretized {
 }
 
 /// The output-error bank of a model: the loaded modal form at each payload
-/// hypothesis and its discrete sections (`model_derive::output_error`).
+/// hypothesis (and, for `beam.damping = "estimate"`, each damping
+/// hypothesis) and its discrete sections (`model_derive::output_error`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bank {
-    /// The hypotheses m_j, kg, ascending (log-spaced over the payload range).
+    /// The payload hypotheses m_j, kg, ascending (log-spaced over the payload range).
     pub hypotheses: Vec<f64>,
-    /// Modes per hypothesis (n).
+    /// The damping hypotheses ζ_z, ascending (evenly spaced over
+    /// `beam.damping_range`); empty when the file gives the damping.
+    pub dampings: Vec<f64>,
+    /// Modes per hypothesis.
     pub modes_per_hypothesis: usize,
-    /// The loaded modes of each hypothesis.
+    /// The loaded modes of each (damping, payload) hypothesis, damping-major.
     pub modes: Vec<Vec<model_derive::output_error::LoadedMode>>,
-    /// Per hypothesis and mode: (predictor, resonator) sections
-    /// `[b0, b1, b2, a1, a2]`, hypothesis-major.
-    pub sections: Vec<([f64; 5], [f64; 5])>,
+    /// Per hypothesis and mode, in the same order: the discrete predictor
+    /// and its derivative in the payload.
+    pub sections: Vec<model_derive::output_error::ModeSection>,
+}
+
+impl Bank {
+    /// Rows of payload hypotheses: Z, or 1 when the damping is given.
+    pub fn damping_rows(&self) -> usize {
+        self.dampings.len().max(1)
+    }
 }
 
 /// Builds the bank of `model`, if it has a payload range.
 pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
+    use model_derive::output_error as oe;
     let Some([lo, hi]) = model.estimator.payload_range else {
         return Ok(None);
     };
-    let lumped = model_derive::lumped::Lumped::new(model.beam.masses);
-    let hyps = model_derive::output_error::hypotheses(lo, hi, model.estimator.hypotheses);
+    let hyps = oe::hypotheses(lo, hi, model.estimator.hypotheses);
     let err = |reason: String| CodegenError::Discretize {
         file: model.file.clone(),
         path: "bank".into(),
         reason: format!("key `estimator.payload_range`: {reason}"),
     };
-    let keep = model_derive::output_error::modes_to_keep(model, &lumped, hyps[0]).map_err(err)?;
-    let mut modes = Vec::with_capacity(hyps.len());
-    let mut sections = Vec::new();
-    for &m in &hyps {
-        let ms = model_derive::output_error::bank_modes(model, &lumped, m, keep).map_err(err)?;
-        for md in &ms {
-            sections.push(model_derive::output_error::mode_sections(md, model.period));
+    let keep = oe::modes_to_keep(model, hyps[0]).map_err(err)?;
+    let dampings: Vec<f64> = match &model.beam.damping {
+        model_derive::Damping::Known(_) => Vec::new(),
+        model_derive::Damping::Estimate { range } => {
+            let z = model.estimator.damping_hypotheses.max(2);
+            (0..z)
+                .map(|i| range[0] + (range[1] - range[0]) * i as f64 / (z - 1) as f64)
+                .collect()
         }
-        modes.push(ms);
-    }
-    if sections
+    };
+    // The modes do not depend on ζ: derived once per payload.
+    let undamped: Vec<Vec<oe::LoadedMode>> = hyps
         .iter()
-        .any(|(p, r)| p.iter().chain(r.iter()).any(|v| !v.is_finite()))
-    {
+        .map(|&m| oe::bank_modes(model, m, keep, None))
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    let mut modes = Vec::with_capacity(hyps.len() * dampings.len().max(1));
+    if dampings.is_empty() {
+        modes = undamped;
+    } else {
+        for &z in &dampings {
+            for ms in &undamped {
+                modes.push(
+                    ms.iter()
+                        .map(|m| oe::LoadedMode { zeta: z, ..*m })
+                        .collect(),
+                );
+            }
+        }
+    }
+    let n = modes.first().map_or(0, Vec::len);
+    if modes.iter().any(|ms| ms.len() != n) {
+        return Err(err(
+            "the bank's modal form does not have the same number of modes at every payload".into(),
+        ));
+    }
+    let sections: Vec<oe::ModeSection> = modes
+        .iter()
+        .flatten()
+        .map(|md| oe::mode_section(md, model.period))
+        .collect();
+    if sections.iter().any(|m| {
+        ![m.gain, m.a1, m.a2, m.gain_ratio, m.d_a1, m.d_a2]
+            .iter()
+            .all(|v| v.is_finite())
+    }) {
         return Err(CodegenError::Discretize {
             file: model.file.clone(),
             path: "bank".into(),
@@ -205,7 +248,8 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
     }
     Ok(Some(Bank {
         hypotheses: hyps,
-        modes_per_hypothesis: modes.first().map_or(0, Vec::len),
+        dampings,
+        modes_per_hypothesis: n,
         modes,
         sections,
     }))

@@ -104,23 +104,40 @@ pub fn review(d: &Discretized) -> String {
             );
             let _ = writeln!(
                 s,
-                "  per mode: omega rad/s, a = gamma^2 omega^2 N m/rad, d(omega^2)/dm, (da/dm)/a; predictor g, resonator r, shared a1"
+                "  per mode: omega rad/s, zeta, a = gamma^2 omega^2 N m/rad, d(omega^2)/dm, (da/dm)/a; predictor g(z-1)^2/(z^2 + a1 z + a2), g'/g, a1', a2'"
             );
+            if !bank.dampings.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "  damping hypotheses: {}",
+                    bank.dampings
+                        .iter()
+                        .map(|z| format!("{z:.6}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
             let n = bank.modes_per_hypothesis.max(1);
-            for (j, (&h, ms)) in bank.hypotheses.iter().zip(&bank.modes).enumerate() {
+            let k = bank.hypotheses.len();
+            for (j, ms) in bank.modes.iter().enumerate() {
+                let h = bank.hypotheses[j % k];
                 let _ = writeln!(s, "  m = {h:.9e} kg");
-                for (k, md) in ms.iter().enumerate() {
-                    let (p, r) = bank.sections[j * n + k];
+                for (i, md) in ms.iter().enumerate() {
+                    let sec = bank.sections[j * n + i];
                     let _ = writeln!(
                         s,
-                        "    {:.9e}  {:.9e}  {:.9e}  {:.9e}  g {:.12e}  r {:.12e}  a1 {:.12e}",
+                        "    {:.9e}  {:.4}  {:.9e}  {:.9e}  {:.9e}  g {:.12e}  a1 {:.12e}  a2 {:.12e}  g'/g {:.9e}  a1' {:.9e}  a2' {:.9e}",
                         md.omega2.sqrt(),
+                        md.zeta,
                         md.weight,
                         md.d_omega2,
                         md.d_weight / md.weight,
-                        p[0],
-                        r[0],
-                        p[3]
+                        sec.gain,
+                        sec.a1,
+                        sec.a2,
+                        sec.gain_ratio,
+                        sec.d_a1,
+                        sec.d_a2
                     );
                 }
             }

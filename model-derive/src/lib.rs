@@ -25,4 +25,4 @@ pub mod roots;
 pub use error::{DeriveError, ModelError};
 pub use estimator::{Derivation, Path, derive};
 
-pub use model::{Discretization, Form, Method, Model, Structure};
+pub use model::{BeamModel, Damping, Discretization, Form, Method, Model, Structure};

@@ -105,6 +105,76 @@ impl Form {
     }
 }
 
+/// Which beam the output-error bank's predictors are built on
+/// (`[estimator] beam_model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BeamModel {
+    /// The paper's lumped beam of `beam.masses` masses (n = 1: the massless
+    /// beam of §3.1). The default.
+    Lumped,
+    /// The Euler–Bernoulli beam of uniform mass `beam.mass` clamped at the
+    /// hub with the payload at its tip (§4.3): its modes from the
+    /// clamped–mass frequency equation (`crate::output_error`).
+    Distributed,
+}
+
+impl BeamModel {
+    /// The name as used in files and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BeamModel::Lumped => "lumped",
+            BeamModel::Distributed => "distributed",
+        }
+    }
+}
+
+/// The beam's modal damping (`[beam] damping`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Damping {
+    /// Known ratios ζ_1, ζ_2, …: mode j takes entry j, modes past the end
+    /// the last entry (one entry: every mode). `[0.0]` without the key.
+    Known(Vec<f64>),
+    /// Unknown, in [lo, hi] (`damping = "estimate"`, `damping_range`): the
+    /// bank carries a grid of damping hypotheses and identifies ζ with the
+    /// payload.
+    Estimate {
+        /// [lo, hi], 0 ≤ lo < hi < 1.
+        range: [f64; 2],
+    },
+}
+
+impl Damping {
+    /// ζ of mode `j` (0-based) when known; the range's middle when estimated.
+    pub fn zeta(&self, j: usize) -> f64 {
+        match self {
+            Damping::Known(v) if v.is_empty() => 0.0,
+            Damping::Known(v) => v[j.min(v.len() - 1)],
+            Damping::Estimate { range } => 0.5 * (range[0] + range[1]),
+        }
+    }
+
+    /// Whether every known ratio is zero (the paper's undamped model).
+    pub fn is_zero(&self) -> bool {
+        matches!(self, Damping::Known(v) if v.iter().all(|&z| z == 0.0))
+    }
+}
+
+/// The default `beam_mass_correction` of a single-mass estimator whose
+/// file gives the beam's mass: the paper's m_b/4 (§4.2.1), which the
+/// measurement on the uniform distributed beam confirms (see `validate`).
+pub const DEFAULT_BEAM_MASS_CORRECTION: f64 = 0.25;
+
+/// The largest number of per-mode damping ratios a file may list.
+pub const MAX_DAMPING_ENTRIES: usize = 16;
+
+/// The largest number of damping hypotheses of an estimating bank.
+pub const MAX_DAMPING_HYPOTHESES: usize = 16;
+
+/// The largest number of beam modes the bank keeps as they are.
+pub const MAX_BANK_MODES: usize = 16;
+
 /// The outer loop's structure (`[controller] structure`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -208,6 +278,8 @@ struct RawBeam {
     mass: Option<f64>,
     lambda: Option<f64>,
     stiffness: Option<f64>,
+    damping: Option<toml::Value>,
+    damping_range: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -241,6 +313,9 @@ struct RawEstimator {
     min_correlation: Option<f64>,
     hypotheses: Option<i64>,
     payload_range: Option<Vec<f64>>,
+    beam_model: Option<BeamModel>,
+    modes: Option<i64>,
+    damping_hypotheses: Option<i64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -275,6 +350,8 @@ pub struct Beam {
     pub masses: usize,
     /// m_b, kg (0 for a massless beam whose file gives no mass).
     pub mass: f64,
+    /// The modal damping ζ (`damping`, `damping_range`; default none).
+    pub damping: Damping,
 }
 
 /// The filter of Eqs. 34–35: F(s) = (ω_f/(s+ω_f))² · (ω_h/(s+ω_h))^(order−2).
@@ -316,7 +393,9 @@ pub struct Estimator {
     pub sigma_limit: f64,
     /// Initial mean and std, kg (−2 in the paper).
     pub initial: f64,
-    /// Fraction of m_b subtracted from the estimate (0.25 in §4.2.1).
+    /// Fraction of m_b subtracted from the estimate (0.25 in §4.2.1): the
+    /// file's, or [`DEFAULT_BEAM_MASS_CORRECTION`] for a single-mass lumped
+    /// estimator whose file gives the beam mass, else 0.
     pub beam_mass_correction: f64,
     /// Algebraic form of the estimator paths.
     pub form: Form,
@@ -350,6 +429,15 @@ pub struct Estimator {
     /// [m_b/2, 50·m_b]; `None` when none of these exists (then `oe` is
     /// refused with this key named).
     pub payload_range: Option<[f64; 2]>,
+    /// The beam the bank's predictors are built on (default lumped).
+    pub beam_model: BeamModel,
+    /// Loaded modes the bank keeps as they are (the rest merged into one
+    /// residual mode): the file's `modes`, or `None` for those below half
+    /// the Nyquist frequency at the lightest hypothesis.
+    pub modes: Option<usize>,
+    /// Damping hypotheses Z of the bank when `damping = "estimate"`
+    /// (`damping_hypotheses`, default 6, evenly spaced over `damping_range`).
+    pub damping_hypotheses: usize,
 }
 
 /// The PD gain table's design inputs (§4.4, issue 5).
@@ -651,6 +739,99 @@ pub fn module_name_problem(name: &str) -> Option<String> {
     None
 }
 
+/// `[beam] damping` (a ratio, a list of ratios, or "estimate") and
+/// `damping_range`.
+fn beam_damping(ck: &Checker, b: &RawBeam) -> Result<Damping, ModelError> {
+    let ratio = |key: &str, what: &str, v: f64| -> Result<f64, ModelError> {
+        if !v.is_finite() || !(0.0..1.0).contains(&v) {
+            return Err(ck.err(
+                key,
+                format!("{what} is a damping ratio ζ and must lie in [0, 1), got {v}"),
+            ));
+        }
+        Ok(v)
+    };
+    let number = |v: &toml::Value| match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    };
+    let damping = match &b.damping {
+        None => Damping::Known(vec![0.0]),
+        Some(toml::Value::String(w)) if w == "estimate" => {
+            let Some(r) = &b.damping_range else {
+                return Err(ck.err(
+                    "beam.damping",
+                    "\"estimate\" needs `damping_range = [lo, hi]` in [beam] (for example [0.0, 0.05])",
+                ));
+            };
+            if r.len() != 2 {
+                return Err(ck.err(
+                    "beam.damping_range",
+                    format!("must be [lo, hi], got {} values", r.len()),
+                ));
+            }
+            let lo = ratio("beam.damping_range", "lo", r[0])?;
+            let hi = ratio("beam.damping_range", "hi", r[1])?;
+            if lo >= hi {
+                return Err(ck.err(
+                    "beam.damping_range",
+                    format!("must have lo < hi, got [{lo}, {hi}]"),
+                ));
+            }
+            return Ok(Damping::Estimate { range: [lo, hi] });
+        }
+        Some(toml::Value::String(w)) => {
+            return Err(ck.err(
+                "beam.damping",
+                format!(
+                    "must be a ratio ζ, a list of ratios (one per mode) or \"estimate\", got \"{w}\""
+                ),
+            ));
+        }
+        Some(toml::Value::Array(a)) => {
+            if a.is_empty() || a.len() > MAX_DAMPING_ENTRIES {
+                return Err(ck.err(
+                    "beam.damping",
+                    format!(
+                        "a per-mode list must have 1..={MAX_DAMPING_ENTRIES} ratios, got {}",
+                        a.len()
+                    ),
+                ));
+            }
+            let mut out = Vec::with_capacity(a.len());
+            for (i, v) in a.iter().enumerate() {
+                let Some(z) = number(v) else {
+                    return Err(ck.err(
+                        "beam.damping",
+                        format!("entry {i} must be a number, got {v}"),
+                    ));
+                };
+                out.push(ratio("beam.damping", &format!("entry {i}"), z)?);
+            }
+            Damping::Known(out)
+        }
+        Some(v) => match number(v) {
+            Some(z) => Damping::Known(vec![ratio("beam.damping", "the value", z)?]),
+            None => {
+                return Err(ck.err(
+                    "beam.damping",
+                    format!(
+                        "must be a ratio ζ, a list of ratios (one per mode) or \"estimate\", got {v}"
+                    ),
+                ));
+            }
+        },
+    };
+    if b.damping_range.is_some() {
+        return Err(ck.err(
+            "beam.damping_range",
+            "is only used with damping = \"estimate\"",
+        ));
+    }
+    Ok(damping)
+}
+
 fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, ModelError> {
     let ck = Checker { text, file };
 
@@ -843,6 +1024,8 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         }
     };
 
+    let damping = beam_damping(&ck, b)?;
+
     // sampling
     let period = ck.positive("sampling.period", raw.sampling.period)?;
 
@@ -919,9 +1102,27 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         "estimator.initial",
         e.and_then(|e| e.initial).unwrap_or(-2.0),
     )?;
+    // The default correction: where the estimator's model has no beam mass
+    // of its own (one lumped mass, the massless beam of §3.1) and the file
+    // gives m_b, the part of the beam the estimate counts as payload.
+    // Measured on the distributed beam (issue 14 closing note): the
+    // single-mass output-error fit reads m + 0.234…0.253 m_b over 1 s of
+    // the §4.1 ramp (Rayleigh's static-shape value is 33/140 = 0.236), and
+    // m + 0.25…0.34 m_b at the stopping rule; the paper's m_b/4 (§4.2.1)
+    // lies in both ranges. Models that carry the beam's mass (n ≥ 2, or
+    // `beam_model = "distributed"`) need none.
+    let default_correction = if masses == 1
+        && mass > 0.0
+        && e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped) == BeamModel::Lumped
+    {
+        DEFAULT_BEAM_MASS_CORRECTION
+    } else {
+        0.0
+    };
     let correction = ck.finite(
         "estimator.beam_mass_correction",
-        e.and_then(|e| e.beam_mass_correction).unwrap_or(0.0),
+        e.and_then(|e| e.beam_mass_correction)
+            .unwrap_or(default_correction),
     )?;
     if !(0.0..=1.0).contains(&correction) {
         return Err(ck.err(
@@ -1017,8 +1218,66 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             "missing: method = \"oe\" needs the payload range [lo, hi] (kg) of its hypotheses (or [controller].payloads, or beam.mass)",
         ));
     }
+    let beam_model = e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped);
+    if beam_model == BeamModel::Distributed && mass <= 0.0 {
+        return Err(ck.err(
+            "estimator.beam_model",
+            "\"distributed\" builds the bank on the beam's own mass: give `beam.mass` (or `beam.lambda`)",
+        ));
+    }
+    let modes = match e.and_then(|e| e.modes) {
+        None => None,
+        Some(k) => {
+            let max = match beam_model {
+                BeamModel::Lumped => masses.min(MAX_BANK_MODES),
+                BeamModel::Distributed => MAX_BANK_MODES,
+            };
+            if k < 1 || k as usize > max {
+                return Err(ck.err(
+                    "estimator.modes",
+                    format!(
+                        "must lie in 1..={max} (the {} beam{}), got {k}",
+                        beam_model.as_str(),
+                        if beam_model == BeamModel::Lumped {
+                            format!(" of {masses} masses has {masses} modes")
+                        } else {
+                            String::new()
+                        }
+                    ),
+                ));
+            }
+            Some(k as usize)
+        }
+    };
+    let damping_hypotheses = e.and_then(|e| e.damping_hypotheses).unwrap_or(6);
+    if !(2..=MAX_DAMPING_HYPOTHESES as i64).contains(&damping_hypotheses) {
+        return Err(ck.err(
+            "estimator.damping_hypotheses",
+            format!("must lie in 2..={MAX_DAMPING_HYPOTHESES}, got {damping_hypotheses}"),
+        ));
+    }
+    if matches!(damping, Damping::Estimate { .. }) && payload_range.is_none() {
+        return Err(ck.err(
+            "beam.damping",
+            "\"estimate\" identifies ζ with the output-error bank, which needs `estimator.payload_range` (or [controller].payloads, or beam.mass)",
+        ));
+    }
+    if matches!(damping, Damping::Estimate { .. })
+        && (hypotheses as usize) * (damping_hypotheses as usize) > MAX_HYPOTHESES * 4
+    {
+        return Err(ck.err(
+            "estimator.damping_hypotheses",
+            format!(
+                "{hypotheses} payload × {damping_hypotheses} damping hypotheses is unreasonably large (at most {} in all)",
+                MAX_HYPOTHESES * 4
+            ),
+        ));
+    }
     let bank_forgetting = e.and_then(|e| e.forgetting).unwrap_or(0.999);
     let estimator = Estimator {
+        beam_model,
+        modes,
+        damping_hypotheses: damping_hypotheses as usize,
         bank_forgetting,
         hypotheses: hypotheses as usize,
         payload_range,
@@ -1047,6 +1306,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             stiffness,
             masses,
             mass,
+            damping,
         },
         period,
         filter,

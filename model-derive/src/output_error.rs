@@ -34,8 +34,9 @@
 //! and simple in m).
 
 use crate::lumped::Lumped;
-use crate::model::Model;
-use nalgebra::DMatrix;
+use crate::model::{BeamModel, Model};
+use crate::roots::C64;
+use nalgebra::{ComplexField, DMatrix};
 
 /// One loaded mode at one payload.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -48,6 +49,8 @@ pub struct LoadedMode {
     pub d_omega2: f64,
     /// ∂a_k/∂m, N m/(rad kg).
     pub d_weight: f64,
+    /// The mode's damping ratio ζ_k (independent of the payload).
+    pub zeta: f64,
 }
 
 /// The loaded modes (ω_k², a_k), ascending, of the model's lumped beam with
@@ -56,11 +59,7 @@ pub fn modal_form(model: &Model, lumped: &Lumped, payload: f64) -> Result<Vec<(f
     let n = lumped.n;
     let l = model.beam.length;
     let ei = model.beam.ei;
-    if !(payload.is_finite() && payload > 0.0) {
-        return Err(format!(
-            "payload hypothesis {payload} kg is not a positive number"
-        ));
-    }
+    check_payload(payload)?;
     let a = lumped.a_n.to_f64();
     let x = |i: usize| (i + 1) as f64 * l / n as f64;
     let mass = |i: usize| {
@@ -92,6 +91,20 @@ pub fn modal_form(model: &Model, lumped: &Lumped, payload: f64) -> Result<Vec<(f
         })
         .collect();
     modes.sort_by(|p, q| p.0.total_cmp(&q.0));
+    check_modes(&modes, payload)?;
+    Ok(modes)
+}
+
+fn check_payload(payload: f64) -> Result<(), String> {
+    if !(payload.is_finite() && payload > 0.0) {
+        return Err(format!(
+            "payload hypothesis {payload} kg is not a positive number"
+        ));
+    }
+    Ok(())
+}
+
+fn check_modes(modes: &[(f64, f64)], payload: f64) -> Result<(), String> {
     if modes
         .iter()
         .any(|&(w2, a)| !(w2.is_finite() && w2 > 0.0 && a.is_finite()))
@@ -100,16 +113,111 @@ pub fn modal_form(model: &Model, lumped: &Lumped, payload: f64) -> Result<Vec<(f
             "the loaded beam at payload {payload} kg has a non-positive or non-finite mode"
         ));
     }
-    Ok(modes)
+    Ok(())
 }
 
-/// [`modal_form`] with the derivatives in the payload (every mode).
+/// The first `count` loaded modes (ω_k², a_k) of the distributed
+/// Euler–Bernoulli beam (`[estimator] beam_model = "distributed"`): uniform
+/// mass m_b over l, clamped at the hub, point payload at the tip, with the
+/// rigid-body inertia J = m_b l²/3 + m l² about the hub.
+///
+/// The modes are the simulator's (`simulator::modes`: the clamped–mass
+/// frequency equation of §4.3 solved to the last bit, participations
+/// γ_k = ∫ρA x φ_k dx + m l φ_k(l) by Gauss–Legendre quadrature of the mode
+/// shapes), and a_k = κ_k γ_k = ω_k² γ_k² (κ_k = EI φ_k''(0), the root
+/// moment of mode k): Γc/θm = s² Σ_k a_k/(s² + ω_k²) over all k, with
+/// Σ_k γ_k² = J.
+pub fn distributed_modal_form(
+    model: &Model,
+    payload: f64,
+    count: usize,
+) -> Result<(Vec<(f64, f64)>, f64), String> {
+    check_payload(payload)?;
+    let l = model.beam.length;
+    let cfg = simulator::PlantConfig::new(
+        simulator::Beam {
+            length: l,
+            ei: model.beam.ei,
+            beam_mass: model.beam.mass,
+        },
+        payload,
+        simulator::PlantKind::Distributed(count.clamp(1, simulator::MAX_ORDER)),
+    );
+    let modes = simulator::modes(&cfg)
+        .map_err(|e| format!("the distributed beam's modes at payload {payload} kg: {e}"))?;
+    let out: Vec<(f64, f64)> = modes
+        .iter()
+        .map(|m| (m.omega * m.omega, m.omega * m.omega * m.gamma * m.gamma))
+        .collect();
+    check_modes(&out, payload)?;
+    let inertia = model.beam.mass * l * l / 3.0 + payload * l * l;
+    Ok((out, inertia))
+}
+
+/// How many modes past the kept ones the distributed form computes for its
+/// residual mode (their Σ γ²/ω² falls as k⁻⁸: 12 more are exact to rounding).
+const DISTRIBUTED_TAIL: usize = 12;
+
+/// The reduced modal form of the model's bank beam (`estimator.beam_model`):
+/// the first `keep` loaded modes as they are, the others merged into one
+/// residual mode ([`reduced_modal_form`] for the lumped beam; for the
+/// distributed beam the residual keeps the inertia J − Σ_{k≤keep} γ_k² of
+/// *all* the higher modes, to infinity, and their Σ γ_k²/ω_k²).
+pub fn bank_modal_form(
+    model: &Model,
+    payload: f64,
+    keep: usize,
+) -> Result<Vec<(f64, f64)>, String> {
+    match model.estimator.beam_model {
+        BeamModel::Lumped => {
+            reduced_modal_form(model, &Lumped::new(model.beam.masses), payload, keep)
+        }
+        BeamModel::Distributed => {
+            let (modes, inertia) = distributed_modal_form(model, payload, keep + DISTRIBUTED_TAIL)?;
+            let (low, high) = modes.split_at(keep.min(modes.len()));
+            let kept: f64 = low.iter().map(|(w2, a)| a / w2).sum();
+            let j = inertia - kept;
+            let j2: f64 = high.iter().map(|(w2, a)| a / (w2 * w2)).sum();
+            let mut out = low.to_vec();
+            if j > 0.0 && j2 > 0.0 {
+                let omega2 = j / j2;
+                out.push((omega2, j * omega2));
+            }
+            check_modes(&out, payload)?;
+            Ok(out)
+        }
+    }
+}
+
+/// [`modal_form`] with the derivatives in the payload (every mode, undamped).
 pub fn loaded_modes(
     model: &Model,
     lumped: &Lumped,
     payload: f64,
 ) -> Result<Vec<LoadedMode>, String> {
-    bank_modes(model, lumped, payload, usize::MAX)
+    let h = 1e-6 * payload;
+    let mid = modal_form(model, lumped, payload)?;
+    let lo = modal_form(model, lumped, payload - h)?;
+    let hi = modal_form(model, lumped, payload + h)?;
+    Ok(with_derivatives(&mid, &lo, &hi, h, |_| 0.0))
+}
+
+fn with_derivatives(
+    mid: &[(f64, f64)],
+    lo: &[(f64, f64)],
+    hi: &[(f64, f64)],
+    h: f64,
+    zeta: impl Fn(usize) -> f64,
+) -> Vec<LoadedMode> {
+    (0..mid.len())
+        .map(|k| LoadedMode {
+            omega2: mid[k].0,
+            weight: mid[k].1,
+            d_omega2: (hi[k].0 - lo[k].0) / (2.0 * h),
+            d_weight: (hi[k].1 - lo[k].1) / (2.0 * h),
+            zeta: zeta(k),
+        })
+        .collect()
 }
 
 /// The modal form reduced for the bank: the first `keep` loaded modes as
@@ -138,75 +246,138 @@ pub fn reduced_modal_form(
     Ok(out)
 }
 
-/// [`reduced_modal_form`] with the derivatives in the payload.
+/// [`bank_modal_form`] with the derivatives in the payload and each mode's
+/// damping: `zeta` for every mode (a row of an estimating bank), or `None`
+/// for the file's `beam.damping` (mode k its entry k; the residual mode the
+/// entry after the kept modes).
 pub fn bank_modes(
     model: &Model,
-    lumped: &Lumped,
     payload: f64,
     keep: usize,
+    zeta: Option<f64>,
 ) -> Result<Vec<LoadedMode>, String> {
     let h = 1e-6 * payload;
-    let mid = reduced_modal_form(model, lumped, payload, keep)?;
-    let lo = reduced_modal_form(model, lumped, payload - h, keep)?;
-    let hi = reduced_modal_form(model, lumped, payload + h, keep)?;
-    Ok((0..mid.len())
-        .map(|k| LoadedMode {
-            omega2: mid[k].0,
-            weight: mid[k].1,
-            d_omega2: (hi[k].0 - lo[k].0) / (2.0 * h),
-            d_weight: (hi[k].1 - lo[k].1) / (2.0 * h),
-        })
-        .collect())
+    let mid = bank_modal_form(model, payload, keep)?;
+    let lo = bank_modal_form(model, payload - h, keep)?;
+    let hi = bank_modal_form(model, payload + h, keep)?;
+    if lo.len() != mid.len() || hi.len() != mid.len() {
+        return Err(format!(
+            "the bank's modal form changes size near payload {payload} kg"
+        ));
+    }
+    Ok(with_derivatives(&mid, &lo, &hi, h, |k| {
+        zeta.unwrap_or_else(|| model.beam.damping.zeta(k))
+    }))
 }
 
-/// How many loaded modes the bank keeps as they are: those below half the
-/// Nyquist frequency π/(2T) at the lightest hypothesis (where they are
-/// highest), at least one; the rest are merged ([`reduced_modal_form`]).
-pub fn modes_to_keep(model: &Model, lumped: &Lumped, lightest: f64) -> Result<usize, String> {
+/// How many loaded modes the bank keeps as they are: the file's
+/// `estimator.modes`, or those below half the Nyquist frequency π/(2T) at
+/// the lightest hypothesis (where they are highest), at least one; the rest
+/// are merged ([`bank_modal_form`]).
+pub fn modes_to_keep(model: &Model, lightest: f64) -> Result<usize, String> {
+    if let Some(k) = model.estimator.modes {
+        return Ok(k);
+    }
     let limit = std::f64::consts::PI / (2.0 * model.period);
-    let modes = modal_form(model, lumped, lightest)?;
+    let modes = match model.estimator.beam_model {
+        BeamModel::Lumped => modal_form(model, &Lumped::new(model.beam.masses), lightest)?,
+        BeamModel::Distributed => {
+            distributed_modal_form(model, lightest, crate::model::MAX_BANK_MODES)?.0
+        }
+    };
     Ok(modes
         .iter()
         .filter(|(w2, _)| w2.sqrt() < limit)
         .count()
-        .max(1))
+        .clamp(1, crate::model::MAX_BANK_MODES))
 }
 
-/// The discrete predictor of one mode at period T: Tustin with the pole
-/// pre-warped to the mode (the sampled resonance rings at exactly ω_k;
-/// modes above π/(2T) are not pre-warped, see the code) and
-/// the numerator rescaled so that the low-frequency behaviour a_k s²/ω_k²
-/// (the rigid-body inertia) is kept exactly: (g, r, a1) with the predictor
-/// g(z − 1)²/(z² + a1 z + 1) of s² a/(s² + ω²) and the resonator
-/// r(z + 1)²/(z² + a1 z + 1) of 1/(s² + ω²).
-pub fn mode_coefficients(mode: &LoadedMode, period: f64) -> [f64; 3] {
-    let (p, r) = mode_sections(mode, period);
-    [p[0], r[0], p[3]]
+/// One mode's discrete predictor and the exact derivative of its
+/// coefficients in the payload.
+///
+/// The predictor of s² a/(s² + 2ζωs + ω²) is g(z − 1)²/(z² + a1 z + a2):
+/// Tustin with the pole pre-warped to the mode (the sampled resonance rings
+/// at exactly ω_k; modes above π/(2T) keep the plain bilinear map, which
+/// sends any ω below π/T and keeps its quasi-static part a·s²/ω² right,
+/// where tan(ωT/2) would blow up or change sign) and the numerator rescaled
+/// so that the low-frequency behaviour a s²/ω² (the rigid-body inertia) is
+/// kept exactly.
+///
+/// The bank needs ∂ŷ/∂m of the predictor it actually runs, so the
+/// derivative is that of the *discrete* section: with A(z) = z² + a1 z + a2,
+/// ∂/∂m [g(z−1)²/A] = (g'/g)·ŷ − ŷ·(a1' z + a2')/A — the predictor's output
+/// scaled, minus that output through one strictly proper section with the
+/// same poles. g', a1', a2' by the chain rule through ω² and a, with
+/// ∂/∂ω² by a complex step (exact to rounding, no difference quotient).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ModeSection {
+    /// g.
+    pub gain: f64,
+    /// a1.
+    pub a1: f64,
+    /// a2 (1 for an undamped mode: the pole on the unit circle).
+    pub a2: f64,
+    /// g'/g, 1/kg.
+    pub gain_ratio: f64,
+    /// ∂a1/∂m, 1/kg.
+    pub d_a1: f64,
+    /// ∂a2/∂m, 1/kg.
+    pub d_a2: f64,
 }
 
-/// [`mode_coefficients`] as full sections `[b0, b1, b2, a1, a2]` (predictor,
-/// resonator), for reports and tests.
-pub fn mode_sections(mode: &LoadedMode, period: f64) -> ([f64; 5], [f64; 5]) {
+/// (g/a, a1, a2) of a mode with ω² = `w2`: real, or complex for the
+/// complex step.
+fn section_of<T: ComplexField<RealField = f64>>(w2: T, zeta: f64, period: f64) -> (T, T, T) {
     let k = 2.0 / period;
-    let w = mode.omega2.sqrt();
-    // Pre-warp modes below half the Nyquist frequency; a mode above it
-    // (a stiff beam's higher modes, possibly beyond π/T) keeps the plain
-    // bilinear map, which sends any ω below π/T and keeps its quasi-static
-    // part a·s²/ω² right, where tan(ωT/2) would blow up or change sign.
-    let half = w * period / 2.0;
-    let wp = if half < std::f64::consts::FRAC_PI_4 {
-        k * half.tan()
+    let w = w2.clone().sqrt();
+    let half = w.clone() * T::from_real(period / 2.0);
+    let wp = if half.clone().real() < std::f64::consts::FRAC_PI_4 {
+        half.tan() * T::from_real(k)
     } else {
         w
     };
-    let wp2 = wp * wp;
-    let den = k * k + wp2;
-    let a1 = 2.0 * (wp2 - k * k) / den;
-    // Predictor: a·(wp²/ω²)·s²/(s² + wp²) → a (wp²/ω²) K² (z−1)²/den.
-    let g = mode.weight * (wp2 / mode.omega2) * k * k / den;
-    // Resonator: (wp²/ω²)/(s² + wp²) (same DC gain 1/ω²) → (z+1)²·(wp²/ω²)/den.
-    let r = (wp2 / mode.omega2) / den;
-    ([g, -2.0 * g, g, a1, 1.0], [r, 2.0 * r, r, a1, 1.0])
+    let wp2 = wp.clone() * wp.clone();
+    let k2 = T::from_real(k * k);
+    let damp = wp * T::from_real(2.0 * zeta * k);
+    let den = k2.clone() + damp.clone() + wp2.clone();
+    let a1 = (wp2.clone() - k2.clone()) * T::from_real(2.0) / den.clone();
+    let a2 = (k2.clone() - damp + wp2.clone()) / den.clone();
+    // Predictor: a·(wp²/ω²)·s²/(s² + 2ζwp s + wp²) → g = a (wp²/ω²) K²/den.
+    let g_per_a = wp2 / w2 * k2 / den;
+    (g_per_a, a1, a2)
+}
+
+/// [`ModeSection`] of `mode` at period T.
+pub fn mode_section(mode: &LoadedMode, period: f64) -> ModeSection {
+    let (g, a1, a2) = section_of(mode.omega2, mode.zeta, period);
+    // Complex step in ω²: Im f(x + ih)/h = f'(x) + O(h²), no cancellation.
+    let step = 1e-20 * mode.omega2;
+    let (dg, da1, da2) = section_of(C64::new(mode.omega2, step), mode.zeta, period);
+    let (dg, da1, da2) = (dg.im / step, da1.im / step, da2.im / step);
+    // `+ 0.0` writes an exact zero (an undamped a2') as +0 in reports.
+    ModeSection {
+        gain: mode.weight * g,
+        a1,
+        a2,
+        gain_ratio: mode.d_weight / mode.weight + dg / g * mode.d_omega2 + 0.0,
+        d_a1: da1 * mode.d_omega2 + 0.0,
+        d_a2: da2 * mode.d_omega2 + 0.0,
+    }
+}
+
+/// [`mode_section`] as full sections `[b0, b1, b2, a1, a2]`: the predictor
+/// g(z−1)²/A and the derivative's section (a1' z + a2')/A, for reports and
+/// tests.
+pub fn mode_sections(mode: &LoadedMode, period: f64) -> ([f64; 5], [f64; 5]) {
+    mode_sections_of(&mode_section(mode, period))
+}
+
+/// The full sections `[b0, b1, b2, a1, a2]` of a [`ModeSection`].
+pub fn mode_sections_of(m: &ModeSection) -> ([f64; 5], [f64; 5]) {
+    (
+        [m.gain, -2.0 * m.gain, m.gain, m.a1, m.a2],
+        [0.0, m.d_a1, m.d_a2, m.a1, m.a2],
+    )
 }
 
 /// Log-spaced hypotheses over [lo, hi] (K ≥ 2).
@@ -288,7 +459,7 @@ mod tests {
         let m = model(8);
         let lumped = Lumped::new(8);
         let full = modal_form(&m, &lumped, 0.05).unwrap();
-        let keep = modes_to_keep(&m, &lumped, 0.05).unwrap();
+        let keep = modes_to_keep(&m, 0.05).unwrap();
         assert!((1..8).contains(&keep), "{keep}");
         let red = reduced_modal_form(&m, &lumped, 0.05, keep).unwrap();
         assert_eq!(red.len(), keep + 1);

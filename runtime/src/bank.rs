@@ -33,26 +33,31 @@ use crate::real::Real;
 
 /// One mode of one hypothesis.
 ///
-/// Both sections of a mode share their poles — Tustin of s² + ω_p² with
-/// the pole on the unit circle: `[1, a1, 1]` — and their numerators are
-/// `g·[1, −2, 1]` (the predictor's double zero at z = 1) and
-/// `r·[1, 2, 1]` (the resonator's at z = −1), so a mode is five numbers
-/// and four multiplications per section pair (see [`update`]).
+/// The predictor of s²a/(s² + 2ζωs + ω²) is g(z − 1)²/(z² + a1 z + a2)
+/// (Tustin, the pole pre-warped; a2 = 1 for an undamped mode, whose pole
+/// Tustin puts on the unit circle): its double zero at z = 1 makes the
+/// numerator one multiplication. The derivative of the predictor's output
+/// in the payload is that of the section actually run (see
+/// `model_derive::output_error::ModeSection`):
+/// ∂ŷ/∂m = (g'/g)·ŷ − ŷ·(a1' z + a2')/(z² + a1 z + a2), one more
+/// section with the same poles on the predictor's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BankMode<T> {
-    /// Predictor gain g: s²a/(s² + ω²) → g (z − 1)²/(z² + a1 z + 1).
+    /// Predictor gain g.
     pub gain: T,
-    /// Resonator gain r: 1/(s² + ω²) → r (z + 1)²/(z² + a1 z + 1).
-    pub resonator_gain: T,
-    /// The shared pole coefficient a1 = 2(ω_p² − K²)/(K² + ω_p²), K = 2/T.
+    /// The poles' a1.
     pub a1: T,
-    /// ∂a/∂m / a, 1/kg.
-    pub weight_ratio: T,
-    /// ∂ω²/∂m, rad²/(s² kg).
-    pub d_omega2: T,
+    /// The poles' a2 (1 undamped).
+    pub a2: T,
+    /// g'/g = ∂g/∂m / g, 1/kg.
+    pub gain_ratio: T,
+    /// ∂a1/∂m, 1/kg.
+    pub d_a1: T,
+    /// ∂a2/∂m, 1/kg (0 undamped).
+    pub d_a2: T,
 }
 
-/// The DF2T states of one mode: predictor, resonator.
+/// The DF2T states of one mode: predictor, derivative section.
 pub type ModeState<T> = [[T; 2]; 2];
 
 /// Per hypothesis: [J, G, H] = [Σr², Σrŝ, Σŝ²].
@@ -70,6 +75,12 @@ pub struct BankEstimate<T> {
     pub information: T,
     /// Σ Γc² (the same forgetting): 1 − cost/energy is the fit's R².
     pub energy: T,
+    /// The identified damping ratio ζ of a bank over damping hypotheses
+    /// ([`estimate_grid`]); NaN when the bank's damping is given.
+    pub damping: T,
+    /// Half the profile cost's curvature in ζ, (N m)²: σ²/this is ζ's
+    /// variance (0 when ζ is not estimated).
+    pub damping_information: T,
 }
 
 /// One sample through every hypothesis: `modes` holds K·n entries
@@ -104,18 +115,19 @@ pub fn update<T: Real>(
         let mut sens = T::ZERO;
         for (m, s) in hyp.iter().zip(st.iter_mut()) {
             // Predictor, Direct Form II transposed with b = g[1, −2, 1],
-            // a = [1, a1, 1]: y = gx + s0, s0' = s1 − 2gx − a1 y, s1' = gx − y.
+            // a = [1, a1, a2]: y = gx + s0, s0' = s1 − 2gx − a1 y,
+            // s1' = gx − a2 y.
             let gx = m.gain * theta_m;
             let y = gx + s[0][0];
             s[0][0] = s[0][1] - (gx + gx) - m.a1 * y;
-            s[0][1] = gx - y;
-            // Resonator on y, b = r[1, 2, 1]: z = ry + t0, t0' = t1 + 2ry − a1 z, t1' = ry − z.
-            let ry = m.resonator_gain * y;
-            let z = ry + s[1][0];
-            s[1][0] = s[1][1] + (ry + ry) - m.a1 * z;
-            s[1][1] = ry - z;
+            s[0][1] = gx - m.a2 * y;
+            // Derivative section on y, b = [0, a1', a2']: w = t0,
+            // t0' = t1 + a1' y − a1 w, t1' = a2' y − a2 w.
+            let w = s[1][0];
+            s[1][0] = s[1][1] + m.d_a1 * y - m.a1 * w;
+            s[1][1] = m.d_a2 * y - m.a2 * w;
             pred = pred + y;
-            sens = sens + m.weight_ratio * y - m.d_omega2 * z;
+            sens = sens + m.gain_ratio * y - w;
         }
         if !gamma_c.is_finite() {
             continue;
@@ -229,6 +241,8 @@ pub fn estimate<T: Real>(
             cost,
             information: near[2],
             energy,
+            damping: T::NAN,
+            damping_information: T::ZERO,
         };
         if cand.estimate.is_finite() && cost.is_finite() && best.is_none_or(|b| cost < b.cost) {
             best = Some(cand);
@@ -263,11 +277,106 @@ pub fn estimate<T: Real>(
                     cost: j - g * g / h,
                     information: h,
                     energy,
+                    damping: T::NAN,
+                    damping_information: T::ZERO,
                 });
             }
         }
     }
     best
+}
+
+/// The payload and the damping ratio of a bank over Z damping hypotheses
+/// `dampings` (ascending) × K payload hypotheses `coords`: `sums` holds Z
+/// rows of K (damping-major, as [`update`] runs them). With one row (or
+/// none) this is [`estimate`] on it.
+///
+/// The joint minimum by profiling: each row's minimum over m
+/// ([`estimate`]), then the parabola through the lowest row's cost and its
+/// neighbours' gives ζ̂ and the profile's curvature, and the rows' minima
+/// m_z, interpolated by the same three-point rule, give m̂ at ζ̂. The
+/// reported information is the *marginal* one for m: with
+/// var(m̂ | ζ) = σ²/H and var(ζ̂) = σ²/(c''/2) (profile likelihood),
+/// var(m̂) = σ²·(1/H + (dm/dζ)²·2/c''), so that σ²/information is the
+/// payload's variance with ζ unknown. Where the three rows do not all
+/// have a minimum, or the profile is not convex, the lowest row's
+/// estimate is returned with its ζ (an edge of the range, or a cost too
+/// flat to tell the rows apart).
+pub fn estimate_grid<T: Real>(
+    coords: &[Coordinate<T>],
+    dampings: &[T],
+    sums: &[BankSums<T>],
+    energy: T,
+) -> Option<BankEstimate<T>> {
+    let k = coords.len();
+    if dampings.len() <= 1 || k == 0 {
+        return estimate(coords, sums, energy);
+    }
+    // At most 16 rows (the model's MAX_DAMPING_HYPOTHESES).
+    let mut rows: [Option<BankEstimate<T>>; 16] = [None; 16];
+    let z = dampings.len().min(16).min(sums.len() / k);
+    let mut best: Option<(usize, T)> = None;
+    for (i, (row, sums)) in rows.iter_mut().zip(sums.chunks(k)).take(z).enumerate() {
+        *row = estimate(coords, sums, energy);
+        if let Some(e) = *row
+            && best.is_none_or(|(_, c)| e.cost < c)
+        {
+            best = Some((i, e.cost));
+        }
+    }
+    let (b, _) = best?;
+    let mut fallback = rows[b]?;
+    fallback.damping = dampings[b];
+    if z < 3 {
+        return Some(fallback);
+    }
+    let first = b.saturating_sub(1).min(z - 3);
+    let (Some(e0), Some(e1), Some(e2)) = (rows[first], rows[first + 1], rows[first + 2]) else {
+        return Some(fallback);
+    };
+    let (x0, x1, x2) = (dampings[first], dampings[first + 1], dampings[first + 2]);
+    // The three-point (Lagrange) quadratic through (x_i, f_i): its value,
+    // slope and curvature at x.
+    let two = T::ONE + T::ONE;
+    let (d01, d02, d12) = (x0 - x1, x0 - x2, x1 - x2);
+    let quad = |f0: T, f1: T, f2: T, x: T| -> (T, T, T) {
+        let (c0, c1, c2) = (f0 / (d01 * d02), -f1 / (d01 * d12), f2 / (d02 * d12));
+        let value = c0 * (x - x1) * (x - x2) + c1 * (x - x0) * (x - x2) + c2 * (x - x0) * (x - x1);
+        let slope = c0 * (two * x - x1 - x2) + c1 * (two * x - x0 - x2) + c2 * (two * x - x0 - x1);
+        (value, slope, two * (c0 + c1 + c2))
+    };
+    // Vertex of the profile cost: slope(x) = slope(x1) + curv (x − x1) = 0.
+    let (_, s1, curv) = quad(e0.cost, e1.cost, e2.cost, x1);
+    if !curv.is_finite() || curv <= T::ZERO || !s1.is_finite() {
+        return Some(fallback);
+    }
+    let mut x = x1 - s1 / curv;
+    // Kept inside the three rows (and so inside the damping range).
+    if x < x0 {
+        x = x0;
+    }
+    if x > x2 {
+        x = x2;
+    }
+    let (cost, _, _) = quad(e0.cost, e1.cost, e2.cost, x);
+    let (m, dm, _) = quad(e0.estimate, e1.estimate, e2.estimate, x);
+    let h = rows[b].map_or(T::NAN, |e| e.information);
+    // 1/H_marginal = 1/H + (dm/dζ)² / (c''/2).
+    let half = curv / two;
+    let information = T::ONE / (T::ONE / h + dm * dm / half);
+    let out = BankEstimate {
+        estimate: m,
+        cost,
+        information,
+        energy,
+        damping: x,
+        damping_information: half,
+    };
+    if out.estimate.is_finite() && out.cost.is_finite() && out.information.is_finite() {
+        Some(out)
+    } else {
+        Some(fallback)
+    }
 }
 
 /// m = 1/u² of a coordinate.

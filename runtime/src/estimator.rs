@@ -104,6 +104,13 @@ pub struct Step<T> {
     pub accepted: bool,
     /// The status after this sample.
     pub status: Status<T>,
+    /// The damping ratio ζ identified with the payload (`oe` with
+    /// `beam.damping = "estimate"`, [`crate::bank::estimate_grid`]); NaN
+    /// otherwise.
+    pub damping: T,
+    /// Half the profile cost's curvature in ζ, (N m)²: J/N_eff over this
+    /// is ζ's variance (0 when ζ is not estimated).
+    pub damping_information: T,
 }
 
 /// The estimator: filters, on-line estimate, stopping rule.
@@ -466,7 +473,12 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         let correlated = !self.bank_broken
             && (self.config.config().min_correlation <= T::ZERO
                 || fit >= self.config.config().min_correlation);
-        self.finish(k, n, d, inst, correlated, accepted)
+        let mut step = self.finish(k, n, d, inst, correlated, accepted);
+        if let Some(b) = b {
+            step.damping = b.damping;
+            step.damping_information = b.damping_information;
+        }
+        step
     }
 
     /// The window, the stopping rule and the step, common to every method.
@@ -512,6 +524,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             std,
             accepted,
             status: self.status,
+            damping: T::NAN,
+            damping_information: T::ZERO,
         }
     }
 
@@ -530,6 +544,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             std,
             accepted,
             status: self.status,
+            damping: T::NAN,
+            damping_information: T::ZERO,
         }
     }
 

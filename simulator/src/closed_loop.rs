@@ -39,7 +39,7 @@ pub struct SampledPlant {
     pub gamma: DVector<f64>,
     /// Output row of θm.
     pub theta_m: DVector<f64>,
-    /// Output row of Γc (with the damping moment).
+    /// Output row of Γc (the elastic moment −Σκ_j q_j the gauges read).
     pub gamma_c: DVector<f64>,
     /// Output row of the true tip angle θt.
     pub theta_t: DVector<f64>,
@@ -52,7 +52,6 @@ impl SampledPlant {
     pub fn new(cfg: &PlantConfig, period: f64) -> Result<SampledPlant, SimError> {
         positive("period", period)?;
         let md = modes(cfg)?;
-        let zeta = cfg.modal_damping;
         let alpha = cfg.motor_time_constant;
         let n = 2 + 2 * md.len();
         let ia2 = 1.0 / (alpha * alpha);
@@ -75,9 +74,8 @@ impl SampledPlant {
                 m[(i + 1, col)] = -mode.gamma * m[(1, col)];
             }
             m[(i + 1, i)] += -mode.omega * mode.omega;
-            m[(i + 1, i + 1)] += -2.0 * zeta * mode.omega;
+            m[(i + 1, i + 1)] += -2.0 * cfg.zeta(j) * mode.omega;
             gamma_c[i] = -mode.root_moment;
-            gamma_c[i + 1] = -2.0 * zeta * mode.root_moment / mode.omega;
             theta_t[i] = mode.tip;
         }
         // Balance before the exponential: θ̇m by α, q_j by ω_j (as Simulation does).

@@ -111,15 +111,76 @@ pub struct PlantConfig {
     /// single and lumped models this is the (non-Rayleigh) classical damping
     /// matrix D = M Φ diag(2ζω_j) Φᵀ M, which gives exactly ζ on every mode;
     /// for the single model it is the hub–tip damper m l²θ̈t = c(θm − θt) +
-    /// 2ζω m l² (θ̇m − θ̇t). The damping moment is part of Γc (internal,
-    /// Kelvin–Voigt-like damping: it acts between hub and beam).
+    /// 2ζω m l² (θ̇m − θ̇t).
+    ///
+    /// Γc is what the strain gauges read: the *elastic* root moment
+    /// −EI w''(0) = −Σ κ_j q_j (a gauge measures strain; the damper's moment
+    /// acts on the hub but strains nothing). For the single model that is
+    /// c(θm − θt), the spring's torque.
+    ///
+    /// [`damping_profile`](Self::damping_profile), when not empty, overrides
+    /// this value mode by mode.
     pub modal_damping: f64,
+    /// Per-mode damping ratios ζ_1, ζ_2, …: mode j takes entry j, modes
+    /// past the end the last entry; empty (the default) gives every mode
+    /// [`modal_damping`](Self::modal_damping).
+    pub damping_profile: DampingProfile,
     /// α \[s\] of the motor position loop M(s) = 1/(1 + αs)² (Eq. 39);
     /// the paper uses 0.02 s.
     pub motor_time_constant: f64,
 }
 
+/// Modal damping ratios given mode by mode (at most
+/// [`DampingProfile::CAPACITY`]; modes past the last entry take the last).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DampingProfile {
+    values: [f64; DampingProfile::CAPACITY],
+    len: usize,
+}
+
+impl DampingProfile {
+    /// How many ratios a profile holds.
+    pub const CAPACITY: usize = 16;
+    /// No per-mode values: every mode takes [`PlantConfig::modal_damping`].
+    pub const UNIFORM: DampingProfile = DampingProfile {
+        values: [0.0; DampingProfile::CAPACITY],
+        len: 0,
+    };
+
+    /// ζ_1, ζ_2, … (`None` when there are more than
+    /// [`CAPACITY`](Self::CAPACITY)).
+    pub fn per_mode(values: &[f64]) -> Option<DampingProfile> {
+        if values.len() > Self::CAPACITY {
+            return None;
+        }
+        let mut out = Self::UNIFORM;
+        out.values[..values.len()].copy_from_slice(values);
+        out.len = values.len();
+        Some(out)
+    }
+
+    /// The ratios given.
+    pub fn values(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+}
+
+impl Default for DampingProfile {
+    fn default() -> Self {
+        Self::UNIFORM
+    }
+}
+
 impl PlantConfig {
+    /// ζ of mode `j` (0-based): the profile's entry, its last entry past
+    /// its end, or [`modal_damping`](Self::modal_damping) without a profile.
+    pub fn zeta(&self, j: usize) -> f64 {
+        match self.damping_profile.values() {
+            [] => self.modal_damping,
+            v => v[j.min(v.len() - 1)],
+        }
+    }
+
     /// The paper's motor-loop time constant α = 0.02 s (Eq. 39).
     pub const DEFAULT_MOTOR_TIME_CONSTANT: f64 = 0.02;
 
@@ -130,6 +191,7 @@ impl PlantConfig {
             payload,
             kind,
             modal_damping: 0.0,
+            damping_profile: DampingProfile::UNIFORM,
             motor_time_constant: Self::DEFAULT_MOTOR_TIME_CONSTANT,
         }
     }
@@ -140,6 +202,9 @@ impl PlantConfig {
     pub fn validate(&self) -> Result<(), SimError> {
         self.beam.validate()?;
         non_negative("modal_damping", self.modal_damping)?;
+        for &z in self.damping_profile.values() {
+            non_negative("damping_profile", z)?;
+        }
         positive("motor_time_constant", self.motor_time_constant)?;
         match self.kind {
             PlantKind::Single => {

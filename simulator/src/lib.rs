@@ -50,7 +50,7 @@ mod sim;
 pub use closed_loop::{
     ClosedLoop, LinearController, PoleSummary, SampledPlant, StepMetrics, StepTracker,
 };
-pub use config::{Beam, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
+pub use config::{Beam, DampingProfile, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
 pub use fisher::{FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity};
 pub use modes::{Mode, clamped_mass_roots, lumped_a_matrix, modes, rigid_inertia};

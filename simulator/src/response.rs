@@ -29,11 +29,12 @@ pub fn gamma_c_response(cfg: &PlantConfig, omega: f64) -> Complex<f64> {
 
 /// Γc(jω)/θm(jω) of the beam alone (no motor loop), s = jω, ω ≥ 0 \[rad/s\]:
 ///
-/// Γc/θm = s² Σ_j γ_j² (ω_j² + 2ζω_j s)/(s² + 2ζω_j s + ω_j²)
+/// Γc/θm = s² Σ_j γ_j² ω_j²/(s² + 2ζ_j ω_j s + ω_j²)
 ///
 /// (the modal form of Eqs. 1–2 and 23 with the payload's force fed back;
 /// written with κ_j = EI φ_j''(0) = ω_j²γ_j it reads
-/// s² Σ κ_j γ_j (1 + 2ζs/ω_j)/(s² + 2ζω_j s + ω_j²)).
+/// s² Σ κ_j γ_j/(s² + 2ζ_j ω_j s + ω_j²): the elastic moment the gauges
+/// read, see [`PlantConfig::modal_damping`]).
 /// At low frequency it tends to J s² with J = Σγ_j² the inertia about the hub.
 pub fn try_gamma_c_response(cfg: &PlantConfig, omega: f64) -> Result<Complex<f64>, SimError> {
     non_negative("omega", omega)?;
@@ -46,27 +47,28 @@ pub fn try_gamma_c_response(cfg: &PlantConfig, omega: f64) -> Result<Complex<f64
 #[derive(Clone, Debug)]
 pub struct BeamResponse {
     modes: Vec<Mode>,
-    zeta: f64,
+    zeta: Vec<f64>,
 }
 
 impl BeamResponse {
     /// Precomputes the modes of `cfg` (errors as [`modes`]).
     pub fn new(cfg: &PlantConfig) -> Result<BeamResponse, SimError> {
+        let modes = modes(cfg)?;
         Ok(BeamResponse {
-            modes: modes(cfg)?,
-            zeta: cfg.modal_damping,
+            zeta: (0..modes.len()).map(|j| cfg.zeta(j)).collect(),
+            modes,
         })
     }
 
     /// Γc(jω)/θm(jω) at ω \[rad/s\] (a negative ω gives the value at s = jω,
     /// the complex conjugate of that at −ω).
     pub fn at(&self, omega: f64) -> Complex<f64> {
-        let zeta = self.zeta;
         let s = Complex::new(0.0, omega);
         let s2 = s * s;
         let mut sum = Complex::new(0.0, 0.0);
-        for m in &self.modes {
-            let num = m.root_moment * m.gamma * (1.0 + s * (2.0 * zeta / m.omega));
+        for (m, &zeta) in self.modes.iter().zip(&self.zeta) {
+            // The elastic moment only (what the gauges read).
+            let num = Complex::new(m.root_moment * m.gamma, 0.0);
             let den = s2 + s * (2.0 * zeta * m.omega) + m.omega * m.omega;
             sum += num / den;
         }

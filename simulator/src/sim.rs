@@ -45,8 +45,6 @@ struct ModeStep {
     tip: f64,
     /// κ_j = EI φ_j''(0).
     kappa: f64,
-    /// 2ζ κ_j / ω_j (damping moment per unit q̇_j).
-    kappa_damp: f64,
 }
 
 /// A sampled plant M(s) + beam with input θm_ref, advanced exactly over
@@ -56,7 +54,8 @@ struct ModeStep {
 /// State x = (θm, θ̇m, q_1, q̇_1, …, q_k, q̇_k) with
 /// * motor loop (Eq. 39, M(s) = 1/(1 + αs)²): θ̈m = (θref − θm − 2αθ̇m)/α²;
 /// * beam modes ([`modes`](crate::modes())): q̈_j + 2ζω_j q̇_j + ω_j² q_j = −γ_j θ̈m;
-/// * outputs: θt = θm + Σ τ_j q_j, Γc = −Σ κ_j (q_j + 2ζ q̇_j/ω_j),
+/// * outputs: θt = θm + Σ τ_j q_j, Γc = −Σ κ_j q_j (the strain gauges'
+///   elastic moment, see [`PlantConfig::modal_damping`]),
 ///   θ̈t = θ̈m + Σ τ_j q̈_j.
 ///
 /// # Discretisation
@@ -142,7 +141,6 @@ impl Simulation {
         positive("period", period)?;
         let modes = modes(cfg)?;
         let alpha = cfg.motor_time_constant;
-        let zeta = cfg.modal_damping;
         let ia2 = 1.0 / (alpha * alpha);
 
         // Motor + hold: (θm, θ̇m, u, u̇).
@@ -164,9 +162,9 @@ impl Simulation {
         }
 
         let mut steps = Vec::with_capacity(modes.len());
-        for md in &modes {
+        for (j, md) in modes.iter().enumerate() {
             let w2 = md.omega * md.omega;
-            let damp = 2.0 * zeta * md.omega;
+            let damp = 2.0 * cfg.zeta(j) * md.omega;
             // (θm, θ̇m, q, q̇, u, u̇)
             let mut a = SMatrix::<f64, 6, 6>::zeros();
             a[(0, 1)] = 1.0;
@@ -201,7 +199,6 @@ impl Simulation {
                 gamma: md.gamma,
                 tip: md.tip,
                 kappa: md.root_moment,
-                kappa_damp: 2.0 * zeta * md.root_moment / md.omega,
             });
         }
         let n = modes.len();
@@ -296,7 +293,7 @@ impl Simulation {
         let mut tip_acc = thdd;
         for (q, s) in self.q.iter().zip(&self.steps) {
             deflection += s.tip * q[0];
-            torque -= s.kappa * q[0] + s.kappa_damp * q[1];
+            torque -= s.kappa * q[0];
             let qdd = -s.omega2 * q[0] - s.damp * q[1] - s.gamma * thdd;
             tip_acc += s.tip * qdd;
         }

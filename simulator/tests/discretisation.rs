@@ -163,8 +163,9 @@ fn massless_relations_hold_and_torque_is_positive_when_accelerating() {
 
 #[test]
 fn lumped_torque_is_angular_momentum_rate() {
-    // Eq. 10: Γc = Σ_i m_i x_i² θ̈_i (payload included) = J θ̈m + Σ_j γ_j q̈_j,
-    // while `sample` evaluates −Σ κ_j (q_j + 2ζ q̇_j/ω_j): equal because the
+    // Eq. 10: the root moment Σ_i m_i x_i² θ̈_i (payload included) =
+    // J θ̈m + Σ_j γ_j q̈_j is the elastic moment `sample` reports,
+    // −Σ κ_j q_j, plus the damper's −Σ κ_j 2ζ q̇_j/ω_j: equal because the
     // lumped modes are complete (Σ γ_j² = J).
     for n in [2, 4, 9] {
         let mut cfg = table1(0.02134, PlantKind::Lumped(n));
@@ -186,6 +187,8 @@ fn lumped_torque_is_angular_momentum_rate() {
                     - 2.0 * cfg.modal_damping * md.omega * q[1]
                     - md.gamma * thdd;
                 gc += md.gamma * qdd;
+                // The damper's moment, which strains nothing.
+                gc += md.root_moment * 2.0 * cfg.modal_damping * q[1] / md.omega;
             }
             worst = worst.max((gc - s.gamma_c).abs());
             scale = scale.max(s.gamma_c.abs());

@@ -182,7 +182,8 @@ fn two_mass_response_matches_notes_closed_form() {
 
 #[test]
 fn single_response_closed_form() {
-    // c s²/(s² + ω²), ω² = c/(m l²); with ζ: the hub–tip damper
+    // c s²/(s² + ω²), ω² = c/(m l²); with ζ the hub–tip damper moves the
+    // pole, the gauge reads the spring alone: c s²/(s² + 2ζωs + ω²)
     for zeta in [0.0, 0.05] {
         let mut cfg = table1(0.09982, PlantKind::Single);
         cfg.modal_damping = zeta;
@@ -191,7 +192,7 @@ fn single_response_closed_form() {
         for omega in [0.3, 3.0, 9.0, 30.0, 300.0] {
             let s = Complex::new(0.0, omega);
             let d = 2.0 * zeta * w2.sqrt();
-            let want = s * s * (c + s * d * (c / w2)) / (s * s + s * d + w2);
+            let want = s * s * c / (s * s + s * d + w2);
             let got = gamma_c_response(&cfg, omega);
             assert!(
                 (got - want).norm() < 1e-13 * want.norm(),

@@ -9,8 +9,14 @@ use model_derive::model::{Discretization, Form, Model};
 use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
 use std::path::Path;
 
+/// The Table 1 arm on its own massless-beam plant: the file's beam-mass
+/// correction (for the real, massive beam) is off, as the plant has none.
 fn lab_arm() -> Model {
-    Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml")).unwrap()
+    let mut m =
+        Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
+            .unwrap();
+    m.estimator.beam_mass_correction = 0.0;
+    m
 }
 
 fn scenario(payload: f64, m: &Model) -> Scenario {
