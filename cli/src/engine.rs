@@ -104,12 +104,11 @@ impl<T: Real> OwnedBank<T> {
             coords: b
                 .hypotheses
                 .iter()
-                .map(|&h| {
-                    let c = runtime::bank::Coordinate::of(h);
-                    runtime::bank::Coordinate {
-                        u: T::from_f64(c.u),
-                        dm_du: T::from_f64(c.dm_du),
-                    }
+                .zip(&b.coordinates)
+                .map(|(&h, c)| runtime::bank::Coordinate {
+                    u: T::from_f64(c.0),
+                    dm_du: T::from_f64(c.1),
+                    m: T::from_f64(h),
                 })
                 .collect(),
             n: b.modes_per_hypothesis,

@@ -179,12 +179,6 @@ fn coef_array(ft: FloatType, name: &Ident, secs: &[[f64; 6]], doc: &str) -> Toke
     }
 }
 
-/// (u, dm/du) = (1/√m, −2 m^{3/2}): `runtime::bank::Coordinate::of`, which
-/// this build-time crate cannot call (the runtime depends on it).
-fn runtime_coordinate(m: f64) -> (f64, f64) {
-    (1.0 / m.sqrt(), -2.0 * m * m.sqrt())
-}
-
 /// The pieces of the output-error bank in a float module.
 struct BankCode {
     consts: TokenStream,
@@ -212,10 +206,13 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
     let total = Literal::usize_unsuffixed(b.sections.len());
     let hyps = b.hypotheses.iter().map(|&h| ft.lit(ft.round(h)));
     let dampings = b.dampings.iter().map(|&h| ft.lit(ft.round(h)));
-    let coords = b.hypotheses.iter().map(|&h| {
-        let c = runtime_coordinate(h);
-        let (u, d) = (ft.lit(ft.round(c.0)), ft.lit(ft.round(c.1)));
-        quote!(crate::bank::Coordinate { u: #u, dm_du: #d })
+    let coords = b.hypotheses.iter().zip(&b.coordinates).map(|(&h, c)| {
+        let (u, d, m) = (
+            ft.lit(ft.round(c.0)),
+            ft.lit(ft.round(c.1)),
+            ft.lit(ft.round(h)),
+        );
+        quote!(crate::bank::Coordinate { u: #u, dm_du: #d, m: #m })
     });
     let rows = b.sections.iter().map(|m| {
         let [g, a1, a2, ratio, da1, da2] = [m.gain, m.a1, m.a2, m.gain_ratio, m.d_a1, m.d_a2]
@@ -233,7 +230,7 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
         consts: quote! {
             #[doc = #doc_h]
             pub const HYPOTHESES: [#t; #k] = [#(#hyps),*];
-            /// The hypotheses' interpolation coordinates u = 1/√m, dm/du.
+            /// The hypotheses' interpolation coordinates: u = ω₁ of the loaded first mode, dm/du, m.
             pub const BANK_COORDINATES: [crate::bank::Coordinate<#t>; #k] = [#(#coords),*];
             /// The bank's damping hypotheses ζ (`beam.damping = "estimate"`;
             /// empty: the file gives the damping).

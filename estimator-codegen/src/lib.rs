@@ -173,6 +173,10 @@ pub struct Bank {
     /// Per hypothesis and mode, in the same order: the discrete predictor
     /// and its derivative in the payload.
     pub sections: Vec<model_derive::output_error::ModeSection>,
+    /// Per payload hypothesis, the interpolation coordinate
+    /// (u, dm/du) = (ω₁, 2ω₁/(dω₁²/dm)) of its loaded first mode
+    /// (`runtime::bank::Coordinate`).
+    pub coordinates: Vec<(f64, f64)>,
 }
 
 impl Bank {
@@ -246,7 +250,25 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
             reason: "key `estimator.payload_range`: the bank's sections are not finite".into(),
         });
     }
+    let coordinates: Vec<(f64, f64)> = modes
+        .iter()
+        .take(hyps.len())
+        .map(|ms| {
+            let w = ms[0].omega2.sqrt();
+            (w, 2.0 * w / ms[0].d_omega2)
+        })
+        .collect();
+    let falling = coordinates.windows(2).all(|p| p[1].0 < p[0].0);
+    let sloped = coordinates
+        .iter()
+        .all(|c| c.0.is_finite() && c.1.is_finite() && c.1 < 0.0);
+    if !(falling && sloped) {
+        return Err(err(
+            "the loaded first mode's frequency does not fall strictly with the payload".into(),
+        ));
+    }
     Ok(Some(Bank {
+        coordinates,
         hypotheses: hyps,
         dampings,
         modes_per_hypothesis: n,

@@ -422,7 +422,8 @@ pub struct Estimator {
     /// `forgetting`, or 0.999 (the bank is a maximum-likelihood fit: it keeps
     /// ≈ 2 s of data at T = 2 ms, where lsq/iv's 0.99 keeps 0.2 s).
     pub bank_forgetting: f64,
-    /// Number K of payload hypotheses of the output-error bank (default 20).
+    /// Number K of payload hypotheses of the output-error bank (default 20;
+    /// 40 with `beam_model = "distributed"`).
     pub hypotheses: usize,
     /// The bank's payload range [lo, hi], kg (log-spaced hypotheses):
     /// the file's, or [min/2, 2·max] of `[controller].payloads`, or
@@ -1180,7 +1181,15 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         }
         None => 0.02 * stiffness,
     };
-    let hypotheses = e.and_then(|e| e.hypotheses).unwrap_or(20);
+    // The distributed bank's cost carries the higher modes' ringing, whose
+    // phase moves faster with m than the first mode's: 20 hypotheses left
+    // −0.06 % at 21 g between them (noise-free, 1 s of the §4.1 ramp), 40
+    // leave 0.002 %.
+    let default_hypotheses = match e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped) {
+        BeamModel::Lumped => 20,
+        BeamModel::Distributed => 40,
+    };
+    let hypotheses = e.and_then(|e| e.hypotheses).unwrap_or(default_hypotheses);
     if !(3..=MAX_HYPOTHESES as i64).contains(&hypotheses) {
         return Err(ck.err(
             "estimator.hypotheses",
@@ -1365,6 +1374,123 @@ cutoff = 10.0
             assert!(msg.contains(k), "`{msg}` lacks key `{k}`");
         }
         e
+    }
+
+    /// `[beam] damping`, `damping_range` and the bank's beam keys.
+    #[test]
+    fn damping_and_beam_model_keys() {
+        let with = |beam: &str, est: &str| {
+            GOOD.replace("mass = 0.0069", &format!("mass = 0.0069\n{beam}"))
+                .replace("[sampling]", &format!("[estimator]\n{est}\n[sampling]"))
+        };
+        let m = parse(&with("damping = 0.01", "")).unwrap();
+        assert_eq!(m.beam.damping, Damping::Known(vec![0.01]));
+        assert_eq!(
+            (m.estimator.beam_model, m.estimator.hypotheses),
+            (BeamModel::Lumped, 20)
+        );
+        let m = parse(&with(
+            "damping = [0.01, 0.02]",
+            "beam_model = \"distributed\"\nmodes = 3",
+        ))
+        .unwrap();
+        assert_eq!(
+            (m.beam.damping.zeta(0), m.beam.damping.zeta(5)),
+            (0.01, 0.02)
+        );
+        assert_eq!((m.estimator.modes, m.estimator.hypotheses), (Some(3), 40));
+        let m = parse(&with(
+            "damping = \"estimate\"\ndamping_range = [0.0, 0.05]",
+            "",
+        ))
+        .unwrap();
+        assert_eq!(m.beam.damping, Damping::Estimate { range: [0.0, 0.05] });
+        assert_eq!(m.estimator.damping_hypotheses, 6);
+        // n = 2 models its beam: no default correction; n = 1 with m_b: m_b/4.
+        assert_eq!(m.estimator.beam_mass_correction, 0.0);
+        let one = GOOD.replace("masses = 2", "masses = 1");
+        assert_eq!(parse(&one).unwrap().estimator.beam_mass_correction, 0.25);
+        let one_dist = one.replace(
+            "[sampling]",
+            "[estimator]\nbeam_model = \"distributed\"\n[sampling]",
+        );
+        assert_eq!(
+            parse(&one_dist).unwrap().estimator.beam_mass_correction,
+            0.0
+        );
+
+        expect_err(
+            &with("damping = 1.5", ""),
+            Some("beam.damping"),
+            "must lie in [0, 1)",
+        );
+        expect_err(
+            &with("damping = -0.1", ""),
+            Some("beam.damping"),
+            "must lie in [0, 1)",
+        );
+        expect_err(
+            &with("damping = []", ""),
+            Some("beam.damping"),
+            "1..=16 ratios",
+        );
+        expect_err(
+            &with("damping = [0.01, \"x\"]", ""),
+            Some("beam.damping"),
+            "entry 1 must be a number",
+        );
+        expect_err(
+            &with("damping = \"guess\"", ""),
+            Some("beam.damping"),
+            "\"estimate\"",
+        );
+        expect_err(
+            &with("damping = true", ""),
+            Some("beam.damping"),
+            "must be a ratio",
+        );
+        expect_err(
+            &with("damping = \"estimate\"", ""),
+            Some("beam.damping"),
+            "needs `damping_range",
+        );
+        expect_err(
+            &with("damping = \"estimate\"\ndamping_range = [0.05, 0.01]", ""),
+            Some("beam.damping_range"),
+            "lo < hi",
+        );
+        expect_err(
+            &with("damping = \"estimate\"\ndamping_range = [0.0]", ""),
+            Some("beam.damping_range"),
+            "[lo, hi]",
+        );
+        expect_err(
+            &with("damping_range = [0.0, 0.05]", ""),
+            Some("beam.damping_range"),
+            "only used with",
+        );
+        expect_err(&with("", "modes = 3"), Some("estimator.modes"), "1..=2");
+        expect_err(
+            &with("", "beam_model = \"beam\""),
+            Some("beam_model"),
+            "unknown variant",
+        );
+        expect_err(
+            &with(
+                "damping = \"estimate\"\ndamping_range = [0.0, 0.05]",
+                "damping_hypotheses = 1",
+            ),
+            Some("estimator.damping_hypotheses"),
+            "2..=16",
+        );
+        let massless = GOOD
+            .replace("masses = 2", "masses = 1")
+            .replace("mass = 0.0069\n", "");
+        let massless = massless.replace(
+            "[sampling]",
+            "[estimator]\nbeam_model = \"distributed\"\n[sampling]",
+        );
+        expect_err(&massless, Some("estimator.beam_model"), "beam.mass");
     }
 
     #[test]

@@ -141,22 +141,32 @@ pub fn update<T: Real>(
     total.is_finite()
 }
 
-/// The interpolation coordinate of each hypothesis: u = 1/√m (∝ the
-/// loaded first mode's frequency) and dm/du = −2 m^{3/2}.
+/// The interpolation coordinate of each hypothesis: u = ω₁(m), the loaded
+/// first mode's frequency, with dm/du, and the payload m itself.
+///
+/// For the massless beam ω₁ = √(c/(m l²)) ∝ 1/√m; with the beam's own mass
+/// ω₁ is no longer a power of m (ω₁² ≈ c/((m + 0.24 m_b) l²)), and
+/// interpolating in 1/√m there cost the distributed bank −0.06 % at 21 g
+/// with K = 20 (noise-free, 1 s of the §4.1 ramp; −0.0018 % with K = 40):
+/// the coordinate is therefore the frequency itself, from the model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coordinate<T> {
-    /// u_j = 1/√m_j, 1/√kg.
+    /// u_j = ω₁(m_j), rad/s (any quantity ∝ it works).
     pub u: T,
-    /// dm/du at m_j, kg^{3/2}.
+    /// dm/du at m_j, kg s/rad.
     pub dm_du: T,
+    /// m_j, kg.
+    pub m: T,
 }
 
 impl Coordinate<f64> {
-    /// The coordinate of hypothesis `m` (kg).
+    /// The coordinate of hypothesis `m` (kg) of a massless beam:
+    /// u = 1/√m (∝ ω₁), dm/du = −2 m^{3/2}.
     pub fn of(m: f64) -> Self {
         Self {
             u: 1.0 / m.sqrt(),
             dm_du: -2.0 * m * m.sqrt(),
+            m,
         }
     }
 }
@@ -166,10 +176,12 @@ impl Coordinate<f64> {
 /// J' has no − to + sign change (the minimum is outside the range, or
 /// nothing has been seen yet) or a sum is not finite.
 ///
-/// The interpolation runs in u = 1/√m, not in m: the cost depends on the
-/// payload mostly through the phase ω₁t of the first mode, ω₁ ∝ u, and is
-/// far closer to a cubic in u (noise-free, K = 20 over [10, 400] g on the
-/// §4.1 ramp: converged error ≤ 0.01 % in u, ≤ 0.3 % in m).
+/// The interpolation runs in u = ω₁(m) ([`Coordinate`]), not in m: the
+/// cost depends on the payload mostly through the phase ω₁t of the first
+/// mode, and is far closer to a cubic in u (noise-free, K = 20 over
+/// [10, 400] g on the §4.1 ramp: converged error ≤ 0.01 % in u, ≤ 0.3 % in
+/// m). The payload at the minimum u* is the cubic Hermite interpolant of m
+/// in u between the two hypotheses (their m and dm/du).
 pub fn estimate<T: Real>(
     coords: &[Coordinate<T>],
     sums: &[BankSums<T>],
@@ -235,9 +247,15 @@ pub fn estimate<T: Real>(
         } else {
             &sums[j]
         };
-        let u = ub + t * h;
+        // m(u) on the interval, Hermite from the heavier end (t = 0).
+        let (mb, ma) = (coords[j + 1].m, coords[j].m);
+        let (sb, sa) = (coords[j + 1].dm_du * h, coords[j].dm_du * h);
+        let m = (two * t3 - three * t2 + T::ONE) * mb
+            + (t3 - two * t2 + t) * sb
+            + (three * t2 - two * t3) * ma
+            + (t3 - t2) * sa;
         let cand = BankEstimate {
-            estimate: T::ONE / (u * u),
+            estimate: m,
             cost,
             information: near[2],
             energy,
@@ -262,8 +280,8 @@ pub fn estimate<T: Real>(
         // (noise-free data after the excitation). A Gauss–Newton step from
         // the lowest hypothesis, kept between its neighbours.
         if h > T::ZERO && j.is_finite() && g.is_finite() {
-            let m = hyp_mass(c) + g / h;
-            let (lo, hi) = (hyp_mass(c_lo), hyp_mass(c_hi));
+            let m = c.m + g / h;
+            let (lo, hi) = (c_lo.m, c_hi.m);
             let m = if m < lo {
                 lo
             } else if m > hi {
@@ -379,11 +397,6 @@ pub fn estimate_grid<T: Real>(
     }
 }
 
-/// m = 1/u² of a coordinate.
-fn hyp_mass<T: Real>(c: Coordinate<T>) -> T {
-    T::ONE / (c.u * c.u)
-}
-
 /// The root in [0, 1] of qa t² + qb t + qc with qc ≤ 0 ≤ qa + qb + qc, where
 /// the quadratic rises (the interpolant's minimum); NaN if none.
 fn hermite_root<T: Real>(qa: T, qb: T, qc: T) -> T {
@@ -440,20 +453,25 @@ fn clamp01<T: Real>(t: T) -> T {
 mod tests {
     use super::*;
 
-    /// A cost that is a cubic in u = 1/√m is recovered exactly.
+    /// A cost that is a cubic in u is recovered exactly, and so is the
+    /// payload where m is a cubic in u (here u = ω₁ ∝ 1/√m would not be:
+    /// m = 2 − u, decreasing like a frequency).
     #[test]
     fn the_interpolant_finds_a_cubic_minimum() {
-        // J(u) = (u − u*)² (u + 1) with u* = 1/√0.37; J'(m) = J'(u)·du/dm.
-        let us = 1.0 / 0.37f64.sqrt();
+        let us = 1.3;
         let ju = |u: f64| (u - us) * (u - us) * (u + 1.0);
         let dju = |u: f64| 2.0 * (u - us) * (u + 1.0) + (u - us) * (u - us);
-        let f = |m: f64| ju(1.0 / m.sqrt());
-        let df = |m: f64| dju(1.0 / m.sqrt()) * (-0.5 * m.powf(-1.5));
-        let hyps = [0.1, 0.2, 0.3, 0.45, 0.6];
-        let coords = hyps.map(Coordinate::of);
-        let sums = hyps.map(|m| [f(m), -df(m) / 2.0, 1.0]);
+        let mass = |u: f64| 2.0 - u;
+        let us_grid = [1.9, 1.6, 1.45, 1.2, 1.0];
+        let coords = us_grid.map(|u| Coordinate {
+            u,
+            dm_du: -1.0,
+            m: mass(u),
+        });
+        // G = −J'(m)/2 with J'(m) = J'(u)·du/dm = −J'(u).
+        let sums = us_grid.map(|u| [ju(u), dju(u) / 2.0, 1.0]);
         let e = estimate(&coords, &sums, 1.0).unwrap();
-        assert!((e.estimate - 0.37).abs() < 1e-12, "{e:?}");
+        assert!((e.estimate - mass(us)).abs() < 1e-12, "{e:?}");
         assert!(e.cost.abs() < 1e-12);
     }
 
@@ -465,6 +483,7 @@ mod tests {
             Coordinate {
                 u: c.u as f32,
                 dm_du: c.dm_du as f32,
+                m: c.m as f32,
             }
         });
         assert!(estimate(&hyps, &[[1.0, 1.0, 1.0]; 3], 1.0).is_none());
