@@ -198,6 +198,23 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
         path: "bank".into(),
         reason: format!("key `estimator.payload_range`: {reason}"),
     };
+    // A file with its units wrong (E in GPa read as Pa, …) puts the arm's
+    // modes where no eigen-solver or complex step keeps them: refused
+    // before any is run, at the extreme hypotheses (ω₁ ≈ √(c/(m l²)) is
+    // monotone in m; the beam's mass only lowers it).
+    for m in [lo, hi] {
+        let b = &model.beam;
+        let w1 = (b.stiffness / (m * b.length * b.length)).sqrt();
+        if !w1.is_finite() || !(1e-6..=1e12).contains(&w1) {
+            return Err(CodegenError::Discretize {
+                file: model.file.clone(),
+                path: "bank".into(),
+                reason: format!(
+                    "keys `beam.youngs_modulus`/`beam.second_moment`/`beam.stiffness`, `beam.length`, `estimator.payload_range` (default from `controller.payloads`): the arm's mode ω₁ = √(c/(m l²)) = {w1:e} rad/s at {m} kg is outside 1e-6 … 1e12 rad/s; check the units (kg, m, Pa, m⁴)"
+                ),
+            });
+        }
+    }
     let keep = oe::modes_to_keep(model, hyps[0]).map_err(err)?;
     let dampings: Vec<f64> = match &model.beam.damping {
         model_derive::Damping::Known(_) => Vec::new(),

@@ -231,7 +231,13 @@ fn identify(
     method: Option<runtime::Method>,
 ) -> Result<Identified, String> {
     let text = a.toml(cutoff, poles);
-    let m = Model::from_str_named(&text, "<property>", "prop_arm").map_err(|e| e.to_string())?;
+    let mut m =
+        Model::from_str_named(&text, "<property>", "prop_arm").map_err(|e| e.to_string())?;
+    // Its own plant: for n = 1 the massless beam, which has no beam mass
+    // for the default m_b/4 correction to remove.
+    if m.beam.masses == 1 {
+        m.estimator.beam_mass_correction = 0.0;
+    }
     let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
     let plant = PlantConfig::new(
         Beam {
