@@ -6,7 +6,7 @@
 //! turns the outcome into the report (text, JSON, CSV, plot).
 
 use crate::plot::{Figure, render};
-use crate::trace::{PeriodCheck, Trace, TraceOutcome, check_period, read_trace, run_trace};
+use crate::trace::{PeriodCheck, Trace, TraceOutcome, check_period, read_trace_with, run_trace};
 use model_derive::model::Model;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -16,6 +16,8 @@ use std::path::{Path, PathBuf};
 pub struct EstimateArgs {
     /// The recorded CSV.
     pub trace: PathBuf,
+    /// Its layout and units.
+    pub format: crate::trace::TraceFormat,
     /// ratio | lsq | iv (default: the model file's).
     pub estimator: Option<String>,
     /// Run in f32 instead of f64.
@@ -82,7 +84,7 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
             "--reference-payload must be a positive number (kg), got {p}"
         ));
     }
-    let trace = read_trace(&a.trace)?;
+    let trace = read_trace_with(&a.trace, &a.format)?;
     let label = a.trace.display().to_string();
     let period =
         check_period(&trace, m.period, a.period_tolerance).map_err(|e| format!("{label}: {e}"))?;

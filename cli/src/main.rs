@@ -27,6 +27,40 @@ struct Common {
     discretization: Option<Discretization>,
 }
 
+/// How a recorded trace is laid out (`estimate`, `calibrate`).
+#[derive(clap::Args)]
+struct TraceFormatArgs {
+    /// The trace's column names for t, θm and Γc, e.g. `t=time,theta_m=enc,gamma_c=gauge`
+    /// (any subset; default t, theta_m, gamma_c).
+    #[arg(long)]
+    columns: Option<String>,
+    /// Field separator: comma, semicolon, tab, or auto (the header's: `,`, then `;`, then tab).
+    #[arg(long, default_value = "auto")]
+    delimiter: String,
+    /// Unit of the time column: s, ms, us, or seconds per unit.
+    #[arg(long, default_value = "s")]
+    time_unit: String,
+    /// Unit of the θm column: rad, deg, counts:N (N encoder counts per revolution), or rad per unit.
+    #[arg(long, default_value = "rad")]
+    theta_m_unit: String,
+    /// Unit of the Γc column: Nm, Nmm, V:GAIN (volts, GAIN N m per volt), or N m per unit.
+    #[arg(long, default_value = "Nm")]
+    gamma_c_unit: String,
+}
+
+impl TraceFormatArgs {
+    fn build(&self) -> Result<flexid::trace::TraceFormat, String> {
+        let mut f = flexid::trace::TraceFormat::default();
+        if let Some(c) = &self.columns {
+            f = f.with_columns(c)?;
+        }
+        f.with_delimiter(&self.delimiter)?
+            .with_time_unit(&self.time_unit)?
+            .with_theta_m_unit(&self.theta_m_unit)?
+            .with_gamma_c_unit(&self.gamma_c_unit)
+    }
+}
+
 fn parse_form(s: &str) -> Result<Form, String> {
     Form::parse(s).ok_or_else(|| format!("unknown form `{s}` (expected stable or paper)"))
 }
@@ -173,6 +207,8 @@ enum Command {
         /// JSON summary on stdout.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        format: TraceFormatArgs,
     },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
@@ -265,9 +301,11 @@ fn run() -> Result<(), String> {
             csv,
             plot,
             json,
+            format,
         } => {
             let m = load(&model, &overrides(&common))?;
             let args = flexid::estimate_cmd::EstimateArgs {
+                format: format.build()?,
                 trace,
                 estimator,
                 f32,

@@ -22,6 +22,11 @@
 //! - `t` must increase strictly from one sample to the next;
 //! - at least 2 samples.
 //!
+//! A rig's own log is read through a [`TraceFormat`]: other column names
+//! (`--columns t=time,theta_m=enc,gamma_c=gauge`), `;` or tab separators
+//! (detected from the header), and units (ms; degrees or encoder counts;
+//! gauge volts with a gain). The `csv` crate splits the fields.
+//!
 //! Every refusal is an `Err` naming the file and, where it applies, the line
 //! and the column (`trace.csv:7: column `theta_m` (field 3): `abc` is not a
 //! number`); nothing here panics on any input.
@@ -83,30 +88,194 @@ pub struct PeriodCheck {
     pub std: f64,
 }
 
-/// Reads and validates a trace file (see the module documentation).
+/// Reads and validates a trace file in the default format (see the module
+/// documentation).
 pub fn read_trace(path: &Path) -> Result<Trace, String> {
-    let label = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| format!("{label}: cannot read the file: {e}"))?;
-    let text = match String::from_utf8(bytes) {
-        Ok(t) => t,
-        Err(e) => {
-            let at = e.utf8_error().valid_up_to();
-            let bytes = e.as_bytes();
-            let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-            return Err(format!(
-                "{label}:{line}: not a CSV text file: invalid UTF-8 at byte {at}"
-            ));
-        }
-    };
-    parse_trace(&text, &label)
+    read_trace_with(path, &TraceFormat::default())
 }
 
-/// Parses trace text; `label` names the file in messages.
+/// How a recorded trace's file is laid out: which columns hold t, θm and
+/// Γc, how its fields are separated, and the units of each (`flexid
+/// estimate`/`calibrate` `--columns`, `--delimiter`, `--time-unit`,
+/// `--theta-m-unit`, `--gamma-c-unit`). The default is what `flexid
+/// simulate --csv` writes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceFormat {
+    /// The header names of the t, θm and Γc columns.
+    pub columns: [String; 3],
+    /// The field separator; `None`: the header's (`,`, `;` or tab, in
+    /// that order of precedence).
+    pub delimiter: Option<u8>,
+    /// s per unit of the time column.
+    pub time_scale: f64,
+    /// rad per unit of the θm column.
+    pub theta_m_scale: f64,
+    /// N m per unit of the Γc column.
+    pub gamma_c_scale: f64,
+}
+
+impl Default for TraceFormat {
+    fn default() -> Self {
+        Self {
+            columns: REQUIRED_COLUMNS.map(String::from),
+            delimiter: None,
+            time_scale: 1.0,
+            theta_m_scale: 1.0,
+            gamma_c_scale: 1.0,
+        }
+    }
+}
+
+impl TraceFormat {
+    /// Applies `--columns t=time,theta_m=enc,gamma_c=gauge` (any subset,
+    /// any order; the names are the file's header names).
+    pub fn with_columns(mut self, spec: &str) -> Result<Self, String> {
+        let mut seen = [false; 3];
+        for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let Some((key, name)) = part.split_once('=') else {
+                return Err(format!(
+                    "--columns `{part}`: expected KEY=COLUMN with KEY one of t, theta_m, gamma_c (e.g. t=time,theta_m=enc,gamma_c=gauge)"
+                ));
+            };
+            let (key, name) = (key.trim(), name.trim());
+            let Some(i) = REQUIRED_COLUMNS.iter().position(|k| *k == key) else {
+                return Err(format!(
+                    "--columns `{part}`: unknown key `{key}` (expected t, theta_m or gamma_c)"
+                ));
+            };
+            if seen[i] {
+                return Err(format!("--columns: `{key}` is mapped twice"));
+            }
+            if name.is_empty() {
+                return Err(format!("--columns `{part}`: the column name is empty"));
+            }
+            seen[i] = true;
+            self.columns[i] = name.to_string();
+        }
+        if self.columns[0] == self.columns[1]
+            || self.columns[0] == self.columns[2]
+            || self.columns[1] == self.columns[2]
+        {
+            return Err(format!(
+                "--columns: t, theta_m and gamma_c must be three different columns, got {:?}",
+                self.columns
+            ));
+        }
+        Ok(self)
+    }
+
+    /// Applies `--delimiter`: `,`/`comma`, `;`/`semicolon`, `tab`/`\t`.
+    pub fn with_delimiter(mut self, d: &str) -> Result<Self, String> {
+        self.delimiter = Some(match d {
+            "," | "comma" => b',',
+            ";" | "semicolon" => b';',
+            "tab" | "\t" | "\\t" => b'\t',
+            "auto" => {
+                self.delimiter = None;
+                return Ok(self);
+            }
+            o => {
+                return Err(format!(
+                    "--delimiter `{o}`: expected comma, semicolon, tab (or `,`, `;`) or auto"
+                ));
+            }
+        });
+        Ok(self)
+    }
+
+    /// Applies `--time-unit`: `s`, `ms`, `us`, or a number (s per unit).
+    pub fn with_time_unit(mut self, u: &str) -> Result<Self, String> {
+        self.time_scale = match u {
+            "s" => 1.0,
+            "ms" => 1e-3,
+            "us" | "µs" => 1e-6,
+            o => scale("--time-unit", o, "s, ms, us or a number of s per unit")?,
+        };
+        Ok(self)
+    }
+
+    /// Applies `--theta-m-unit`: `rad`, `deg`, `counts:N` (an encoder of N
+    /// counts per revolution: 2π/N rad per count), or a number (rad per unit).
+    pub fn with_theta_m_unit(mut self, u: &str) -> Result<Self, String> {
+        let what = "rad, deg, counts:N (N counts per revolution) or a number of rad per unit";
+        self.theta_m_scale = match u {
+            "rad" => 1.0,
+            "deg" => std::f64::consts::PI / 180.0,
+            o => match o.strip_prefix("counts:") {
+                Some(n) => {
+                    let n = scale(
+                        "--theta-m-unit counts:N",
+                        n,
+                        "a positive count per revolution",
+                    )?;
+                    2.0 * std::f64::consts::PI / n
+                }
+                None => scale("--theta-m-unit", o, what)?,
+            },
+        };
+        Ok(self)
+    }
+
+    /// Applies `--gamma-c-unit`: `Nm`, `Nmm`, `V:GAIN` (a gauge amplifier's
+    /// volts with GAIN N m per volt), or a number (N m per unit).
+    pub fn with_gamma_c_unit(mut self, u: &str) -> Result<Self, String> {
+        let what = "Nm, Nmm, V:GAIN (GAIN N m per volt) or a number of N m per unit";
+        self.gamma_c_scale = match u {
+            "Nm" | "N*m" | "N.m" => 1.0,
+            "Nmm" => 1e-3,
+            o => match o.strip_prefix("V:") {
+                Some(g) => scale("--gamma-c-unit V:GAIN", g, "the gain in N m per volt")?,
+                None => scale("--gamma-c-unit", o, what)?,
+            },
+        };
+        Ok(self)
+    }
+}
+
+/// A finite, non-zero scale factor (negative allowed: a sensor mounted the
+/// other way round).
+fn scale(flag: &str, s: &str, what: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x != 0.0 => Ok(x),
+        _ => Err(format!("{flag} `{s}`: expected {what}")),
+    }
+}
+
+/// Parses trace text in the default format; `label` names the file in
+/// messages.
 pub fn parse_trace(text: &str, label: &str) -> Result<Trace, String> {
+    parse_trace_with(text, label, &TraceFormat::default())
+}
+
+/// Reads a trace file laid out as `format`.
+pub fn read_trace_with(path: &Path, format: &TraceFormat) -> Result<Trace, String> {
+    let label = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| format!("{label}: cannot read the file: {e}"))?;
+    let text = utf8(bytes, &label)?;
+    parse_trace_with(&text, &label, format)
+}
+
+fn utf8(bytes: Vec<u8>, label: &str) -> Result<String, String> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        format!("{label}:{line}: not a CSV text file: invalid UTF-8 at byte {at}")
+    })
+}
+
+/// One record of the file: its 1-based line and its fields (untrimmed).
+type Record = (usize, Vec<String>);
+
+/// Parses trace text laid out as `format` (the `csv` crate does the
+/// splitting and RFC 4180 quoting; blank and `#` lines are blanked first so
+/// that every record keeps its own line number).
+pub fn parse_trace_with(text: &str, label: &str, format: &TraceFormat) -> Result<Trace, String> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let names = format.columns.clone().map(|c| c);
+    let names_list = format!("{}, {} and {}", names[0], names[1], names[2]);
     if text.trim().is_empty() {
         return Err(format!(
-            "{label}: empty file: expected a CSV header naming the columns t, theta_m and gamma_c, then one line per sample"
+            "{label}: empty file: expected a CSV header naming the columns {names_list}, then one line per sample"
         ));
     }
     if let Some(at) = text.find('\0') {
@@ -115,35 +284,108 @@ pub fn parse_trace(text: &str, label: &str) -> Result<Trace, String> {
             "{label}:{line}: not a CSV text file (it contains NUL bytes)"
         ));
     }
-    let mut lines = text
+    // Blank and comment lines become empty lines (which csv skips), so
+    // csv's line numbers are the file's.
+    let cleaned: String = text
         .split('\n')
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
-        .filter(|(_, l)| {
-            let t = l.trim();
-            !t.is_empty() && !t.starts_with('#')
-        });
+        .map(|l| {
+            let body = l.strip_suffix('\r').unwrap_or(l);
+            let t = body.trim();
+            if t.is_empty() || t.starts_with('#') {
+                ""
+            } else {
+                body
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let header_text = cleaned
+        .split('\n')
+        .find(|l| !l.is_empty())
+        .unwrap_or_default()
+        .to_string();
+    let delimiter = format.delimiter.unwrap_or_else(|| {
+        [b',', b';', b'\t']
+            .into_iter()
+            .find(|&c| header_text.as_bytes().contains(&c))
+            .unwrap_or(b',')
+    });
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .delimiter(delimiter)
+        .from_reader(cleaned.as_bytes());
+    // Line numbers from byte offsets (csv's own line count skips the
+    // blanked lines).
+    let starts: Vec<usize> = std::iter::once(0)
+        .chain(cleaned.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
+    let lines: Vec<&str> = cleaned.split('\n').collect();
+    // csv may place a record's start before the blank lines it skipped.
+    let line_of = |byte: u64| {
+        let mut l = starts.partition_point(|&s| s as u64 <= byte);
+        while l < lines.len() && lines.get(l - 1).is_some_and(|x| x.is_empty()) {
+            l += 1;
+        }
+        l
+    };
+    let mut records = reader.records().map(|r| -> Result<Record, String> {
+        let r = r.map_err(|e| {
+            let line = e.position().map_or(0, |p| line_of(p.byte()));
+            format!("{label}:{line}: not a CSV text file: {e}")
+        })?;
+        let line = r.position().map_or(0, |p| line_of(p.byte()));
+        // Spaces around a quoted field (` "t" `) are not RFC 4180, but
+        // spreadsheets write them: such a field is unquoted here.
+        let fields: Vec<String> = r
+            .iter()
+            .map(|f| {
+                let t = f.trim();
+                match t.strip_prefix('"').and_then(|x| x.strip_suffix('"')) {
+                    Some(inner) if t.len() >= 2 && t != f => inner.replace("\"\"", "\""),
+                    _ => f.to_string(),
+                }
+            })
+            .collect();
+        // A quoted field must end on its line.
+        if let Some(i) = fields.iter().position(|f| f.contains('\n')) {
+            return Err(format!(
+                "{label}:{line}: field {}: unterminated quoted field (a quoted field must end on its line)",
+                i + 1
+            ));
+        }
+        Ok((line, fields))
+    });
 
     // The header.
-    let Some((header_line, header_text)) = lines.next() else {
+    let Some(first) = records.next() else {
         return Err(format!(
-            "{label}: no header: the file holds only blank or comment lines; expected a CSV header naming the columns t, theta_m and gamma_c"
+            "{label}: no header: the file holds only blank or comment lines; expected a CSV header naming the columns {names_list}"
         ));
     };
-    let header = split_fields(header_text).map_err(|(field, why)| {
-        format!(
-            "{label}:{header_line}: not a CSV header: `{}` (field {field}: {why})",
-            shorten(header_text.trim())
-        )
+    let (header_line, header) = first.map_err(|e| {
+        if let Some(rest) = e.split_once(": field ").map(|(_, r)| r) {
+            let line = e.split(':').nth(1).unwrap_or("1");
+            format!(
+                "{label}:{line}: not a CSV header: `{}` (field {rest})",
+                shorten(header_text.trim())
+            )
+        } else {
+            e
+        }
     })?;
-    let columns = header_columns(&header, header_text, label, header_line)?;
+    let columns = header_columns(&header, &header_text, label, header_line, &names, delimiter)?;
 
     // The samples.
+    let scales = [
+        format.time_scale,
+        format.theta_m_scale,
+        format.gamma_c_scale,
+    ];
     let mut trace = Trace::default();
     let mut prev_line = header_line;
-    for (line_no, line) in lines {
-        let fields = split_fields(line)
-            .map_err(|(field, why)| format!("{label}:{line_no}: field {field}: {why}"))?;
+    for rec in records {
+        let (line_no, fields) = rec?;
         if fields.len() != header.len() {
             return Err(format!(
                 "{label}:{line_no}: {} field{} where the header (line {header_line}) has {}",
@@ -153,7 +395,9 @@ pub fn parse_trace(text: &str, label: &str) -> Result<Trace, String> {
             ));
         }
         let mut values = [0.0; 3];
-        for (v, (&idx, name)) in values.iter_mut().zip(columns.iter().zip(REQUIRED_COLUMNS)) {
+        for (k, v) in values.iter_mut().enumerate() {
+            let idx = columns[k];
+            let name = &names[k];
             let cell = fields[idx].trim();
             let at = || format!("{label}:{line_no}: column `{name}` (field {})", idx + 1);
             if cell.is_empty() {
@@ -162,9 +406,10 @@ pub fn parse_trace(text: &str, label: &str) -> Result<Trace, String> {
             let x: f64 = cell
                 .parse()
                 .map_err(|_| format!("{}: `{}` is not a number", at(), shorten(cell)))?;
+            let x = x * scales[k];
             if !x.is_finite() {
                 return Err(format!(
-                    "{}: `{}` is not finite; t, theta_m and gamma_c must be finite in every sample",
+                    "{}: `{}` is not finite; {names_list} must be finite in every sample",
                     at(),
                     shorten(cell)
                 ));
@@ -176,7 +421,8 @@ pub fn parse_trace(text: &str, label: &str) -> Result<Trace, String> {
             && t <= prev
         {
             return Err(format!(
-                "{label}:{line_no}: column `t` (field {}): time does not increase: t = {t} s after t = {prev} s on line {prev_line}",
+                "{label}:{line_no}: column `{}` (field {}): time does not increase: t = {t} s after t = {prev} s on line {prev_line}",
+                names[0],
                 columns[0] + 1
             ));
         }
@@ -202,31 +448,38 @@ fn header_columns(
     header_text: &str,
     label: &str,
     line: usize,
+    wanted: &[String; 3],
+    delimiter: u8,
 ) -> Result<[usize; 3], String> {
     let names: Vec<&str> = header.iter().map(|h| h.trim()).collect();
     let shown = shorten(header_text.trim());
+    let list = format!("{}, {} and {}", wanted[0], wanted[1], wanted[2]);
     if names.iter().all(|n| n.parse::<f64>().is_ok()) {
         return Err(format!(
-            "{label}:{line}: no header: the first line `{shown}` holds numbers; it must name the columns (at least t, theta_m and gamma_c)"
+            "{label}:{line}: no header: the first line `{shown}` holds numbers; it must name the columns (at least {list})"
         ));
     }
-    if names.len() == 1 && !REQUIRED_COLUMNS.contains(&names[0]) {
-        let sep = [';', '\t', '|']
+    let delim = delimiter as char;
+    if names.len() == 1 && !wanted.iter().any(|w| w == names[0]) {
+        let sep = [',', ';', '\t', '|']
             .into_iter()
+            .filter(|&c| c != delim)
             .find(|c| header_text.contains(*c))
-            .map(|c| format!(" (fields must be separated by commas, not {c:?})"))
+            .map(|c| {
+                format!(" (fields must be separated by {delim:?}, not {c:?}; see --delimiter)")
+            })
             .unwrap_or_default();
         return Err(format!(
-            "{label}:{line}: not a CSV header: `{shown}`{sep}; expected comma-separated column names including t, theta_m and gamma_c"
+            "{label}:{line}: not a CSV header: `{shown}`{sep}; expected {delim:?}-separated column names including {list}"
         ));
     }
     let mut idx = [usize::MAX; 3];
     let mut missing = Vec::new();
-    for (slot, want) in idx.iter_mut().zip(REQUIRED_COLUMNS) {
+    for (slot, want) in idx.iter_mut().zip(wanted) {
         let found: Vec<usize> = (0..names.len()).filter(|&i| names[i] == want).collect();
         match found.as_slice() {
             [i] => *slot = *i,
-            [] => missing.push(want),
+            [] => missing.push(want.as_str()),
             [a, b, ..] => {
                 return Err(format!(
                     "{label}:{line}: column `{want}` appears more than once (fields {} and {})",
@@ -252,7 +505,7 @@ fn header_columns(
             })
             .collect();
         let hint = if hints.is_empty() {
-            String::new()
+            " (map other names with --columns t=...,theta_m=...,gamma_c=...)".to_string()
         } else {
             format!(" ({})", hints.join("; "))
         };
@@ -262,76 +515,6 @@ fn header_columns(
         ));
     }
     Ok(idx)
-}
-
-/// Splits one CSV line into fields (RFC 4180 quoting within the line).
-/// On error: the 1-based field number and what is wrong.
-fn split_fields(line: &str) -> Result<Vec<String>, (usize, &'static str)> {
-    let mut fields = Vec::new();
-    let mut field = String::new();
-    let mut chars = line.chars().peekable();
-    loop {
-        // Start of a field: quoted (after optional spaces) or plain.
-        while let Some(&c) = chars.peek() {
-            if c == ' ' || c == '\t' {
-                field.push(c);
-                chars.next();
-            } else {
-                break;
-            }
-        }
-        if chars.peek() == Some(&'"') {
-            chars.next();
-            field.clear();
-            let mut closed = false;
-            while let Some(c) = chars.next() {
-                if c == '"' {
-                    if chars.peek() == Some(&'"') {
-                        chars.next();
-                        field.push('"');
-                    } else {
-                        closed = true;
-                        break;
-                    }
-                } else {
-                    field.push(c);
-                }
-            }
-            if !closed {
-                return Err((
-                    fields.len() + 1,
-                    "unterminated quoted field (a quoted field must end on its line)",
-                ));
-            }
-            // Only spaces may follow the closing quote.
-            loop {
-                match chars.next() {
-                    None => {
-                        fields.push(field);
-                        return Ok(fields);
-                    }
-                    Some(',') => break,
-                    Some(' ') | Some('\t') => {}
-                    Some(_) => {
-                        return Err((fields.len() + 1, "text after the closing quote"));
-                    }
-                }
-            }
-            fields.push(std::mem::take(&mut field));
-        } else {
-            loop {
-                match chars.next() {
-                    None => {
-                        fields.push(field);
-                        return Ok(fields);
-                    }
-                    Some(',') => break,
-                    Some(c) => field.push(c),
-                }
-            }
-            fields.push(std::mem::take(&mut field));
-        }
-    }
 }
 
 /// At most 60 characters of `s` for a message.
@@ -655,8 +838,10 @@ mod tests {
             &err("0,0.1,0.2\n0.002,0.1,0.3\n"),
             &["rec.csv:1: no header", "`0,0.1,0.2`", "holds numbers"],
         );
+        // With the delimiter given as a comma, a semicolon file is named.
+        let comma = TraceFormat::default().with_delimiter(",").unwrap();
         has(
-            &err("t;theta_m;gamma_c\n0;1;2\n"),
+            &parse_trace_with("t;theta_m;gamma_c\n0;1;2\n", L, &comma).unwrap_err(),
             &[
                 "rec.csv:1: not a CSV header",
                 "`t;theta_m;gamma_c`",
@@ -665,7 +850,7 @@ mod tests {
         );
         has(
             &err("{\"t\": [0, 1], \"theta_m\": [0, 1]}\n"),
-            &["rec.csv:1: not a CSV header"],
+            &["rec.csv:1: missing required columns"],
         );
         has(
             &err("\n\nhello world\n"),
@@ -758,6 +943,90 @@ mod tests {
                     "rec.csv:3: column `{col}` (field {field}): `{cell}` is not finite"
                 )],
             );
+        }
+    }
+
+    /// A rig's own file: other column names, `;` or tab, ms, degrees,
+    /// encoder counts, gauge volts — read into the same SI trace.
+    #[test]
+    fn rig_formats_map_to_the_same_trace() {
+        let si = parse_trace(
+            "t,theta_m,gamma_c\n0,0,0\n0.002,0.01,0.003\n0.004,0.02,-0.001\n",
+            L,
+        )
+        .unwrap();
+        let rig = TraceFormat::default()
+            .with_columns("t=time,theta_m=enc,gamma_c=gauge")
+            .unwrap()
+            .with_time_unit("ms")
+            .unwrap()
+            .with_gamma_c_unit("V:0.5")
+            .unwrap();
+        let deg = rig.clone().with_theta_m_unit("deg").unwrap();
+        let d = |r: f64| r * 180.0 / std::f64::consts::PI;
+        let semi = format!(
+            "time;enc;gauge;note\n0;{};0;a\n2;{};0.006;\"b;c\"\n4;{};-0.002;d\n",
+            d(0.0),
+            d(0.01),
+            d(0.02)
+        );
+        let a = parse_trace_with(&semi, L, &deg).unwrap();
+        let tab = semi.replace(';', "\t").replace("\"b\tc\"", "bc");
+        let b = parse_trace_with(&tab, L, &deg).unwrap();
+        for tr in [&a, &b] {
+            for k in 0..3 {
+                assert!((tr.t[k] - si.t[k]).abs() < 1e-15);
+                assert!((tr.theta_m[k] - si.theta_m[k]).abs() < 1e-15);
+                assert!((tr.gamma_c[k] - si.gamma_c[k]).abs() < 1e-15);
+            }
+        }
+        // Encoder counts: 4096 per revolution.
+        let counts = rig.with_theta_m_unit("counts:4096").unwrap();
+        let c = parse_trace_with("time,enc,gauge\n0,0,0\n2,1024,0\n", L, &counts).unwrap();
+        assert!((c.theta_m[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        // A mapped name that is not in the file is named, with the hint.
+        has(
+            &parse_trace_with("t,theta_m,gamma_c\n0,0,0\n1,0,0\n", L, &counts).unwrap_err(),
+            &["rec.csv:1: missing required columns `time`, `enc`, `gauge`"],
+        );
+        // Errors name the file's column and field, line by line.
+        has(
+            &parse_trace_with("time;enc;gauge\n0;0;0\n2;x;0\n", L, &counts).unwrap_err(),
+            &["rec.csv:3: column `enc` (field 2): `x` is not a number"],
+        );
+        // Bad flags.
+        for (r, want) in [
+            (
+                TraceFormat::default().with_columns("t=time,speed=v"),
+                "unknown key `speed`",
+            ),
+            (
+                TraceFormat::default().with_columns("t=a,theta_m=a"),
+                "three different columns",
+            ),
+            (
+                TraceFormat::default().with_columns("t"),
+                "expected KEY=COLUMN",
+            ),
+            (
+                TraceFormat::default().with_delimiter("|"),
+                "--delimiter `|`",
+            ),
+            (
+                TraceFormat::default().with_theta_m_unit("counts:0"),
+                "counts:N",
+            ),
+            (
+                TraceFormat::default().with_theta_m_unit("grad"),
+                "--theta-m-unit `grad`",
+            ),
+            (TraceFormat::default().with_gamma_c_unit("V:abc"), "V:GAIN"),
+            (
+                TraceFormat::default().with_time_unit("min"),
+                "--time-unit `min`",
+            ),
+        ] {
+            has(&r.unwrap_err(), &[want]);
         }
     }
 
