@@ -410,6 +410,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
             .ceil()
             .min(1e6) as u32,
         period: d.model.period,
+        gamma_c_scale: T::from_f64(1.0 / d.model.sensors.gauge_gain),
     }
 }
 

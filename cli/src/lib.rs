@@ -4,6 +4,7 @@
 //! with the runtime's estimator in the loop, and the reproduction of the
 //! paper's tables.
 
+pub mod calibrate;
 pub mod commands;
 pub mod control_cmd;
 pub mod csvout;

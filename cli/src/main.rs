@@ -210,6 +210,34 @@ enum Command {
         #[command(flatten)]
         format: TraceFormatArgs,
     },
+    /// Fit the parameters a datasheet gets wrong (stiffness, damping, beam
+    /// mass, gauge gain) to one recorded maneuver with a known payload.
+    Calibrate {
+        /// The model file (TOML).
+        model: PathBuf,
+        #[command(flatten)]
+        common: Common,
+        /// The recorded maneuver (CSV, as for `estimate`).
+        #[arg(long)]
+        trace: PathBuf,
+        /// The payload during the maneuver, kg.
+        #[arg(long)]
+        payload: f64,
+        /// What to fit: some of stiffness, damping, beam_mass, gauge_gain.
+        #[arg(long, default_value = "stiffness,damping,gauge_gain")]
+        fit: String,
+        /// Write the calibrated model file here (a copy of MODEL with only the fitted keys changed).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Relative tolerance on the trace's mean sampling period against the model's T.
+        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE)]
+        period_tolerance: f64,
+        #[command(flatten)]
+        format: TraceFormatArgs,
+    },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
         /// The model file (TOML).
@@ -316,6 +344,30 @@ fn run() -> Result<(), String> {
                 reference_payload,
             };
             flexid::estimate_cmd::estimate(&m, &args)?;
+        }
+        Command::Calibrate {
+            model,
+            common,
+            trace,
+            payload,
+            fit,
+            out,
+            json,
+            period_tolerance,
+            format,
+        } => {
+            let m = load(&model, &overrides(&common))?;
+            let args = flexid::calibrate::CalibrateArgs {
+                model_path: model,
+                trace,
+                format: format.build()?,
+                payload,
+                fit: flexid::calibrate::Param::parse_list(&fit)?,
+                out,
+                json,
+                period_tolerance,
+            };
+            flexid::calibrate::run(&m, &args)?;
         }
         Command::Control {
             model,

@@ -340,6 +340,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
     let forgetting = ft.lit(ft.round(e.forgetting));
     let bank_forgetting = ft.lit(ft.round(e.bank_forgetting));
+    let gamma_c_scale = ft.lit(ft.round(1.0 / d.model.sensors.gauge_gain));
     let bank = bank_code(ft, d);
     let (bank_hyps, bank_rows, bank_zetas) = if bank.is_some() {
         (quote!(&HYPOTHESES), quote!(&BANK), quote!(&BANK_DAMPINGS))
@@ -497,6 +498,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 gamma_step_limit: #gsl,
                 fault_blanking: #blank,
                 period: #period,
+                gamma_c_scale: #gamma_c_scale,
             };
 
             /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).

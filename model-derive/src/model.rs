@@ -265,6 +265,13 @@ struct RawFile {
     filter: RawFilter,
     estimator: Option<RawEstimator>,
     controller: Option<RawController>,
+    sensors: Option<RawSensors>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSensors {
+    gauge_gain: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -483,6 +490,17 @@ pub struct Model {
     pub estimator: Estimator,
     /// The optional controller section.
     pub controller: Option<Controller>,
+    /// The sensors' calibration (`[sensors]`).
+    pub sensors: Sensors,
+}
+
+/// The sensors' calibration (`[sensors]`, optional).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Sensors {
+    /// k: the strain gauges read k·Γc (default 1); the estimator and the
+    /// controller divide every Γc reading by it. `flexid calibrate
+    /// --fit gauge_gain` measures it.
+    pub gauge_gain: f64,
 }
 
 impl Model {
@@ -1303,7 +1321,21 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         min_correlation,
     };
 
+    let gauge_gain = ck.positive(
+        "sensors.gauge_gain",
+        raw.sensors
+            .as_ref()
+            .and_then(|s| s.gauge_gain)
+            .unwrap_or(1.0),
+    )?;
+    if !(0.1..=10.0).contains(&gauge_gain) {
+        return Err(ck.err(
+            "sensors.gauge_gain",
+            format!("{gauge_gain} is not a plausible gauge calibration (expected 0.1 … 10; the gauges read k·Γc)"),
+        ));
+    }
     let model = Model {
+        sensors: Sensors { gauge_gain },
         name,
         description: raw.description,
         file: file.to_string(),

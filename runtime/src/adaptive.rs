@@ -231,6 +231,8 @@ impl<
     /// One sample: the tip reference θt_ref and the measurements θm, Γc.
     pub fn update(&mut self, theta_t_ref: T, theta_m: T, gamma_c: T) -> Control<T> {
         let step = self.estimator.update(theta_m, gamma_c);
+        // The estimator scales its own reading; the loop needs Γc too.
+        let gamma_c = gamma_c * self.estimator.config().gamma_c_scale;
         let c = self.config.stiffness;
         let accepted = step.accepted && gamma_c.is_finite();
         let theta_ok = theta_m.is_finite();

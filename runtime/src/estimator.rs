@@ -68,6 +68,9 @@ pub struct Config<T> {
     pub fault_blanking: u32,
     /// T, s (for reporting times).
     pub period: f64,
+    /// 1/k, k the gauges' calibration (`[sensors] gauge_gain`): every Γc
+    /// reading is multiplied by this first (1: readings are Γc).
+    pub gamma_c_scale: T,
 }
 
 /// Where the estimator stands.
@@ -300,6 +303,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// at t = 0, whose transient converges to a meaningless payload.) A
     /// simulation that starts at θm = 0 is unchanged to the bit.
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
+        let gamma_c = gamma_c * self.config.config().gamma_c_scale;
         let k = self.samples;
         self.samples = self.samples.saturating_add(1);
         if self.theta_zero.is_none() && theta_m.is_finite() && gamma_c.is_finite() {
