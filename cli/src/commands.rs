@@ -406,9 +406,23 @@ pub fn reproduce(
     } else {
         vec![]
     };
+    let t9r = if tables.iter().any(|t| t == "9r") {
+        eprintln!(
+            "table 9r: {seeds} seeds x 5 payloads x {} configurations (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad, E {:+.0} % off)",
+            crate::table9r::CONFIGS.len(),
+            crate::table9r::MODES,
+            crate::table9r::DAMPING,
+            crate::table9r::NOISE_VARIANCE,
+            crate::table9r::ENCODER_STEP,
+            100.0 * (crate::table9r::E_RIG - 1.0)
+        );
+        crate::table9r::table9r(seeds, &progress("9r"))?
+    } else {
+        vec![]
+    };
     let total = tables
         .iter()
-        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d")
+        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d" && *t != "9r")
         .count()
         * 5;
     let mut done = 0usize;
@@ -569,6 +583,40 @@ pub fn reproduce(
             }),
         )?;
     }
+    if !t9r.is_empty() {
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+        crate::csvout::write_table_csv(
+            &out.join("table9r.csv"),
+            &[
+                "config",
+                "payload_g",
+                "runs",
+                "converged_runs",
+                "wrong_runs",
+                "error_pct",
+                "rms_error_pct",
+                "time_s",
+                "crlb_std_pct",
+                "rms_over_crlb",
+                "paper_error_pct",
+            ],
+            t9r.iter().map(|r| {
+                vec![
+                    r.config.clone(),
+                    format!("{}", r.payload_g),
+                    format!("{}", r.runs),
+                    format!("{}", r.converged_runs),
+                    format!("{}", r.wrong_runs),
+                    opt(r.error_pct),
+                    opt(r.rms_error_pct),
+                    opt(r.time_s),
+                    opt(r.crlb_std_pct),
+                    opt(r.rms_over_crlb),
+                    format!("{}", r.paper_error_pct),
+                ]
+            }),
+        )?;
+    }
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
@@ -587,6 +635,9 @@ pub fn reproduce(
             if !t8d.is_empty() {
                 a.push(json!({"table": "8d", "title": "the adaptive loop on the arm (distributed beam, damping, noise, encoder steps), Monte Carlo", "rows": t8d}));
             }
+            if !t9r.is_empty() {
+                a.push(json!({"table": "9r", "title": "Table 9 on a simulated rig (adaptive loop, distributed beam, damping, noise, encoder steps, E 3 % off), per estimator configuration", "rows": t9r}));
+            }
         }
         println!(
             "{}",
@@ -597,6 +648,9 @@ pub fn reproduce(
         print!("{}", crate::reproduce::format_closed_loop(&t7, &t8));
         print!("{}", crate::table8plus::format(&t8p));
         print!("{}", crate::table8d::format(&t8d));
+        if !t9r.is_empty() {
+            print!("{}", crate::table9r::format(&t9r));
+        }
         println!("\nCSVs and figures in {}", out.display());
     }
     Ok(())

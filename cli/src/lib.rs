@@ -17,4 +17,5 @@ pub mod reproduce;
 pub mod scenario;
 pub mod table8d;
 pub mod table8plus;
+pub mod table9r;
 pub mod trace;

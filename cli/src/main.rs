@@ -78,7 +78,7 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
         /// Tables to run, e.g. 2,4,6+,8.
-        #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d")]
+        #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d,9r")]
         tables: String,
         /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
         #[arg(long, default_value_t = 2000)]
