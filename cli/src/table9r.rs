@@ -316,7 +316,7 @@ pub fn format(rows: &[Row]) -> String {
             r.runs,
             r.converged_runs,
             r.wrong_runs,
-            f(r.error_pct.map(|x| x), 3),
+            f(r.error_pct, 3),
             f(r.rms_error_pct, 3),
             f(r.time_s, 3),
             f(r.crlb_std_pct, 3),
