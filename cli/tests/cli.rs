@@ -336,3 +336,114 @@ fn estimate_refuses_bad_traces_naming_line_and_column() {
     assert!((j - 1e-4).abs() < 2e-6, "{v}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A rig's log (issue 14, item 5): the arm the file describes (distributed
+/// beam, noise, encoder steps), written as a rig writes it — its own column
+/// names, `;`-separated, ms, degrees, gauge volts at 0.5 N m/V — gives
+/// `estimate` (and `calibrate`) the same answer as the SI trace.
+#[test]
+fn a_rig_log_in_its_own_columns_and_units_gives_the_same_estimate() {
+    let dir = scratch("riglog");
+    let model = root().join("models/lab_arm.toml");
+    let si = dir.join("si.csv");
+    let sim = flexid()
+        .arg("simulate")
+        .arg(&model)
+        .args([
+            "--payload",
+            "0.06082",
+            "--plant",
+            "distributed:5",
+            "--noise-var",
+            "1e-5",
+            "--encoder-step",
+            "7e-5",
+            "--seed",
+            "9",
+        ])
+        .arg("--csv")
+        .arg(&si)
+        .output()
+        .unwrap();
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let text = std::fs::read_to_string(&si).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ti, thi, gi) = (col("t"), col("theta_m"), col("gamma_c"));
+    let mut rig = String::from("# rig log\ngauge_V;time_ms;enc_deg;status\n");
+    for l in lines {
+        let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        rig.push_str(&format!(
+            "{:e};{:e};{:e};ok\n",
+            f[gi] / 0.5,
+            f[ti] * 1e3,
+            f[thi].to_degrees()
+        ));
+    }
+    let rig_path = dir.join("rig.csv");
+    std::fs::write(&rig_path, rig).unwrap();
+    let est = |path: &Path, extra: &[&str]| {
+        json_of(
+            &flexid()
+                .arg("estimate")
+                .arg(&model)
+                .arg("--trace")
+                .arg(path)
+                .args(extra)
+                .arg("--json")
+                .output()
+                .unwrap(),
+        )
+    };
+    let a = est(&si, &[]);
+    let flags = [
+        "--columns",
+        "t=time_ms,theta_m=enc_deg,gamma_c=gauge_V",
+        "--time-unit",
+        "ms",
+        "--theta-m-unit",
+        "deg",
+        "--gamma-c-unit",
+        "V:0.5",
+    ];
+    let b = est(&rig_path, &flags);
+    assert_eq!(a["converged"], true);
+    assert_eq!(a["sample"], b["sample"]);
+    let (x, y) = (
+        a["estimate_kg"].as_f64().unwrap(),
+        b["estimate_kg"].as_f64().unwrap(),
+    );
+    assert!((x - y).abs() <= 1e-9 * x, "{x} vs {y}");
+    // calibrate reads the same log through the same flags.
+    let c = flexid()
+        .arg("calibrate")
+        .arg(&model)
+        .arg("--trace")
+        .arg(&rig_path)
+        .args(flags)
+        .args(["--payload", "0.06082", "--fit", "stiffness", "--json"])
+        .output()
+        .unwrap();
+    let c = json_of(&c);
+    assert_eq!(c["fit"][0]["key"], "beam.youngs_modulus");
+    // Without the mapping the rig's names are refused, naming the fix.
+    let e = flexid()
+        .arg("estimate")
+        .arg(&model)
+        .arg("--trace")
+        .arg(&rig_path)
+        .output()
+        .unwrap();
+    assert!(!e.status.success());
+    let msg = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        msg.contains("rig.csv:2: missing required columns") && msg.contains("--columns"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
