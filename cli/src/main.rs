@@ -71,8 +71,10 @@ fn parse_disc(s: &str) -> Result<Discretization, String> {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Rerun the paper's open-loop identification (Tables 2–6) and table 6+,
-    /// our numbers beside the paper's; CSVs and figures into --out.
+    /// Rerun the paper's tables — the open-loop identification (Tables 2–6,
+    /// 6+), the PD gains and the closed loop (7, 8), the estimators against the
+    /// Cramér–Rao bound (8+), the adaptive loop on the arm (8d) and Table 9 on a
+    /// simulated rig (9r) — our numbers beside the paper's; CSVs and figures into --out.
     Reproduce {
         /// Output folder.
         #[arg(long, default_value = "out")]
@@ -421,7 +423,21 @@ fn run() -> Result<(), String> {
     Ok(())
 }
 
+/// A closed output pipe (`flexid derive … | head`) ends the process as it
+/// ends any Unix tool — quietly, by SIGPIPE — instead of a `println!` panic:
+/// Rust ignores SIGPIPE by default, so the write would fail with EPIPE and
+/// the standard library's print macros panic on that.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called once at the start of `main`, before any thread exists;
+    // SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_sigpipe();
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

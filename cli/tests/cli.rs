@@ -447,3 +447,37 @@ fn a_rig_log_in_its_own_columns_and_units_gives_the_same_estimate() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A closed output pipe ends a command quietly, as it ends any Unix tool
+/// (SIGPIPE), with no panic or backtrace (issue 15).
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = flexid()
+        .arg("derive")
+        .arg(root().join("models/lab_arm_eight_mass.toml"))
+        // 67 kB of JSON in one write: more than a pipe holds, so the write
+        // is still pending when the reader goes away.
+        .arg("--json")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The read end is closed here; the rest of the output meets EPIPE.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+    use std::os::unix::process::ExitStatusExt;
+    assert!(
+        out.status.success() || out.status.signal() == Some(13),
+        "{:?}",
+        out.status
+    );
+}
