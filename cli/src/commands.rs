@@ -48,13 +48,15 @@ pub struct SimulateArgs {
 
 /// Parses `single`, `lumped:N`, `distributed:K`.
 pub fn parse_plant(s: &str) -> Result<PlantKind, String> {
-    let bad = || format!("--plant `{s}`: expected single, lumped:N or distributed:K (N, K ≥ 1)");
+    let max = simulator::MAX_ORDER;
+    let bad =
+        || format!("--plant `{s}`: expected single, lumped:N or distributed:K (1 ≤ N, K ≤ {max})");
     if s == "single" {
         return Ok(PlantKind::Single);
     }
     let (kind, n) = s.split_once(':').ok_or_else(bad)?;
     let n: usize = n.parse().map_err(|_| bad())?;
-    if n == 0 {
+    if n == 0 || n > max {
         return Err(bad());
     }
     match kind {
@@ -107,6 +109,16 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
         Some(h) => check_positive("--horizon", h)?,
         None => check_positive("--duration", a.duration)?,
     };
+    let samples = duration / m.period;
+    if samples > crate::scenario::MAX_SAMPLES as f64 {
+        return Err(format!(
+            "--{} {duration} s is {samples:e} samples at T = {} s; at most {} samples ({} s) are simulated",
+            if a.horizon.is_some() { "horizon" } else { "duration" },
+            m.period,
+            crate::scenario::MAX_SAMPLES,
+            crate::scenario::MAX_SAMPLES as f64 * m.period
+        ));
+    }
     if !(a.noise_var.is_finite() && a.noise_var >= 0.0) {
         return Err(format!(
             "--noise-var must be a non-negative number, got {}",

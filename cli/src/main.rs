@@ -122,6 +122,7 @@ enum Command {
         gains: String,
     },
     /// Simulate one maneuver with the model's estimator in the loop.
+    #[command(allow_negative_numbers = true)]
     Simulate {
         /// The model file (TOML).
         model: PathBuf,

@@ -219,6 +219,10 @@ pub fn crlb_std_kg(sc: &Scenario, period: f64, o: &Outcome, upto: usize) -> Resu
     Ok(fi.last().map_or(f64::INFINITY, |&i| simulator::crlb_std(i)))
 }
 
+/// The longest run [`run`] simulates, in samples (its records and inputs
+/// are kept in memory: about 90 B per sample).
+pub const MAX_SAMPLES: usize = 2_000_000;
+
 /// Runs `scenario` with the estimator of `d` in type `T`.
 pub fn run<T: Real>(
     d: &Discretized,
@@ -252,7 +256,14 @@ pub fn run<T: Real>(
         }
     };
     let mut est = est;
-    let steps = (sc.duration / t).round() as usize;
+    let steps = sc.duration / t;
+    if !(steps.is_finite() && steps >= 0.0 && steps <= MAX_SAMPLES as f64) {
+        return Err(format!(
+            "a run of {} s is {steps:e} samples at T = {t} s; at most {MAX_SAMPLES} samples are simulated",
+            sc.duration
+        ));
+    }
+    let steps = steps.round() as usize;
     let mut rows = Vec::with_capacity(if record { steps + 1 } else { 0 });
     let mut last = f64::NAN;
     let mut status = Status::Running;

@@ -481,3 +481,35 @@ fn a_closed_pipe_ends_quietly() {
         out.status
     );
 }
+
+/// Absurd arguments are refused with the allowed range, never a crash
+/// (issue 15): a negative payload is read as a number, a duration too long
+/// for memory and a plant order beyond the simulator's are named.
+#[test]
+fn absurd_simulate_arguments_are_refused_with_the_range() {
+    let model = root().join("models/lab_arm.toml");
+    for (args, want) in [
+        (
+            vec!["--payload", "-0.1"],
+            "--payload must be a positive number, got -0.1",
+        ),
+        (
+            vec!["--payload", "0.1", "--duration", "1e9"],
+            "at most 2000000 samples (4000 s)",
+        ),
+        (
+            vec!["--payload", "0.1", "--plant", "lumped:100000"],
+            "(1 ≤ N, K ≤ 128)",
+        ),
+    ] {
+        let out = flexid()
+            .arg("simulate")
+            .arg(&model)
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(want) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+}
