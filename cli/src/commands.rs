@@ -113,7 +113,11 @@ pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
     if samples > crate::scenario::MAX_SAMPLES as f64 {
         return Err(format!(
             "--{} {duration} s is {samples:e} samples at T = {} s; at most {} samples ({} s) are simulated",
-            if a.horizon.is_some() { "horizon" } else { "duration" },
+            if a.horizon.is_some() {
+                "horizon"
+            } else {
+                "duration"
+            },
             m.period,
             crate::scenario::MAX_SAMPLES,
             crate::scenario::MAX_SAMPLES as f64 * m.period

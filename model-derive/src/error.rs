@@ -27,6 +27,9 @@ pub struct ModelError {
     pub location: Option<Location>,
     /// What is wrong, in a sentence.
     pub reason: String,
+    /// The offending line of the file, shown under the message with a caret
+    /// at the column (TOML syntax errors), as rustc shows source.
+    pub source_line: Option<String>,
 }
 
 impl ModelError {
@@ -37,6 +40,7 @@ impl ModelError {
             key: key.map(str::to_string),
             location: None,
             reason: reason.into(),
+            source_line: None,
         }
     }
 }
@@ -51,7 +55,20 @@ impl fmt::Display for ModelError {
         if let Some(key) = &self.key {
             write!(f, "key `{key}`: ")?;
         }
-        write!(f, "{}", self.reason)
+        write!(f, "{}", self.reason)?;
+        if let (Some(src), Some(loc)) = (&self.source_line, &self.location) {
+            let num = loc.line.to_string();
+            let pad = " ".repeat(num.len());
+            // The caret under the column (in characters; tabs kept as tabs
+            // so the caret lines up in a terminal).
+            let lead: String = src
+                .chars()
+                .take(loc.column.saturating_sub(1))
+                .map(|c| if c == '\t' { '\t' } else { ' ' })
+                .collect();
+            write!(f, "\n{pad} |\n{num} | {src}\n{pad} | {lead}^")?;
+        }
+        Ok(())
     }
 }
 

@@ -655,6 +655,11 @@ fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> ModelError {
         } else {
             key
         },
+        source_line: location
+            .as_ref()
+            .filter(|_| !reason.starts_with("missing key") && !reason.starts_with("unknown field"))
+            .and_then(|l| text.lines().nth(l.line - 1))
+            .map(|l| l.trim_end().to_string()),
         location,
         reason,
     }
@@ -673,6 +678,7 @@ impl Checker<'_> {
             key: Some(dotted.to_string()),
             location: find_key(self.text, section, key),
             reason: reason.into(),
+            source_line: None,
         }
     }
 
@@ -1406,6 +1412,19 @@ cutoff = 10.0
             assert!(msg.contains(k), "`{msg}` lacks key `{k}`");
         }
         e
+    }
+
+    /// A TOML syntax error shows its line with a caret under the column,
+    /// after the file:line:column message.
+    #[test]
+    fn syntax_errors_show_the_line() {
+        let e = parse("[beam\nlength = 0.7\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("m.toml:1:6: "), "{msg}");
+        assert!(msg.ends_with("\n  |\n1 | [beam\n  |      ^"), "{msg}");
+        // Content errors keep their one line.
+        let e = parse(&GOOD.replace("length = 0.7", "length = -0.7")).unwrap_err();
+        assert!(!e.to_string().contains('\n'), "{e}");
     }
 
     /// `[beam] damping`, `damping_range` and the bank's beam keys.
