@@ -27,9 +27,9 @@ pub struct SimulateArgs {
     pub encoder_step: Option<f64>,
     /// ζ of every plant mode; `None`: the model's `beam.damping`.
     pub damping: Option<f64>,
-    /// ratio | lsq
+    /// ratio | lsq | iv | oe (None: the model file's)
     pub estimator: Option<String>,
-    /// open
+    /// open | pd | adaptive
     pub outer: String,
     /// f32 instead of f64
     pub f32: bool,

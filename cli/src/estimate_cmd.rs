@@ -18,7 +18,7 @@ pub struct EstimateArgs {
     pub trace: PathBuf,
     /// Its layout and units.
     pub format: crate::trace::TraceFormat,
-    /// ratio | lsq | iv (default: the model file's).
+    /// ratio | lsq | iv | oe (default: the model file's).
     pub estimator: Option<String>,
     /// Run in f32 instead of f64.
     pub f32: bool,

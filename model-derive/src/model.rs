@@ -406,7 +406,7 @@ pub struct Estimator {
     pub beam_mass_correction: f64,
     /// Algebraic form of the estimator paths.
     pub form: Form,
-    /// Ratio or least squares.
+    /// How the estimate is formed: ratio, lsq, iv or oe (the default where a payload range is known).
     pub method: Method,
     /// When positive, the window std must also be below this fraction of
     /// the estimate (default 10⁻³; 0 gives the paper's absolute rule alone).

@@ -39,7 +39,7 @@ pub enum Method {
 /// Estimator settings (from the model file's `[estimator]` section).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Config<T> {
-    /// Ratio or least squares.
+    /// How the estimate is formed: ratio, lsq, iv or oe.
     pub method: Method,
     /// σ_m, kg: the window std must fall below it (§4.1).
     pub sigma_limit: T,
