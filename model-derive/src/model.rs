@@ -323,6 +323,7 @@ struct RawEstimator {
     beam_model: Option<BeamModel>,
     modes: Option<i64>,
     damping_hypotheses: Option<i64>,
+    bank_forgetting: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -426,8 +427,9 @@ pub struct Estimator {
     /// motion, a strain-gauge offset, a sensor that is not the model's).
     pub min_correlation: f64,
     /// Forgetting factor of the output-error bank's sums: the file's
-    /// `forgetting`, or 0.999 (the bank is a maximum-likelihood fit: it keeps
-    /// ≈ 2 s of data at T = 2 ms, where lsq/iv's 0.99 keeps 0.2 s).
+    /// `bank_forgetting`, or 0.999 (the bank is a maximum-likelihood fit: it
+    /// keeps ≈ 2 s of data at T = 2 ms, where lsq/iv's 0.99 keeps 0.2 s).
+    /// `forgetting` is lsq/iv's alone.
     pub bank_forgetting: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).
@@ -1306,7 +1308,15 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             ),
         ));
     }
-    let bank_forgetting = e.and_then(|e| e.forgetting).unwrap_or(0.999);
+    // Its own key: writing lsq/iv's documented default `forgetting = 0.99`
+    // must not move the bank from 0.999.
+    let bank_forgetting = e.and_then(|e| e.bank_forgetting).unwrap_or(0.999);
+    if !bank_forgetting.is_finite() || bank_forgetting <= 0.0 || bank_forgetting > 1.0 {
+        return Err(ck.err(
+            "estimator.bank_forgetting",
+            format!("must lie in (0, 1], got {bank_forgetting}"),
+        ));
+    }
     let estimator = Estimator {
         beam_model,
         modes,
@@ -1412,6 +1422,28 @@ cutoff = 10.0
             assert!(msg.contains(k), "`{msg}` lacks key `{k}`");
         }
         e
+    }
+
+    /// The bank's forgetting has its own key: lsq/iv's `forgetting` does not
+    /// move it.
+    #[test]
+    fn bank_forgetting_is_its_own_key() {
+        let est = |l: &str| GOOD.replace("[sampling]", &format!("[estimator]\n{l}\n[sampling]"));
+        let m = parse(&est("forgetting = 0.99")).unwrap();
+        assert_eq!(
+            (m.estimator.forgetting, m.estimator.bank_forgetting),
+            (0.99, 0.999)
+        );
+        let m = parse(&est("bank_forgetting = 0.995")).unwrap();
+        assert_eq!(
+            (m.estimator.forgetting, m.estimator.bank_forgetting),
+            (0.99, 0.995)
+        );
+        expect_err(
+            &est("bank_forgetting = 1.5"),
+            Some("estimator.bank_forgetting"),
+            "(0, 1]",
+        );
     }
 
     /// A TOML syntax error shows its line with a caret under the column,

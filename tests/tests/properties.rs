@@ -635,12 +635,14 @@ fn valid_files() -> Vec<String> {
     files.push(
         "name = \"every_key\"\ndescription = \"all keys\"\n[beam]\nlength = 0.7\n\
          youngs_modulus = 123.0e9\nradius = 1.4e-3\nmasses = 3\nlambda = 0.1\nstiffness = 1.59\n\
+         damping = [0.01, 0.02]\n\
          [sampling]\nperiod = 0.002\n[filter]\ncutoff = 10.0\norder = 6\ndiscretization = \"zoh\"\n\
          extra_cutoff = 300.0\n[estimator]\nwindow = 40\nsigma_limit = 1.0e-3\n\
          relative_limit = 1.0e-3\ninitial = -2.0\nbeam_mass_correction = 0.25\nform = \"stable\"\n\
-         method = \"ratio\"\nforgetting = 0.99\nmin_excitation = 0.0\n[controller]\n\
+         method = \"ratio\"\nforgetting = 0.99\nbank_forgetting = 0.999\nmodes = 2\n\
+         min_excitation = 0.0\n[controller]\n\
          motor_time_constant = 0.02\nsettling_time = 1.0\nnominal_payload = 0.06\n\
-         payloads = [0.02, 0.06, 0.1]\n"
+         payloads = [0.02, 0.06, 0.1]\n[sensors]\ngauge_gain = 1.0\n"
             .to_string(),
     );
     files
