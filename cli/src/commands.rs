@@ -1,305 +1,111 @@
 //! The bodies of `flexid simulate` and `flexid reproduce`.
 
-use crate::plot::{Figure, Panel, Series, render};
-use crate::reproduce::{Recorded, format_tables, run_tables};
-use crate::scenario::{Loop, Outcome, Scenario, run};
+use flexid::plot::{Figure, Panel, Series, render};
+use flexid::reproduce::{Recorded, format_tables, run_tables};
+use flexid::scenario::{Loop, Outcome, run};
+use flexid::simulate::Request;
 use model_derive::model::Model;
 use serde_json::json;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference};
+use simulator::{PlantKind, Reference};
 use std::path::{Path, PathBuf};
 
-/// `flexid simulate` arguments.
-#[derive(Clone, Debug)]
-pub struct SimulateArgs {
-    /// single | lumped:N | distributed:K
-    pub plant: String,
-    /// kg
-    pub payload: f64,
-    /// ramp:RATE | step:ANGLE
-    pub reference: String,
-    /// s
-    pub duration: f64,
-    /// (N m)²
-    pub noise_var: f64,
-    /// seed
-    pub seed: u64,
-    /// rad
-    pub encoder_step: Option<f64>,
-    /// ζ of every plant mode; `None`: the model's `beam.damping`.
-    pub damping: Option<f64>,
-    /// ratio | lsq | iv | oe (None: the model file's)
-    pub estimator: Option<String>,
-    /// open | pd | adaptive
-    pub outer: String,
-    /// f32 instead of f64
-    pub f32: bool,
-    /// CSV path
+/// `flexid simulate`'s outputs besides the report.
+#[derive(Clone, Debug, Default)]
+pub struct SimulateOutputs {
+    /// CSV path.
     pub csv: Option<PathBuf>,
-    /// plot path
+    /// Plot path.
     pub plot: Option<PathBuf>,
-    /// JSON summary
+    /// JSON summary instead of text.
     pub json: bool,
-    /// spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0 on Γc
-    pub fault: Option<String>,
-    /// Run exactly this long and report the running estimate and the bound
-    /// at the end (equal data for every estimator), s.
-    pub horizon: Option<f64>,
 }
 
-/// Parses `single`, `lumped:N`, `distributed:K`.
-pub fn parse_plant(s: &str) -> Result<PlantKind, String> {
-    let max = simulator::MAX_ORDER;
-    let bad =
-        || format!("--plant `{s}`: expected single, lumped:N or distributed:K (1 ≤ N, K ≤ {max})");
-    if s == "single" {
-        return Ok(PlantKind::Single);
+/// Runs `flexid simulate`: [`flexid::simulate::run`], then the CSV, the plot
+/// and the report.
+pub fn simulate(m: &Model, r: &Request, out: &SimulateOutputs) -> Result<(), String> {
+    let mut r = r.clone();
+    r.record = out.csv.is_some() || out.plot.is_some();
+    let (rep, o) = flexid::simulate::run(m, &r)?;
+    if let Some(p) = &out.csv {
+        write_run_csv(p, &o, rep_method_is_oe(m, &r))?;
     }
-    let (kind, n) = s.split_once(':').ok_or_else(bad)?;
-    let n: usize = n.parse().map_err(|_| bad())?;
-    if n == 0 || n > max {
-        return Err(bad());
-    }
-    match kind {
-        "lumped" => Ok(PlantKind::Lumped(n)),
-        "distributed" => Ok(PlantKind::Distributed(n)),
-        _ => Err(bad()),
-    }
-}
-
-/// Parses `ramp:RATE` and `step:ANGLE`.
-pub fn parse_reference(s: &str) -> Result<Reference, String> {
-    let bad = || format!("--reference `{s}`: expected ramp:RATE (rad/s) or step:ANGLE (rad)");
-    let (kind, v) = s.split_once(':').ok_or_else(bad)?;
-    let v: f64 = v.parse().map_err(|_| bad())?;
-    if !v.is_finite() {
-        return Err(bad());
-    }
-    match kind {
-        "ramp" => Ok(Reference::Ramp { rate: v }),
-        "step" => Ok(Reference::Step { angle: v }),
-        _ => Err(bad()),
-    }
-}
-
-/// The plant's damping from the model file's `beam.damping` (a plant
-/// built from a file is the arm the file describes): the per-mode ratios
-/// as given; none where the file asks to estimate it.
-pub fn apply_model_damping(cfg: &mut PlantConfig, m: &Model) {
-    if let model_derive::Damping::Known(v) = &m.beam.damping
-        && let Some(p) = simulator::DampingProfile::per_mode(v)
-    {
-        cfg.damping_profile = p;
-    }
-}
-
-fn check_positive(name: &str, v: f64) -> Result<f64, String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("{name} must be a positive number, got {v}"))
-    }
-}
-
-/// Runs `flexid simulate`.
-pub fn simulate(m: &Model, a: &SimulateArgs) -> Result<(), String> {
-    let plant = parse_plant(&a.plant)?;
-    let reference = parse_reference(&a.reference)?;
-    let payload = check_positive("--payload", a.payload)?;
-    let duration = match a.horizon {
-        Some(h) => check_positive("--horizon", h)?,
-        None => check_positive("--duration", a.duration)?,
-    };
-    let samples = duration / m.period;
-    if samples > crate::scenario::MAX_SAMPLES as f64 {
-        return Err(format!(
-            "--{} {duration} s is {samples:e} samples at T = {} s; at most {} samples ({} s) are simulated",
-            if a.horizon.is_some() {
-                "horizon"
-            } else {
-                "duration"
-            },
-            m.period,
-            crate::scenario::MAX_SAMPLES,
-            crate::scenario::MAX_SAMPLES as f64 * m.period
-        ));
-    }
-    if !(a.noise_var.is_finite() && a.noise_var >= 0.0) {
-        return Err(format!(
-            "--noise-var must be a non-negative number, got {}",
-            a.noise_var
-        ));
-    }
-    let outer = Loop::parse(&a.outer)
-        .ok_or_else(|| format!("--loop `{}`: expected open, pd or adaptive", a.outer))?;
-    let method = crate::estimate_cmd::parse_method(a.estimator.as_deref())?;
-    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
-    let mut cfg = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        payload,
-        plant,
-    );
-    match a.damping {
-        Some(z) => {
-            if !(z.is_finite() && (0.0..1.0).contains(&z)) {
-                return Err(format!("--damping must be a ratio in [0, 1), got {z}"));
-            }
-            cfg.modal_damping = z;
-        }
-        None => apply_model_damping(&mut cfg, m),
-    }
-    if let Some(c) = &m.controller {
-        cfg.motor_time_constant = c.motor_time_constant;
-    }
-    let sc = Scenario {
-        plant: cfg,
-        reference,
-        duration,
-        measurement: Measurement {
-            noise_variance: a.noise_var,
-            seed: a.seed,
-            encoder_step: a.encoder_step,
-        },
-        outer,
-        stop_at_convergence: false,
-        fault: match &a.fault {
-            None => None,
-            Some(f) => Some(crate::scenario::Fault::parse(f)?),
-        },
-    };
-    let record = a.csv.is_some() || a.plot.is_some();
-    let o = if a.f32 {
-        run::<f32>(&d, &sc, method, record)?
-    } else {
-        run::<f64>(&d, &sc, method, record)?
-    };
-    if let Some(p) = &a.csv {
-        write_run_csv(p, &o)?;
-    }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &out.plot {
         let fig = Figure {
-            title: format!("{} — payload {:.2} g", m.name, payload * 1e3),
-            panels: estimate_panels(&o, payload, "estimate"),
+            title: format!("{} — payload {:.2} g", m.name, r.payload * 1e3),
+            panels: estimate_panels(&o, r.payload, "estimate"),
             columns: 1,
         };
         render(&fig, p)?;
     }
-    let error_pct = 100.0 * (o.estimate_kg - payload) / payload;
-    // The Cramér–Rao bound from the data the estimator used: up to the
-    // stopping sample, or (fixed horizon, or no convergence) all of them.
-    let upto = match (a.horizon, o.sample) {
-        (None, Some(k)) => k,
-        _ => o.samples.saturating_sub(1),
-    };
-    let crlb = crate::scenario::crlb_std_kg(&sc, m.period, &o, upto)?;
-    // oe's own uncertainty from the data alone (no plant model): compare
-    // with the bound.
-    let effective = method.unwrap_or(crate::engine::config_for::<f64>(&d, None).method);
-    let own_std = match (o.sample, effective) {
-        (Some(k), runtime::Method::Oe) => {
-            crate::scenario::oe_std_kg(o.at_stop.0, o.at_stop.1, k, m.estimator.bank_forgetting)
-        }
-        _ => None,
-    };
-    // ζ identified with the payload (`damping = "estimate"`): its own
-    // standard deviation from the profile cost's curvature.
-    let damping_std = match (o.sample, o.damping.0.is_finite()) {
-        (Some(k), true) => {
-            crate::scenario::oe_std_kg(o.at_stop.0, o.damping.1, k, m.estimator.bank_forgetting)
-        }
-        _ => None,
-    };
-    let crlb_json = if crlb.is_finite() {
-        json!(crlb)
-    } else {
-        json!(null)
-    };
-    if a.json {
-        let v = json!({
-            "model": m.name,
-            "payload_kg": payload,
-            "estimate_kg": o.estimate_kg,
-            "error_pct": error_pct,
-            "converged": o.converged,
-            "time_s": o.time_s,
-            "engine": o.engine,
-            "float": if a.f32 { "f32" } else { "f64" },
-            "plant": a.plant,
-            "discretization": d.method.as_str(),
-            "form": d.form.as_str(),
-            "loop": a.outer,
-            "fault": a.fault,
-            "controller_fault": o.fault_s.is_some(),
-            "controller_fault_at_s": o.fault_s,
-            "overshoot_pct": o.overshoot_pct,
-            "settling_s": o.settling_s,
-            "gains": o.gains.map(|(kp, kv)| json!({"kp": kp, "kv": kv, "source": o.gain_source, "switched_at_s": o.switch_s})),
-            "noise_var": a.noise_var,
-            "crlb_std_kg": crlb_json,
-            "crlb_std_pct": if crlb.is_finite() { json!(100.0 * crlb / payload) } else { json!(null) },
-            "crlb_data_s": upto as f64 * m.period,
-            "estimated_std_kg": own_std,
-            "damping": o.damping.0.is_finite().then_some(o.damping.0),
-            "damping_std": damping_std,
-            "horizon_s": a.horizon,
-            "horizon_estimate_kg": a.horizon.map(|_| o.final_estimate_kg),
-            "horizon_error_pct": a.horizon.map(|_| 100.0 * (o.final_estimate_kg - payload) / payload),
-        });
+    if out.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
         );
     } else {
         println!(
             "{}: payload {:.4} kg, estimate {:.6} kg ({:+.4} %), {} ({} engine)",
-            m.name,
-            payload,
-            o.estimate_kg,
-            error_pct,
-            match o.time_s {
+            rep.model,
+            rep.payload_kg,
+            rep.estimate_kg,
+            rep.error_pct,
+            match rep.time_s {
                 Some(t) => format!("converged at {t:.3} s"),
                 None => "did not converge".to_string(),
             },
-            o.engine
+            rep.engine
         );
-        if a.noise_var > 0.0 {
+        if r.noise_var > 0.0 {
+            let crlb = rep.crlb_std_kg.unwrap_or(f64::NAN);
             println!(
                 "  Cramér–Rao bound from the data to {:.3} s: {:.4e} kg ({:.3} % of the payload)",
-                upto as f64 * m.period,
+                rep.crlb_data_s,
                 crlb,
-                100.0 * crlb / payload
+                100.0 * crlb / r.payload
             );
         }
-        if a.horizon.is_some() {
-            println!(
-                "  at the horizon: running estimate {:.6} kg ({:+.4} %)",
-                o.final_estimate_kg,
-                100.0 * (o.final_estimate_kg - payload) / payload
-            );
+        if let (Some(e), Some(pct)) = (rep.horizon_estimate_kg, rep.horizon_error_pct) {
+            println!("  at the horizon: running estimate {e:.6} kg ({pct:+.4} %)");
         }
     }
     Ok(())
 }
 
-const RUN_HEADER: [&str; 9] = [
-    "t",
-    "theta_m_ref",
-    "theta_m",
-    "theta_t",
-    "gamma_c",
-    "n_tilde",
-    "d_tilde",
-    "estimate",
-    "window_std",
-];
+/// Whether `r` runs the output-error bank (its per-sample N, D columns hold
+/// the cost and the information).
+fn rep_method_is_oe(m: &Model, r: &Request) -> bool {
+    match r.method {
+        Some(k) => k == runtime::Method::Oe,
+        None => m.estimator.method == model_derive::model::Method::Oe,
+    }
+}
 
-fn write_run_csv(path: &Path, o: &Outcome) -> Result<(), String> {
-    crate::csvout::write_csv(
+/// The columns of `simulate --csv`: Ñ and D̃ (Eqs. 36–37) for ratio, lsq
+/// and iv; for oe the same two slots hold the bank's cost J and its
+/// information Σŝ², and are named so.
+fn run_header(oe: bool) -> [&'static str; 9] {
+    let (n, d) = if oe {
+        ("cost", "information")
+    } else {
+        ("n_tilde", "d_tilde")
+    };
+    [
+        "t",
+        "theta_m_ref",
+        "theta_m",
+        "theta_t",
+        "gamma_c",
+        n,
+        d,
+        "estimate",
+        "window_std",
+    ]
+}
+
+fn write_run_csv(path: &Path, o: &Outcome, oe: bool) -> Result<(), String> {
+    flexid::csvout::write_csv(
         path,
-        &RUN_HEADER,
+        &run_header(oe),
         o.rows.iter().map(|r| {
             vec![
                 r.t,
@@ -391,13 +197,13 @@ pub fn reproduce(
     std::fs::create_dir_all(out)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
     let t7 = if tables.iter().any(|t| t == "7") {
-        crate::reproduce::table7()?
+        flexid::reproduce::table7()?
     } else {
         vec![]
     };
     let t8 = if tables.iter().any(|t| t == "8") {
         eprintln!("table 8: {seeds} seeds x 5 payloads x 3 methods (closed loop, noise 1e-5)");
-        crate::reproduce::table8(seeds, &progress("8"))?
+        flexid::reproduce::table8(seeds, &progress("8"))?
     } else {
         vec![]
     };
@@ -405,34 +211,34 @@ pub fn reproduce(
         eprintln!(
             "table 8+: {seeds} seeds x 5 payloads x 2 scenarios x 5 methods, with the Cramér–Rao bound"
         );
-        crate::table8plus::table8plus(seeds, &progress("8+"))?
+        flexid::table8plus::table8plus(seeds, &progress("8+"))?
     } else {
         vec![]
     };
     let t8d = if tables.iter().any(|t| t == "8d") {
         eprintln!(
             "table 8d: {seeds} seeds x 5 payloads x {} models (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
-            crate::table8d::MODELS.len(),
-            crate::table8d::MODES,
-            crate::table8d::DAMPING,
-            crate::table8d::NOISE_VARIANCE,
-            crate::table8d::ENCODER_STEP
+            flexid::table8d::MODELS.len(),
+            flexid::table8d::MODES,
+            flexid::table8d::DAMPING,
+            flexid::table8d::NOISE_VARIANCE,
+            flexid::table8d::ENCODER_STEP
         );
-        crate::table8d::table8d(seeds, &progress("8d"))?
+        flexid::table8d::table8d(seeds, &progress("8d"))?
     } else {
         vec![]
     };
     let t9r = if tables.iter().any(|t| t == "9r") {
         eprintln!(
             "table 9r: {seeds} seeds x 5 payloads x {} configurations (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad, E {:+.0} % off)",
-            crate::table9r::CONFIGS.len(),
-            crate::table9r::MODES,
-            crate::table9r::DAMPING,
-            crate::table9r::NOISE_VARIANCE,
-            crate::table9r::ENCODER_STEP,
-            100.0 * (crate::table9r::E_RIG - 1.0)
+            flexid::table9r::CONFIGS.len(),
+            flexid::table9r::MODES,
+            flexid::table9r::DAMPING,
+            flexid::table9r::NOISE_VARIANCE,
+            flexid::table9r::ENCODER_STEP,
+            100.0 * (flexid::table9r::E_RIG - 1.0)
         );
-        crate::table9r::table9r(seeds, &progress("9r"))?
+        flexid::table9r::table9r(seeds, &progress("9r"))?
     } else {
         vec![]
     };
@@ -460,7 +266,7 @@ pub fn reproduce(
                 r.paper_error_pct.map_or(String::new(), |v| format!("{v}")),
             ]
         });
-        crate::csvout::write_table_csv(
+        flexid::csvout::write_table_csv(
             &out.join(format!("table{}.csv", t.table.replace('+', "plus"))),
             &[
                 "payload_g",
@@ -482,13 +288,17 @@ pub fn reproduce(
             r.method,
             r.payload * 1e3
         );
-        write_run_csv(&out.join("runs").join(format!("{stem}.csv")), &r.outcome)?;
+        write_run_csv(
+            &out.join("runs").join(format!("{stem}.csv")),
+            &r.outcome,
+            r.method == "oe",
+        )?;
     }
     for t in &tabs {
         figure_for_table(out, &t.table, &recorded)?;
     }
     if !t8.is_empty() {
-        crate::csvout::write_table_csv(
+        flexid::csvout::write_table_csv(
             &out.join("table8.csv"),
             &[
                 "payload_g",
@@ -518,11 +328,11 @@ pub fn reproduce(
     }
     if !t8p.is_empty() {
         render(
-            &crate::table8plus::figure(&t8p),
+            &flexid::table8plus::figure(&t8p),
             &out.join("table8plus.svg"),
         )?;
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
-        crate::csvout::write_table_csv(
+        flexid::csvout::write_table_csv(
             &out.join("table8plus.csv"),
             &[
                 "payload_g",
@@ -559,9 +369,9 @@ pub fn reproduce(
         )?;
     }
     if !t8d.is_empty() {
-        render(&crate::table8d::figure()?, &out.join("table8d.svg"))?;
+        render(&flexid::table8d::figure()?, &out.join("table8d.svg"))?;
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
-        crate::csvout::write_table_csv(
+        flexid::csvout::write_table_csv(
             &out.join("table8d.csv"),
             &[
                 "model",
@@ -601,7 +411,7 @@ pub fn reproduce(
     }
     if !t9r.is_empty() {
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
-        crate::csvout::write_table_csv(
+        flexid::csvout::write_table_csv(
             &out.join("table9r.csv"),
             &[
                 "config",
@@ -661,11 +471,11 @@ pub fn reproduce(
         );
     } else {
         print!("{}", format_tables(&tabs));
-        print!("{}", crate::reproduce::format_closed_loop(&t7, &t8));
-        print!("{}", crate::table8plus::format(&t8p));
-        print!("{}", crate::table8d::format(&t8d));
+        print!("{}", flexid::reproduce::format_closed_loop(&t7, &t8));
+        print!("{}", flexid::table8plus::format(&t8p));
+        print!("{}", flexid::table8d::format(&t8d));
         if !t9r.is_empty() {
-            print!("{}", crate::table9r::format(&t9r));
+            print!("{}", flexid::table9r::format(&t9r));
         }
         println!("\nCSVs and figures in {}", out.display());
     }
@@ -676,9 +486,7 @@ pub fn reproduce(
 /// five payloads, the control signal, and the mass identification (one seed
 /// of the Table 8 setup).
 fn closed_loop_figures(out: &Path) -> Result<(), String> {
-    let mut m =
-        Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
-            .map_err(|e| e.to_string())?;
+    let mut m = flexid::models::load("lab_arm")?;
     // The Table 8 setup's plant is the massless beam: no beam mass to correct.
     m.estimator.beam_mass_correction = 0.0;
     let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
@@ -688,7 +496,7 @@ fn closed_loop_figures(out: &Path) -> Result<(), String> {
     let mut truth = Vec::new();
     for &p in simulator::TABLE1_PAYLOADS.iter() {
         for (i, outer) in [Loop::Pd, Loop::Adaptive].into_iter().enumerate() {
-            let mut sc = crate::reproduce::open_loop(&m, p, PlantKind::Single, 3.0);
+            let mut sc = flexid::reproduce::open_loop(&m, p, PlantKind::Single, 3.0);
             sc.reference = Reference::Step { angle: 1.0 };
             sc.outer = outer;
             sc.measurement.noise_variance = 1e-5;

@@ -2,13 +2,13 @@
 //! exactly the runtime's, generated code where the model is built in — run
 //! over a recorded experiment (the paper's §5).
 //!
-//! The trace format and its checks are in [`crate::trace`]; this module
+//! The trace format and its checks are in [`flexid::trace`]; this module
 //! turns the outcome into the report (text, JSON, CSV, plot).
 
-use crate::plot::{Figure, render};
-use crate::trace::{PeriodCheck, Trace, TraceOutcome, check_period, read_trace_with, run_trace};
+use flexid::estimate::Request;
+use flexid::plot::{Figure, render};
+use flexid::trace::{PeriodCheck, Trace, TraceOutcome, read_trace_with};
 use model_derive::model::Model;
-use serde_json::json;
 use std::path::{Path, PathBuf};
 
 /// `flexid estimate` arguments.
@@ -17,33 +17,15 @@ pub struct EstimateArgs {
     /// The recorded CSV.
     pub trace: PathBuf,
     /// Its layout and units.
-    pub format: crate::trace::TraceFormat,
-    /// ratio | lsq | iv | oe (default: the model file's).
-    pub estimator: Option<String>,
-    /// Run in f32 instead of f64.
-    pub f32: bool,
-    /// Relative tolerance on the mean sampling period.
-    pub period_tolerance: f64,
+    pub format: flexid::trace::TraceFormat,
+    /// The estimator and its checks.
+    pub request: Request,
     /// Per-sample CSV out.
     pub csv: Option<PathBuf>,
     /// Plot path (.svg / .png).
     pub plot: Option<PathBuf>,
     /// JSON summary on stdout.
     pub json: bool,
-    /// Known payload, kg, if the experimenter weighed it: adds the error.
-    pub reference_payload: Option<f64>,
-}
-
-/// Parses `--estimator`.
-pub fn parse_method(s: Option<&str>) -> Result<Option<runtime::Method>, String> {
-    match s {
-        None => Ok(None),
-        Some("ratio") => Ok(Some(runtime::Method::Ratio)),
-        Some("lsq") => Ok(Some(runtime::Method::Lsq)),
-        Some("iv") => Ok(Some(runtime::Method::Iv)),
-        Some("oe") => Ok(Some(runtime::Method::Oe)),
-        Some(o) => Err(format!("--estimator `{o}`: expected ratio, lsq, iv or oe")),
-    }
 }
 
 /// The window std at about `points` evenly spaced samples (and the last one):
@@ -68,97 +50,29 @@ fn std_over_time(o: &TraceOutcome, points: usize) -> Vec<(f64, f64, f64)> {
     v
 }
 
-/// Runs `flexid estimate`.
+/// Runs `flexid estimate`: reads the trace, [`flexid::estimate::run`],
+/// then the CSV, the plot and the report.
 pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
-    let method = parse_method(a.estimator.as_deref())?;
-    if !(a.period_tolerance.is_finite() && a.period_tolerance >= 0.0) {
-        return Err(format!(
-            "--period-tolerance must be a non-negative number, got {}",
-            a.period_tolerance
-        ));
-    }
-    if let Some(p) = a.reference_payload
-        && !(p.is_finite() && p > 0.0)
-    {
-        return Err(format!(
-            "--reference-payload must be a positive number (kg), got {p}"
-        ));
-    }
     let trace = read_trace_with(&a.trace, &a.format)?;
     let label = a.trace.display().to_string();
-    let period =
-        check_period(&trace, m.period, a.period_tolerance).map_err(|e| format!("{label}: {e}"))?;
-    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
-    crate::engine::check_method(&d, method)?;
-    let o = if a.f32 {
-        run_trace::<f32>(&d, &trace, method)
-    } else {
-        run_trace::<f64>(&d, &trace, method)
-    };
-    let method_name = match method {
-        None => d.model.estimator.method.as_str(),
-        Some(runtime::Method::Ratio) => "ratio",
-        Some(runtime::Method::Lsq) => "lsq",
-        Some(runtime::Method::Iv) => "iv",
-        Some(runtime::Method::Oe) => "oe",
-    };
+    let (rep, o, period) = flexid::estimate::run(m, &trace, &label, &a.request)?;
     if let Some(p) = &a.csv {
-        write_estimate_csv(p, &trace, &o)?;
+        write_estimate_csv(p, &trace, &o, rep.method == "oe")?;
     }
     if let Some(p) = &a.plot {
-        render(&figure(m, &label, &o, a.reference_payload), p)?;
+        render(&figure(m, &label, &o, a.request.reference_payload), p)?;
     }
-    let error_pct = a.reference_payload.map(|p| 100.0 * (o.estimate_kg - p) / p);
-    // oe's own standard deviation at the stopping sample, from the data
-    // alone (√(σ̂²/Σŝ²), `scenario::oe_std_kg`).
-    let own_std = match (o.sample, method_name) {
-        (Some(k), "oe") => o
-            .rows
-            .get(k)
-            .and_then(|r| crate::scenario::oe_std_kg(r.n, r.d, k, m.estimator.bank_forgetting)),
-        _ => None,
-    };
-    // ζ identified with the payload (`damping = "estimate"`) and its own std.
-    let at = o.sample.or(o.rows.len().checked_sub(1));
-    let damping = at
-        .and_then(|k| o.rows.get(k))
-        .map(|r| r.damping)
-        .filter(|z| z.is_finite());
-    let damping_std = match (o.sample, damping) {
-        (Some(k), Some(_)) => o.rows.get(k).and_then(|r| {
-            crate::scenario::oe_std_kg(r.n, r.damping_information, k, m.estimator.bank_forgetting)
-        }),
-        _ => None,
-    };
     if a.json {
-        let v = json!({
-            "model": m.name,
-            "trace": label,
-            "samples": trace.len(),
-            "estimate_kg": o.estimate_kg,
-            "converged": o.converged,
-            "time_s": o.time_s,
-            "sample": o.sample,
-            "engine": o.engine,
-            "float": if a.f32 { "f32" } else { "f64" },
-            "method": method_name,
-            "discretization": d.method.as_str(),
-            "form": d.form.as_str(),
-            "period": period_json(&period, m.period),
-            "final_window_std_kg": o.rows.last().map(|r| r.std),
-            "reference_payload_kg": a.reference_payload,
-            "error_pct": error_pct,
-            "estimated_std_kg": own_std,
-            "damping": damping,
-            "damping_std": damping_std,
-        });
         println!(
             "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
         );
     } else {
-        print!("{}", text_report(m, &label, &trace, &period, &o, error_pct));
-        if let Some(sd) = own_std {
+        print!(
+            "{}",
+            text_report(m, &label, &trace, &period, &o, rep.error_pct)
+        );
+        if let Some(sd) = rep.estimated_std_kg {
             println!(
                 "  the estimator's own standard deviation at that time (residual and sensitivities of its model): {sd:.3e} kg ({:.3} %)",
                 100.0 * sd / o.estimate_kg
@@ -166,16 +80,6 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-fn period_json(p: &PeriodCheck, model: f64) -> serde_json::Value {
-    json!({
-        "model_s": model,
-        "mean_s": p.mean,
-        "mismatch_pct": 100.0 * (p.mean - model) / model,
-        "max_jitter_s": p.max_jitter,
-        "jitter_std_s": p.std,
-    })
 }
 
 fn text_report(
@@ -233,20 +137,27 @@ fn text_report(
     s
 }
 
-const HEADER: [&str; 7] = [
-    "t",
-    "theta_m",
-    "gamma_c",
-    "n_tilde",
-    "d_tilde",
-    "estimate",
-    "window_std",
-];
+/// The columns of `estimate --csv`: Ñ and D̃ (Eqs. 36–37) for ratio, lsq
+/// and iv; for oe the two slots hold the bank's cost J and its information
+/// Σŝ², and are named so.
+fn header(oe: bool) -> [&'static str; 7] {
+    let (n, d) = if oe {
+        ("cost", "information")
+    } else {
+        ("n_tilde", "d_tilde")
+    };
+    ["t", "theta_m", "gamma_c", n, d, "estimate", "window_std"]
+}
 
-fn write_estimate_csv(path: &Path, trace: &Trace, o: &TraceOutcome) -> Result<(), String> {
-    crate::csvout::write_csv(
+fn write_estimate_csv(
+    path: &Path,
+    trace: &Trace,
+    o: &TraceOutcome,
+    oe: bool,
+) -> Result<(), String> {
+    flexid::csvout::write_csv(
         path,
-        &HEADER,
+        &header(oe),
         o.rows
             .iter()
             .zip(trace.theta_m.iter().zip(&trace.gamma_c))

@@ -1,8 +1,18 @@
 //! The `flexid` command line.
 
-use clap::{Parser, Subcommand};
+mod calibrate_cmd;
+mod commands;
+mod derive_cmd;
+mod estimate_cmd;
+
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{CommandFactory, Parser, Subcommand};
 use flexid::load::{Overrides, load};
+use flexid::scenario::{Fault, Loop};
+use flexid::simulate::{parse_plant, parse_reference};
 use model_derive::model::{Discretization, Form};
+use runtime::Method;
+use simulator::{PlantKind, Reference};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -61,6 +71,57 @@ impl TraceFormatArgs {
     }
 }
 
+/// `--estimator`: the values are listed in `--help`; another is a usage error.
+fn method_parser() -> impl TypedValueParser<Value = Method> {
+    PossibleValuesParser::new(["ratio", "lsq", "iv", "oe"]).map(|s| match s.as_str() {
+        "ratio" => Method::Ratio,
+        "lsq" => Method::Lsq,
+        "iv" => Method::Iv,
+        _ => Method::Oe,
+    })
+}
+
+/// `--loop`.
+fn loop_parser() -> impl TypedValueParser<Value = Loop> {
+    PossibleValuesParser::new(["open", "pd", "adaptive"])
+        .map(|s| Loop::parse(&s).unwrap_or(Loop::Open))
+}
+
+/// A number > 0 (and finite).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a positive number, got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
+/// A number ≥ 0 (and finite).
+fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a non-negative number, got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
+/// A count ≥ 1.
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(v) if v >= 1 => Ok(v),
+        _ => Err(format!("must be a whole number ≥ 1, got `{s}`")),
+    }
+}
+
+/// A damping ratio in [0, 1).
+fn damping_ratio(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("must be a ratio in [0, 1), got {v}")),
+        Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
 fn parse_form(s: &str) -> Result<Form, String> {
     Form::parse(s).ok_or_else(|| format!("unknown form `{s}` (expected stable or paper)"))
 }
@@ -83,10 +144,10 @@ enum Command {
         #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d,9r")]
         tables: String,
         /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
-        #[arg(long, default_value_t = 2000)]
+        #[arg(long, default_value_t = 2000, value_parser = at_least_one)]
         seeds: usize,
-        /// Simulated time per run, s.
-        #[arg(long, default_value_t = 2.0)]
+        /// Simulated time per run, s (> 0).
+        #[arg(long, default_value_t = 2.0, value_parser = positive)]
         duration: f64,
         /// One JSON document on stdout instead of text.
         #[arg(long)]
@@ -114,9 +175,9 @@ enum Command {
         /// Run in f32 (the firmware's precision).
         #[arg(long)]
         f32: bool,
-        /// Estimator: ratio | lsq | iv | oe (default: the model's).
-        #[arg(long)]
-        estimator: Option<String>,
+        /// Estimator (default: the model file's).
+        #[arg(long, value_parser = method_parser())]
+        estimator: Option<Method>,
         /// Gains: adaptive (switch to the identified payload) | nominal.
         #[arg(long, value_parser = ["adaptive", "nominal"], default_value = "adaptive")]
         gains: String,
@@ -128,20 +189,20 @@ enum Command {
         model: PathBuf,
         #[command(flatten)]
         common: Common,
-        /// Plant: single | lumped:N | distributed:K.
-        #[arg(long, default_value = "single")]
-        plant: String,
-        /// Tip mass, kg.
-        #[arg(long)]
+        /// Plant: single | lumped:N | distributed:K (1 ≤ N, K ≤ 128).
+        #[arg(long, default_value = "single", value_parser = parse_plant)]
+        plant: PlantKind,
+        /// Tip mass, kg (> 0).
+        #[arg(long, value_parser = positive)]
         payload: f64,
         /// ramp:RATE (rad/s) or step:ANGLE (rad).
-        #[arg(long, default_value = "ramp:1")]
-        reference: String,
-        /// Simulated time, s.
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value = "ramp:1", value_parser = parse_reference)]
+        reference: Reference,
+        /// Simulated time, s (> 0; at most 2,000,000 samples of the model's period).
+        #[arg(long, default_value_t = 2.0, value_parser = positive)]
         duration: f64,
-        /// Variance of white noise on Γc per sample, (N m)².
-        #[arg(long, default_value_t = 0.0)]
+        /// Variance of white noise on Γc per sample, (N m)² (≥ 0).
+        #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
         noise_var: f64,
         /// Noise seed.
         #[arg(long, default_value_t = 0)]
@@ -149,16 +210,17 @@ enum Command {
         /// Encoder step of θm, rad (e.g. 7e-5); none by default.
         #[arg(long)]
         encoder_step: Option<f64>,
-        /// Modal damping ratio of the plant, every mode (default: the model
-        /// file's `beam.damping`; 0 where it is "estimate" or absent).
-        #[arg(long)]
+        /// Modal damping ratio of the plant, every mode, in [0, 1) (default:
+        /// the model file's `beam.damping`; 0 where it is "estimate" or absent).
+        #[arg(long, value_parser = damping_ratio)]
         damping: Option<f64>,
-        /// ratio | lsq | iv | oe (default: the model file's).
-        #[arg(long)]
-        estimator: Option<String>,
-        /// open | pd (nominal gains) | adaptive (Fig. 10); closed loops need a [controller] section.
-        #[arg(long = "loop", default_value = "open")]
-        outer: String,
+        /// Estimator (default: the model file's).
+        #[arg(long, value_parser = method_parser())]
+        estimator: Option<Method>,
+        /// The outer loop: open, pd (nominal gains) or adaptive (Fig. 10);
+        /// closed loops need a [controller] section.
+        #[arg(long = "loop", default_value = "open", value_parser = loop_parser())]
+        outer: Loop,
         /// Run in f32 instead of f64.
         #[arg(long)]
         f32: bool,
@@ -172,11 +234,11 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0.
-        #[arg(long)]
-        fault: Option<String>,
+        #[arg(long, value_parser = Fault::parse)]
+        fault: Option<Fault>,
         /// Run exactly S seconds (overrides --duration) and report the running
         /// estimate and the Cramér–Rao bound at S: estimators compared at equal data.
-        #[arg(long)]
+        #[arg(long, value_parser = positive)]
         horizon: Option<f64>,
     },
     /// Identify the payload from a recorded experiment: CSV with columns
@@ -189,17 +251,17 @@ enum Command {
         /// The recorded trace (CSV).
         #[arg(long)]
         trace: PathBuf,
-        /// ratio | lsq | iv | oe (default: the model file's).
-        #[arg(long)]
-        estimator: Option<String>,
+        /// Estimator (default: the model file's).
+        #[arg(long, value_parser = method_parser())]
+        estimator: Option<Method>,
         /// Run in f32 instead of f64.
         #[arg(long)]
         f32: bool,
         /// Relative tolerance on the trace's mean sampling period against the model's T.
-        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE)]
+        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE, value_parser = non_negative)]
         period_tolerance: f64,
         /// The weighed payload, kg, if known: the report adds the error.
-        #[arg(long)]
+        #[arg(long, value_parser = positive)]
         reference_payload: Option<f64>,
         /// Write every sample (t, θm, Γc, Ñ, D̃, estimate, window std) to this CSV.
         #[arg(long)]
@@ -223,8 +285,8 @@ enum Command {
         /// The recorded maneuver (CSV, as for `estimate`).
         #[arg(long)]
         trace: PathBuf,
-        /// The payload during the maneuver, kg.
-        #[arg(long)]
+        /// The payload during the maneuver, kg (> 0).
+        #[arg(long, value_parser = positive)]
         payload: f64,
         /// What to fit: some of stiffness, damping, beam_mass, gauge_gain.
         #[arg(long, default_value = "stiffness,damping,gauge_gain")]
@@ -236,7 +298,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Relative tolerance on the trace's mean sampling period against the model's T.
-        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE)]
+        #[arg(long, default_value_t = flexid::trace::DEFAULT_PERIOD_TOLERANCE, value_parser = non_negative)]
         period_tolerance: f64,
         #[command(flatten)]
         format: TraceFormatArgs,
@@ -260,7 +322,24 @@ fn overrides(c: &Common) -> Overrides {
     }
 }
 
-fn run() -> Result<(), String> {
+/// How a command failed: a usage error (bad arguments: exit 2, as clap's
+/// own) or a failure of the work itself (exit 1).
+enum Failure {
+    Usage(String),
+    Run(String),
+}
+
+impl From<String> for Failure {
+    fn from(e: String) -> Self {
+        Failure::Run(e)
+    }
+}
+
+fn usage(e: String) -> Failure {
+    Failure::Usage(e)
+}
+
+fn run() -> Result<(), Failure> {
     let cli = Cli::parse();
     match cli.command {
         Command::Reproduce {
@@ -270,15 +349,12 @@ fn run() -> Result<(), String> {
             seeds,
             json,
         } => {
-            let tables = flexid::reproduce::parse_tables(&tables)?;
-            if seeds == 0 {
-                return Err("--seeds must be at least 1".into());
-            }
-            flexid::commands::reproduce(&out, &tables, duration, seeds, json)?;
+            let tables = flexid::reproduce::parse_tables(&tables).map_err(usage)?;
+            commands::reproduce(&out, &tables, duration, seeds, json)?;
         }
         Command::Gains { model, json } => {
             let m = load(&model, &Overrides::default())?;
-            flexid::commands::gains(&m, json)?;
+            commands::gains(&m, json)?;
         }
         Command::Simulate {
             model,
@@ -301,8 +377,7 @@ fn run() -> Result<(), String> {
             horizon,
         } => {
             let m = load(&model, &overrides(&common))?;
-            let args = flexid::commands::SimulateArgs {
-                horizon,
+            let request = flexid::simulate::Request {
                 plant,
                 payload,
                 reference,
@@ -311,15 +386,18 @@ fn run() -> Result<(), String> {
                 seed,
                 encoder_step,
                 damping,
-                estimator,
+                method: estimator,
                 outer,
                 f32,
-                csv,
-                plot,
-                json,
                 fault,
+                horizon,
+                record: false,
             };
-            flexid::commands::simulate(&m, &args)?;
+            // The checks that need the model (a run that fits in memory at its
+            // period) are usage errors too.
+            flexid::simulate::check(&m, &request).map_err(usage)?;
+            let outputs = commands::SimulateOutputs { csv, plot, json };
+            commands::simulate(&m, &request, &outputs)?;
         }
         Command::Estimate {
             model,
@@ -334,19 +412,22 @@ fn run() -> Result<(), String> {
             json,
             format,
         } => {
+            let format = format.build().map_err(usage)?;
             let m = load(&model, &overrides(&common))?;
-            let args = flexid::estimate_cmd::EstimateArgs {
-                format: format.build()?,
+            let args = estimate_cmd::EstimateArgs {
+                format,
                 trace,
-                estimator,
-                f32,
-                period_tolerance,
+                request: flexid::estimate::Request {
+                    method: estimator,
+                    f32,
+                    period_tolerance,
+                    reference_payload,
+                },
                 csv,
                 plot,
                 json,
-                reference_payload,
             };
-            flexid::estimate_cmd::estimate(&m, &args)?;
+            estimate_cmd::estimate(&m, &args)?;
         }
         Command::Calibrate {
             model,
@@ -359,18 +440,20 @@ fn run() -> Result<(), String> {
             period_tolerance,
             format,
         } => {
+            let format = format.build().map_err(usage)?;
+            let fit = flexid::calibrate::Param::parse_list(&fit).map_err(usage)?;
             let m = load(&model, &overrides(&common))?;
-            let args = flexid::calibrate::CalibrateArgs {
+            let args = calibrate_cmd::CalibrateArgs {
                 model_path: model,
                 trace,
-                format: format.build()?,
+                format,
                 payload,
-                fit: flexid::calibrate::Param::parse_list(&fit)?,
+                fit,
                 out,
                 json,
                 period_tolerance,
             };
-            flexid::calibrate::run(&m, &args)?;
+            calibrate_cmd::run(&m, &args)?;
         }
         Command::Control {
             model,
@@ -381,14 +464,13 @@ fn run() -> Result<(), String> {
         } => {
             let m = load(&model, &overrides(&common))?;
             let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
-            let method = flexid::estimate_cmd::parse_method(estimator.as_deref())?;
             let adapt = gains == "adaptive";
             let stdin = std::io::stdin().lock();
             let stdout = std::io::stdout().lock();
             let s = if f32 {
-                flexid::control_cmd::run::<f32, _, _>(&d, method, adapt, stdin, stdout)?
+                flexid::control::run::<f32, _, _>(&d, estimator, adapt, stdin, stdout)?
             } else {
-                flexid::control_cmd::run::<f64, _, _>(&d, method, adapt, stdin, stdout)?
+                flexid::control::run::<f64, _, _>(&d, estimator, adapt, stdin, stdout)?
             };
             eprintln!(
                 "flexid control: {} samples, converged at {}, estimate {}, {} samples in fault",
@@ -409,7 +491,7 @@ fn run() -> Result<(), String> {
             let disc = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
             let d = &disc.derivation;
             if json {
-                let v = flexid::derive_cmd::derive_json(d, &disc);
+                let v = derive_cmd::derive_json(d, &disc);
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
@@ -441,7 +523,11 @@ fn main() -> ExitCode {
     restore_sigpipe();
     match run() {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        // clap's format and exit code 2, as for a value clap itself refuses.
+        Err(Failure::Usage(e)) => Cli::command()
+            .error(clap::error::ErrorKind::ValueValidation, e)
+            .exit(),
+        Err(Failure::Run(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }

@@ -83,8 +83,12 @@ fn bad_files_and_flags_get_clear_errors() {
         .arg(root().join("models/lab_arm.toml"))
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--plant `lumped:0`"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "a usage error: {err}");
+    assert!(
+        err.contains("'lumped:0' for '--plant") && err.contains("1 ≤ N, K ≤ 128"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -236,7 +240,13 @@ fn estimate_on_a_simulated_trace_gives_the_simulations_estimate() {
     assert!(text.contains("window std over time"), "{text}");
     assert!(std::fs::metadata(dir.join("e.svg")).unwrap().len() > 1000);
     let back = std::fs::read_to_string(dir.join("e.csv")).unwrap();
-    assert!(back.starts_with("t,theta_m,gamma_c,n_tilde,d_tilde,estimate,window_std"));
+    // lab_arm runs oe: the two estimator columns hold its cost and
+    // information, and say so.
+    assert!(
+        back.starts_with("t,theta_m,gamma_c,cost,information,estimate,window_std"),
+        "{}",
+        back.lines().next().unwrap_or("")
+    );
     assert_eq!(back.lines().count(), 1002);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -483,7 +493,7 @@ fn a_closed_pipe_ends_quietly() {
 }
 
 /// Absurd arguments are refused with the allowed range, never a crash
-/// (issue 15): a negative payload is read as a number, a duration too long
+/// (exit 2, as clap's own): a negative payload is read as a number, a duration too long
 /// for memory and a plant order beyond the simulator's are named.
 #[test]
 fn absurd_simulate_arguments_are_refused_with_the_range() {
@@ -491,7 +501,7 @@ fn absurd_simulate_arguments_are_refused_with_the_range() {
     for (args, want) in [
         (
             vec!["--payload", "-0.1"],
-            "--payload must be a positive number, got -0.1",
+            "'-0.1' for '--payload <PAYLOAD>': must be a positive number, got -0.1",
         ),
         (
             vec!["--payload", "0.1", "--duration", "1e9"],
@@ -508,11 +518,55 @@ fn absurd_simulate_arguments_are_refused_with_the_range() {
             .args(&args)
             .output()
             .unwrap();
-        assert!(!out.status.success(), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: a usage error: {err}");
         assert!(
             err.contains(want) && !err.contains("panicked"),
             "{args:?}: {err}"
         );
     }
+}
+
+/// The CLI's choices are clap values: `--help` lists them, and a value
+/// outside them (or a malformed spec) is a usage error, exit 2, before the
+/// model file is read.
+#[test]
+fn choices_are_listed_and_bad_ones_are_usage_errors() {
+    let help = flexid().args(["simulate", "--help"]).output().unwrap();
+    let text = String::from_utf8_lossy(&help.stdout);
+    for values in ["ratio, lsq, iv, oe", "open, pd, adaptive"] {
+        assert!(text.contains(values), "`{values}` not in --help: {text}");
+    }
+    let model = root().join("models/lab_arm.toml");
+    for (args, want) in [
+        (vec!["--loop", "closed"], "'closed' for '--loop"),
+        (vec!["--estimator", "kalman"], "'kalman' for '--estimator"),
+        (vec!["--fault", "melt:1"], "expected spike:T,AMPLITUDE"),
+        (vec!["--reference", "sine:1"], "expected ramp:RATE"),
+        (vec!["--damping", "1.5"], "a ratio in [0, 1), got 1.5"),
+        (vec!["--noise-var", "-1"], "non-negative number, got -1"),
+    ] {
+        let out = flexid()
+            .arg("simulate")
+            .arg(&model)
+            .args(["--payload", "0.1"])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: `{want}` not in {err}");
+    }
+    let out = flexid()
+        .args(["reproduce", "--seeds", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = flexid()
+        .args(["reproduce", "--tables", "2,99"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("unknown table `99`"), "{err}");
 }

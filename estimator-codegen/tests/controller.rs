@@ -1,8 +1,8 @@
 //! The outer loop of every shipped model with a `[controller]`, verified on
 //! the arm: its own n-mass plant and the distributed beam (5 modes) with
-//! damping 0 and 0.01 (`estimator_codegen::controller`).
+//! damping 0 and 0.01 (`flexid_estimator_codegen::controller`).
 
-use estimator_codegen::controller::{describe, design_controller};
+use flexid_estimator_codegen::controller::{describe, design_controller};
 use model_derive::Model;
 
 fn shipped() -> Vec<Model> {

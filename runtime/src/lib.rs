@@ -13,7 +13,7 @@
 //! - [`real`]: f32/f64 behind one trait.
 //!
 //! ```
-//! use runtime::models::lab_arm;
+//! use flexid_runtime::models::lab_arm;
 //! let mut est = lab_arm::f32::estimator();
 //! let step = est.update(0.01, 0.002);
 //! assert!(step.accepted);

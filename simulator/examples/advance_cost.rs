@@ -1,12 +1,12 @@
 //! Per-sample cost of `Simulation::advance` (and of a whole Monte-Carlo
 //! inner step: advance + sample + measure), release mode:
 //!
-//! `cargo run --release -p simulator --example advance_cost`
+//! `cargo run --release -p flexid-simulator --example advance_cost`
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, Sensor, Simulation};
+use flexid_simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, Sensor, Simulation};
 
 fn main() {
     let period = 0.002;

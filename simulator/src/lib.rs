@@ -23,7 +23,7 @@
 //! θt = θm + w(l, t)/l.
 //!
 //! ```
-//! use simulator::{Beam, PlantConfig, PlantKind, Reference, Simulation};
+//! use flexid_simulator::{Beam, PlantConfig, PlantKind, Reference, Simulation};
 //! let cfg = PlantConfig::new(Beam::TABLE1, 0.06082, PlantKind::Single);
 //! let mut sim = Simulation::new(&cfg, 0.002).unwrap();
 //! let r = Reference::Ramp { rate: 1.0 };

@@ -2,7 +2,7 @@
 
 mod common;
 use common::*;
-use simulator::{
+use flexid_simulator::{
     Beam, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS, gamma_c_response, modes,
     natural_frequencies, simulate,
 };

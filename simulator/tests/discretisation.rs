@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use simulator::{PlantConfig, PlantKind, Reference, Simulation, simulate};
+use flexid_simulator::{PlantConfig, PlantKind, Reference, Simulation, simulate};
 
 /// Closed-form response of the single plant (ζ = 0) to θref = r·t from rest
 /// (partial fractions of r/(s²(1 + αs)²) and ω²/(s² + ω²) times it).
@@ -26,7 +26,7 @@ fn single_ramp_exact(cfg: &PlantConfig, r: f64, t: f64) -> (f64, f64, f64) {
 
 #[test]
 fn ramp_matches_closed_form() {
-    for &m in &simulator::TABLE1_PAYLOADS {
+    for &m in &flexid_simulator::TABLE1_PAYLOADS {
         let cfg = table1(m, PlantKind::Single);
         let c = cfg.beam.stiffness();
         let w2 = c / (m * cfg.beam.length.powi(2));
@@ -171,7 +171,7 @@ fn lumped_torque_is_angular_momentum_rate() {
         let mut cfg = table1(0.02134, PlantKind::Lumped(n));
         cfg.modal_damping = 0.05;
         let alpha = cfg.motor_time_constant;
-        let j = simulator::rigid_inertia(&cfg).unwrap();
+        let j = flexid_simulator::rigid_inertia(&cfg).unwrap();
         let mut sim = Simulation::new(&cfg, T).unwrap();
         let modes = sim.modes().to_vec();
         let r = Reference::Ramp { rate: 1.0 };

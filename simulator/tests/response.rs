@@ -3,10 +3,10 @@
 
 mod common;
 use common::*;
-use nalgebra::Complex;
-use simulator::{
+use flexid_simulator::{
     BeamResponse, PlantConfig, PlantKind, Simulation, gamma_c_response, natural_frequencies,
 };
+use nalgebra::Complex;
 
 /// Complex amplitude of x at ω over a window holding an integer number of
 /// periods with an integer number of samples per period (exact DFT bin).
@@ -157,7 +157,7 @@ fn g_two_mass(cfg: &PlantConfig, s: Complex<f64>) -> [Complex<f64>; 4] {
 
 #[test]
 fn two_mass_response_matches_notes_closed_form() {
-    for &m in &simulator::TABLE1_PAYLOADS {
+    for &m in &flexid_simulator::TABLE1_PAYLOADS {
         let cfg = table1(m, PlantKind::Lumped(2));
         let l = cfg.beam.length;
         let mut worst = 0f64;
@@ -208,7 +208,7 @@ fn distributed_response_approaches_lumped_and_inertia() {
     // lumped model with many masses approaches the distributed one
     let m = 0.02134;
     let d = table1(m, PlantKind::Distributed(8));
-    let jd = simulator::rigid_inertia(&d).unwrap();
+    let jd = flexid_simulator::rigid_inertia(&d).unwrap();
     let omega = 0.01;
     let g = gamma_c_response(&d, omega);
     let rigid = -jd * omega * omega;
@@ -237,11 +237,14 @@ fn distributed_truncation_inertia_shortfall() {
     // Γc = −EI w''(0) from k modes sees the inertia Σ_{j≤k} γ_j² at low
     // frequency; the shortfall J − Σγ² (the higher modes' quasi-static
     // share) must fall monotonically with k, towards 0.
-    for &m in &[simulator::TABLE1_PAYLOADS[0], simulator::TABLE1_PAYLOADS[4]] {
-        let j = simulator::rigid_inertia(&table1(m, PlantKind::Distributed(1))).unwrap();
+    for &m in &[
+        flexid_simulator::TABLE1_PAYLOADS[0],
+        flexid_simulator::TABLE1_PAYLOADS[4],
+    ] {
+        let j = flexid_simulator::rigid_inertia(&table1(m, PlantKind::Distributed(1))).unwrap();
         let mut last = f64::INFINITY;
         for k in [1, 2, 3, 5, 10, 20, 40] {
-            let md = simulator::modes(&table1(m, PlantKind::Distributed(k))).unwrap();
+            let md = flexid_simulator::modes(&table1(m, PlantKind::Distributed(k))).unwrap();
             let s: f64 = md.iter().map(|x| x.gamma * x.gamma).sum();
             let short = (j - s) / j;
             println!("m = {m}, k = {k:2}: (J − Σγ²)/J = {short:.3e}");

@@ -2,10 +2,10 @@
 
 mod common;
 use common::*;
-use simulator::{Measurement, PlantKind, Reference, Sensor, simulate};
+use flexid_simulator::{Measurement, PlantKind, Reference, Sensor, simulate};
 
-fn zero_sample() -> simulator::Sample {
-    simulator::Sample {
+fn zero_sample() -> flexid_simulator::Sample {
+    flexid_simulator::Sample {
         t: 0.0,
         theta_m_ref: 0.0,
         theta_m: 0.0,

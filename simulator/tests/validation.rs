@@ -2,7 +2,7 @@
 
 mod common;
 use common::*;
-use simulator::{
+use flexid_simulator::{
     Beam, MAX_ORDER, PlantConfig, PlantKind, SimError, Simulation, gamma_c_response,
     natural_frequencies,
 };

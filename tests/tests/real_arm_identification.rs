@@ -143,7 +143,7 @@ fn known_damping_per_mode_is_used_by_bank_and_plant() {
         p,
         |seed| {
             let mut sc = scenario(&m, p, PlantKind::Distributed(5), 0.0, seed);
-            flexid::commands::apply_model_damping(&mut sc.plant, &m);
+            flexid::simulate::apply_model_damping(&mut sc.plant, &m);
             assert_eq!(
                 sc.plant.damping_profile,
                 DampingProfile::per_mode(&[0.01, 0.02]).unwrap()
@@ -173,7 +173,7 @@ fn known_damping_per_mode_is_used_by_bank_and_plant() {
         p,
         |seed| {
             let mut sc = scenario(&m, p, PlantKind::Distributed(5), 0.0, seed);
-            flexid::commands::apply_model_damping(&mut sc.plant, &m);
+            flexid::simulate::apply_model_damping(&mut sc.plant, &m);
             sc
         },
         8,

@@ -1,7 +1,7 @@
 // Shared helpers for the integration tests (included with `mod common;`).
 #![allow(dead_code)]
 
-use simulator::{Beam, PlantConfig, PlantKind};
+use flexid_simulator::{Beam, PlantConfig, PlantKind};
 
 pub const T: f64 = 0.002;
 

@@ -27,6 +27,15 @@ impl Loop {
             _ => None,
         }
     }
+
+    /// The `--loop` spelling (the inverse of [`Loop::parse`]).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Loop::Open => "open",
+            Loop::Pd => "pd",
+            Loop::Adaptive => "adaptive",
+        }
+    }
 }
 
 /// A sensor fault injected on the measured Γc (issue 8).
@@ -56,8 +65,7 @@ pub enum Fault {
 impl Fault {
     /// Parses `spike:T,AMPLITUDE`, `dropout:T0,T1`, `stuck:T0`.
     pub fn parse(s: &str) -> Result<Fault, String> {
-        let bad =
-            || format!("--fault `{s}`: expected spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0");
+        let bad = || format!("`{s}`: expected spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0");
         let (kind, args) = s.split_once(':').ok_or_else(bad)?;
         let v: Vec<f64> = args
             .split(',')
@@ -76,6 +84,15 @@ impl Fault {
             }
             ("stuck", [t0]) if *t0 >= 0.0 => Ok(Fault::Stuck { t0: *t0 }),
             _ => Err(bad()),
+        }
+    }
+
+    /// The `--fault` spelling (the inverse of [`Fault::parse`]).
+    pub fn spec(self) -> String {
+        match self {
+            Fault::Spike { t, amplitude } => format!("spike:{t},{amplitude}"),
+            Fault::Dropout { t0, t1 } => format!("dropout:{t0},{t1}"),
+            Fault::Stuck { t0 } => format!("stuck:{t0}"),
         }
     }
 

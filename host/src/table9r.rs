@@ -101,9 +101,9 @@ pub struct Row {
 
 /// The lab arm's file text with lines added to `[beam]` and `[estimator]`.
 fn lab_arm_variant(beam: &str, estimator: &str) -> Result<String, String> {
-    let path = crate::reproduce::models_dir().join("lab_arm.toml");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    let text = crate::models::shipped("lab_arm")
+        .ok_or("the shipped models hold no lab_arm")?
+        .text;
     Ok(text
         .replace("[sampling]", &format!("{beam}\n[sampling]"))
         .replace("[estimator]", &format!("[estimator]\n{estimator}")))

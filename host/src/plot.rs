@@ -1,8 +1,8 @@
-//! Line-plot figures for the CLI: panels of time series with a legend, written
+//! Drawing [`Figure`]s (cargo feature `plot`): panels of time series with a legend, written
 //! as SVG or PNG (chosen by the file extension).
 //!
 //! ```no_run
-//! use flexid::plot::{Figure, Panel, Series, render};
+//! use flexid_host::plot::{Figure, Panel, Series, render};
 //! let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
 //! let est: Vec<f64> = t.iter().map(|t| 0.5 + (-t / 0.1f64).exp()).collect();
 //! let fig = Figure::new("Payload estimate")
@@ -42,102 +42,13 @@
 
 use std::path::Path;
 
+pub use crate::figure::{Figure, Panel, Series};
+
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::Ranged;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-
-/// One line: `y[i]` against `x[i]`.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Series {
-    pub label: String,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-}
-
-impl Series {
-    pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
-        Self {
-            label: label.into(),
-            x,
-            y,
-        }
-    }
-}
-
-/// One set of axes.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Panel {
-    pub title: String,
-    pub x_label: String,
-    pub y_label: String,
-    pub series: Vec<Series>,
-    /// Dashed horizontal reference lines (label, y), e.g. the true payload.
-    pub hlines: Vec<(String, f64)>,
-    /// Fixed y range (data units, `lo < hi`, both > 0 on a log panel);
-    /// `None`: [`auto_y_range`].
-    pub y_range: Option<(f64, f64)>,
-    /// Logarithmic y axis (non-positive values are skipped).
-    pub log_y: bool,
-}
-
-impl Panel {
-    pub fn new(
-        title: impl Into<String>,
-        x_label: impl Into<String>,
-        y_label: impl Into<String>,
-    ) -> Self {
-        Self {
-            title: title.into(),
-            x_label: x_label.into(),
-            y_label: y_label.into(),
-            ..Self::default()
-        }
-    }
-    pub fn with_series(mut self, series: Series) -> Self {
-        self.series.push(series);
-        self
-    }
-    pub fn with_hline(mut self, label: impl Into<String>, y: f64) -> Self {
-        self.hlines.push((label.into(), y));
-        self
-    }
-    pub fn with_y_range(mut self, lo: f64, hi: f64) -> Self {
-        self.y_range = Some((lo, hi));
-        self
-    }
-    pub fn with_log_y(mut self, log_y: bool) -> Self {
-        self.log_y = log_y;
-        self
-    }
-}
-
-/// Panels in a grid of `columns` columns (row-major; 0 or 1: stacked vertically).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Figure {
-    pub title: String,
-    pub panels: Vec<Panel>,
-    pub columns: usize,
-}
-
-impl Figure {
-    pub fn new(title: impl Into<String>) -> Self {
-        Self {
-            title: title.into(),
-            panels: Vec::new(),
-            columns: 1,
-        }
-    }
-    pub fn with_columns(mut self, columns: usize) -> Self {
-        self.columns = columns;
-        self
-    }
-    pub fn with_panel(mut self, panel: Panel) -> Self {
-        self.panels.push(panel);
-        self
-    }
-}
 
 /// Renders `fig` to `path`: SVG for `.svg`, PNG for `.png` (case-insensitive);
 /// any other extension is an error. Parent directories are created. Every
@@ -1423,7 +1334,7 @@ mod tests {
     }
 
     /// Writes the example figures for a visual check:
-    /// `cargo test -p flexid plot::tests::write_examples -- --ignored`
+    /// `cargo test -p flexid-host plot::tests::write_examples -- --ignored`
     /// (to `$PLOT_EXAMPLE_DIR`, default /tmp).
     #[test]
     #[ignore]

@@ -703,8 +703,7 @@ mod tests {
     }
 
     fn lab_arm() -> Model {
-        Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
-            .unwrap()
+        crate::models::load("lab_arm").unwrap()
     }
 
     /// The header and number format of `flexid simulate --csv`.

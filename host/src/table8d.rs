@@ -17,7 +17,7 @@
 //! - `overshoot_pct_max`, `settling_s_max`: the worst overshoot and 2 %
 //!   settling (`None`: some run never settled) of the true tip angle.
 
-use crate::plot::{Figure, Panel, Series};
+use crate::figure::{Figure, Panel, Series};
 use crate::reproduce::load;
 use crate::scenario::{Loop, Outcome, Scenario, run};
 use serde::Serialize;

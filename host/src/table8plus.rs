@@ -208,8 +208,8 @@ fn summarise(
 /// Table 8+ as a figure: per scenario, each estimator's RMS error against
 /// the payload, with the Cramér–Rao bound at flexid's stopping times (log
 /// scale: the bound and the paper's estimator are a factor 5–10 apart).
-pub fn figure(rows: &[Row]) -> crate::plot::Figure {
-    use crate::plot::{Panel, Series};
+pub fn figure(rows: &[Row]) -> crate::figure::Figure {
+    use crate::figure::{Panel, Series};
     let mut panels = Vec::new();
     for scenario in ["closed", "open"] {
         let mut methods: Vec<&str> = Vec::new();
@@ -259,7 +259,7 @@ pub fn figure(rows: &[Row]) -> crate::plot::Figure {
             log_y: true,
         });
     }
-    crate::plot::Figure {
+    crate::figure::Figure {
         title: format!(
             "Table 8+: RMS error vs the Cramér–Rao bound (noise {NOISE_VARIANCE:e} (N m)² on Γc)"
         ),

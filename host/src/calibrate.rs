@@ -509,75 +509,52 @@ pub fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
     })
 }
 
-/// `flexid calibrate`'s inputs.
-#[derive(Clone, Debug)]
-pub struct CalibrateArgs {
-    /// The model file's path (its text is edited for `--out`).
-    pub model_path: PathBuf,
-    /// The recorded maneuver.
-    pub trace: PathBuf,
-    /// Its layout and units.
-    pub format: crate::trace::TraceFormat,
+/// `flexid calibrate --json`: what was fitted, on which data, and where the
+/// calibrated file went.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CalibrationReport {
+    /// The model's name.
+    pub model: String,
+    /// The trace's label (its path).
+    pub trace: String,
     /// The payload during the maneuver, kg.
-    pub payload: f64,
-    /// What to fit.
-    pub fit: Vec<Param>,
-    /// Where to write the calibrated model file.
-    pub out: Option<PathBuf>,
-    /// JSON on stdout.
-    pub json: bool,
-    /// Relative tolerance on the trace's mean sampling period.
-    pub period_tolerance: f64,
+    pub payload_kg: f64,
+    /// Samples used.
+    pub samples: usize,
+    /// Each fitted parameter.
+    pub fit: Vec<Fitted>,
+    /// RMS of Γc − prediction after the fit, N m.
+    pub residual_rms_nm: f64,
+    /// The same with the file's values, N m.
+    pub initial_residual_rms_nm: f64,
+    /// RMS of the measured Γc, N m.
+    pub gamma_c_rms_nm: f64,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+    /// The calibrated model file written, if any.
+    pub out: Option<String>,
 }
 
-/// Runs `flexid calibrate`.
-pub fn run(m: &Model, a: &CalibrateArgs) -> Result<(), String> {
-    let label = a.trace.display().to_string();
-    let trace = crate::trace::read_trace_with(&a.trace, &a.format)?;
-    crate::trace::check_period(&trace, m.period, a.period_tolerance)
-        .map_err(|e| format!("{label}: {e}"))?;
-    let c = calibrate(m, &trace, a.payload, &a.fit).map_err(|e| format!("{label}: {e}"))?;
-    if let Some(out) = &a.out {
-        let text = std::fs::read_to_string(&a.model_path)
-            .map_err(|e| format!("{}: cannot read the file: {e}", a.model_path.display()))?;
-        let edited = edited_model_text(&text, &out.display().to_string(), &c)?;
-        write_atomically(out, &edited)?;
-    }
-    if a.json {
-        let v = serde_json::json!({
-            "model": m.name,
-            "trace": label,
-            "payload_kg": a.payload,
-            "samples": c.samples,
-            "fit": c.fit,
-            "residual_rms_nm": c.residual_rms,
-            "initial_residual_rms_nm": c.initial_residual_rms,
-            "gamma_c_rms_nm": c.gamma_c_rms,
-            "iterations": c.iterations,
-            "out": a.out.as_ref().map(|p| p.display().to_string()),
-        });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-        );
-    } else {
-        println!(
-            "{}: {} samples of {label}, payload {} kg",
-            m.name, c.samples, a.payload
-        );
-        for f in &c.fit {
-            println!(
-                "  {:<10} {:<20} {:>14.6e} -> {:>14.6e} ± {:.3e}",
-                f.parameter, f.key, f.initial, f.value, f.std
-            );
-        }
-        println!(
-            "  residual RMS {:.4e} N m (file's values: {:.4e}; Γc RMS {:.4e}), {} iterations",
-            c.residual_rms, c.initial_residual_rms, c.gamma_c_rms, c.iterations
-        );
-        if let Some(out) = &a.out {
-            println!("  wrote {}", out.display());
+impl CalibrationReport {
+    /// The report of `c`, fitted on `trace` with `payload_kg` on the arm.
+    pub fn new(
+        m: &Model,
+        trace: &str,
+        payload_kg: f64,
+        c: &Calibration,
+        out: Option<&Path>,
+    ) -> Self {
+        Self {
+            model: m.name.clone(),
+            trace: trace.to_string(),
+            payload_kg,
+            samples: c.samples,
+            fit: c.fit.clone(),
+            residual_rms_nm: c.residual_rms,
+            initial_residual_rms_nm: c.initial_residual_rms,
+            gamma_c_rms_nm: c.gamma_c_rms,
+            iterations: c.iterations,
+            out: out.map(|p| p.display().to_string()),
         }
     }
-    Ok(())
 }

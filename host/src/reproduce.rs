@@ -21,7 +21,6 @@ use estimator_codegen::Discretized;
 use model_derive::model::{Discretization, Form, Method, Model};
 use serde::Serialize;
 use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
-use std::path::{Path, PathBuf};
 
 /// One row of a reproduced table.
 #[derive(Clone, Debug, Serialize)]
@@ -127,15 +126,9 @@ pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
     Ok(out)
 }
 
-pub fn models_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("models")
-}
-
-/// A shipped model by name.
+/// A shipped model by name (embedded at build time, see [`crate::models`]).
 pub fn load(name: &str) -> Result<Model, String> {
-    Model::from_path(&models_dir().join(format!("{name}.toml"))).map_err(|e| e.to_string())
+    crate::models::load(name)
 }
 
 /// The paper's algorithm on `m`: its discretization, form, ratio and rule.
