@@ -2,30 +2,21 @@
 //! (lsq/ratio, stopping rule) around `runtime::sos::InterpretedFilters`,
 //! which runs the same Direct Form II transposed sections from coefficient
 //! arrays; the arrays are built at run time from the model file's
-//! discretisation (as `flexid::engine::OwnedFilters::from_sections` rounds
-//! them), the window is a `Vec` of the file's length. Nothing is known at
+//! discretisation (`flexid::engine::paths_from_sections`, the host's own
+//! interpreter), the window is a `Vec` of the file's length. Nothing is known at
 //! compile time, as for a model file that was not compiled in.
 
 use estimator_codegen::Discretized;
+use flexid::engine::Paths;
 use runtime::Estimator;
 use runtime::real::Real;
-use runtime::sos::{Cascade, InterpretedFilters};
 
-/// The interpreted estimator (storage leaked: benchmark use only).
-pub type Interpreted<T> = Estimator<T, InterpretedFilters<'static, T>, Vec<T>>;
+/// The interpreted estimator.
+pub type Interpreted<T> = Estimator<T, Paths<T>, Vec<T>>;
 
 /// The interpreted filters of `d` in `T`.
-pub fn filters<T: Real>(d: &Discretized) -> InterpretedFilters<'static, T> {
-    let paths = d.sections.clone().map(|p| {
-        let coefficients: &'static [[T; 5]] = Vec::leak(
-            p.iter()
-                .map(|s| [s[0], s[1], s[2], s[4], s[5]].map(T::from_f64))
-                .collect(),
-        );
-        let state: &'static mut [[T; 2]] = Vec::leak(vec![[T::ZERO; 2]; coefficients.len()]);
-        Cascade::new(coefficients, state).expect("same lengths")
-    });
-    InterpretedFilters::new(paths)
+pub fn filters<T: Real>(d: &Discretized) -> Paths<T> {
+    flexid::engine::paths_from_sections(&d.sections)
 }
 
 /// The interpreted estimator of `d` in `T`, configured from the model file

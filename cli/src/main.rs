@@ -303,6 +303,13 @@ enum Command {
         #[command(flatten)]
         format: TraceFormatArgs,
     },
+    /// List the model files shipped with flexid (embedded in the binary), or
+    /// print one: `flexid models lab_arm > my_arm.toml` starts a new file.
+    /// Wherever a command takes MODEL, a shipped name works as well as a path.
+    Models {
+        /// A shipped model's name: print its file.
+        name: Option<String>,
+    },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
         /// The model file (TOML).
@@ -482,6 +489,22 @@ fn run() -> Result<(), Failure> {
                 s.fault_samples
             );
         }
+        Command::Models { name } => match name {
+            None => {
+                for m in flexid::models::SHIPPED {
+                    println!("{:<20} {}", m.name, m.file);
+                }
+            }
+            Some(n) => match flexid::models::shipped(&n) {
+                Some(m) => print!("{}", m.text),
+                None => {
+                    return Err(usage(format!(
+                        "no shipped model `{n}` (shipped: {})",
+                        flexid::models::names().join(", ")
+                    )));
+                }
+            },
+        },
         Command::Derive {
             model,
             common,

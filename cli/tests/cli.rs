@@ -570,3 +570,39 @@ fn choices_are_listed_and_bad_ones_are_usage_errors() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("unknown table `99`"), "{err}");
 }
+
+/// The shipped models are in the binary: listed, printed, and usable by name
+/// from a directory that holds no model files.
+#[test]
+fn shipped_models_work_from_any_directory() {
+    let dir = std::env::temp_dir().join(format!("flexid-shipped-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let list = flexid().arg("models").current_dir(&dir).output().unwrap();
+    assert!(list.status.success());
+    let list = String::from_utf8_lossy(&list.stdout);
+    for name in ["lab_arm", "lab_arm_two_mass", "lab_arm_eight_mass"] {
+        assert!(list.contains(name), "{list}");
+    }
+    let text = flexid()
+        .args(["models", "lab_arm"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&text.stdout),
+        std::fs::read_to_string(root().join("models/lab_arm.toml")).unwrap()
+    );
+    let out = flexid()
+        .args(["simulate", "lab_arm", "--payload", "0.1", "--json"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = flexid().args(["models", "no_such_arm"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}

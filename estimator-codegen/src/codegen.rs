@@ -327,25 +327,28 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
         })
         .collect();
     let mod_doc = format!(" The `{}` estimator filters in `{t}`.", d.model.name);
-    let e = &d.model.estimator;
-    let sigma = ft.lit(ft.round(e.sigma_limit));
-    let rel = ft.lit(ft.round(e.relative_limit));
-    let gsl = ft.lit(ft.round(e.gamma_step_limit));
-    let blank = Literal::u32_unsuffixed(
-        (4.0 / (d.model.filter.cutoff * d.model.period))
-            .ceil()
-            .min(1e6) as u32,
-    );
-    let initial = ft.lit(ft.round(e.initial));
-    let corr = ft.lit(ft.round(e.beam_mass_correction * d.model.beam.mass));
-    let forgetting = ft.lit(ft.round(e.forgetting));
-    let bank_forgetting = ft.lit(ft.round(e.bank_forgetting));
-    let gamma_c_scale = ft.lit(ft.round(1.0 / d.model.sensors.gauge_gain));
+    // One source of truth: the values come from `constants`, which the host
+    // library uses too.
+    let cv = crate::constants::config_values(d);
+    let sigma = ft.lit(ft.round(cv.sigma_limit));
+    let rel = ft.lit(ft.round(cv.relative_limit));
+    let gsl = ft.lit(ft.round(cv.gamma_step_limit));
+    let blank = Literal::u32_unsuffixed(cv.fault_blanking);
+    let initial = ft.lit(ft.round(cv.initial));
+    let corr = ft.lit(ft.round(cv.correction));
+    let forgetting = ft.lit(ft.round(cv.forgetting));
+    let bank_forgetting = ft.lit(ft.round(cv.bank_forgetting));
+    let gamma_c_scale = ft.lit(ft.round(cv.gamma_c_scale));
     let bank = bank_code(ft, d);
-    let (bank_hyps, bank_rows, bank_zetas) = if bank.is_some() {
-        (quote!(&HYPOTHESES), quote!(&BANK), quote!(&BANK_DAMPINGS))
+    let (bank_hyps, bank_coords, bank_rows, bank_zetas) = if bank.is_some() {
+        (
+            quote!(&HYPOTHESES),
+            quote!(&BANK_COORDINATES),
+            quote!(&BANK),
+            quote!(&BANK_DAMPINGS),
+        )
     } else {
-        (quote!(&[]), quote!(&[]), quote!(&[]))
+        (quote!(&[]), quote!(&[]), quote!(&[]), quote!(&[]))
     };
     let (bank_consts, bank_fields, bank_new, bank_finite, bank_impl) = match &bank {
         Some(b) => (
@@ -363,10 +366,10 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             TokenStream::new(),
         ),
     };
-    let min_exc = ft.lit(ft.round(e.min_excitation));
-    let min_corr = ft.lit(ft.round(e.min_correlation));
-    let period = f64_lit(d.model.period);
-    let method = match e.method {
+    let min_exc = ft.lit(ft.round(cv.min_excitation));
+    let min_corr = ft.lit(ft.round(cv.min_correlation));
+    let period = f64_lit(cv.period);
+    let method = match cv.method {
         model_derive::Method::Ratio => quote!(crate::estimator::Method::Ratio),
         model_derive::Method::Lsq => quote!(crate::estimator::Method::Lsq),
         model_derive::Method::Iv => quote!(crate::estimator::Method::Iv),
@@ -417,19 +420,16 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 );
                 quote!(#[doc = #s])
             });
-            let period = d.model.period;
-            let stiff = lit(d.model.beam.stiffness);
-            let inv = lit(1.0 / period);
-            let dg = lit(cd.derivative_gain);
-            let decay = lit(cd.offset_decay);
-            let structure = match cd.structure {
+            let lv = crate::constants::loop_values(d, cd);
+            let stiff = lit(lv.stiffness);
+            let inv = lit(lv.inv_period);
+            let dg = lit(lv.derivative_gain);
+            let decay = lit(lv.offset_decay);
+            let structure = match lv.structure {
                 model_derive::Structure::Observer => quote!(crate::adaptive::Structure::Observer),
                 model_derive::Structure::Paper => quote!(crate::adaptive::Structure::Paper),
             };
-            let (pphi, pgam) = match &cd.prefilter {
-                Some(pf) => (pf.phi, pf.gamma),
-                None => ([[0.0; 2]; 2], [0.0; 2]),
-            };
+            let (pphi, pgam) = (lv.prefilter_phi, lv.prefilter_gamma);
             let (p00, p01, p10, p11) = (
                 lit(pphi[0][0]),
                 lit(pphi[0][1]),
@@ -437,7 +437,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 lit(pphi[1][1]),
             );
             let (g0, g1) = (lit(pgam[0]), lit(pgam[1]));
-            let fault = Literal::u32_unsuffixed(cd.fault_samples);
+            let fault = Literal::u32_unsuffixed(lv.fault_samples);
             let nom_doc = format!(
                 " The nominal row, designed at {} kg (§4.4), verified on the arm at every payload of the table.",
                 c.nominal_payload
@@ -507,17 +507,19 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             /// Number of second-order sections, all paths together.
             pub const TOTAL_SECTIONS: usize = #total;
 
-            /// The four filtered estimator paths of Eqs. 34–35 as difference
-            /// equations: one update per sample (θm, Γc) → (Ñ, D̃).
-            /// State only; the coefficients are compile-time literals.
             #bank_consts
             /// The output-error bank's hypotheses, kg (empty: no bank generated).
             pub const BANK_HYPOTHESES: &[#t] = #bank_hyps;
+            /// The output-error bank's interpolation coordinates (empty: no bank generated).
+            pub const BANK_INTERPOLATION: &[crate::bank::Coordinate<#t>] = #bank_coords;
             /// The output-error bank's sections (empty: no bank generated).
             pub const BANK_SECTIONS: &[crate::bank::BankMode<#t>] = #bank_rows;
             /// The output-error bank's damping hypotheses (empty: given, or no bank).
             pub const BANK_DAMPING_HYPOTHESES: &[#t] = #bank_zetas;
 
+            /// The four filtered estimator paths of Eqs. 34–35 as difference
+            /// equations: one update per sample (θm, Γc) → (Ñ, D̃).
+            /// State only; the coefficients are compile-time literals.
             #[derive(Clone, Copy, Debug, PartialEq)]
             pub struct Filters {
                 state: [[#t; 2]; #total],
@@ -704,6 +706,7 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
         .map(|d| Ident::new(&d.model.name, Span::call_site()))
         .collect();
     let n = Literal::usize_unsuffixed(names.len());
+    let has_controller: Vec<bool> = ds.iter().map(|d| d.controller.is_some()).collect();
     let mut out = quote! {
         /// The names of every model built into this runtime.
         pub const NAMES: [&str; #n] = [#(#names),*];
@@ -714,6 +717,17 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
         let doc = format!(
             " The generated `{t}` filters of any built-in model, by value (no allocation)."
         );
+        let controllers: Vec<TokenStream> = idents
+            .iter()
+            .zip(&has_controller)
+            .map(|(i, &c)| {
+                if c {
+                    quote!(Some((&#i::#t::GAINS, #i::#t::NOMINAL, #i::#t::LOOP)))
+                } else {
+                    quote!(None)
+                }
+            })
+            .collect();
         out.extend(quote! {
             #[doc = #doc]
             #[derive(Clone, Copy, Debug, PartialEq)]
@@ -756,6 +770,15 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 /// The output-error bank's damping hypotheses (empty: given, or no bank).
                 pub fn bank_damping_hypotheses(&self) -> &'static [#t] {
                     match self { #(Self::#idents(_) => #idents::#t::BANK_DAMPING_HYPOTHESES,)* }
+                }
+                /// The output-error bank's interpolation coordinates (empty without a bank).
+                pub fn bank_coordinates(&self) -> &'static [crate::bank::Coordinate<#t>] {
+                    match self { #(Self::#idents(_) => #idents::#t::BANK_INTERPOLATION,)* }
+                }
+                /// The outer loop's gain table, nominal row and constants
+                /// (`None`: the model has no `[controller]` section).
+                pub fn controller(&self) -> Option<crate::adaptive::ControllerTables<#t>> {
+                    match self { #(Self::#idents(_) => #controllers,)* }
                 }
             }
 

@@ -23,6 +23,7 @@
 //! default.
 
 pub mod codegen;
+pub mod constants;
 pub mod controller;
 pub mod discretize;
 pub mod review;

@@ -72,7 +72,7 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
             d.model.file
         ));
     };
-    let (rows, nominal, cfg) = host_loop::<T>(cd, d.model.beam.stiffness, d.model.period);
+    let (rows, nominal, cfg) = host_loop::<T>(d, cd);
     let mut ctl = AdaptiveController::new(estimator_for::<T>(d, method), rows, nominal, cfg, adapt);
     let io = |e: std::io::Error| format!("writing the output: {e}");
     writeln!(output, "theta_m_ref,theta_t_hat,estimate_kg,status").map_err(io)?;

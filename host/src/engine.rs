@@ -2,13 +2,13 @@
 //! the runtime with exactly these coefficients, the interpreter otherwise.
 //!
 //! Both run the same Direct Form II transposed equations in the same order
-//! (`runtime::sos::df2t`), so the choice changes speed, never the numbers;
+//! (`runtime::sos::df2t`; the interpreter is `runtime::sos::InterpretedFilters`), so the choice changes speed, never the numbers;
 //! reports say which one ran (`"engine"`).
 
 use estimator_codegen::Discretized;
 use runtime::filters::EstimatorFilters;
 use runtime::real::Real;
-use runtime::sos::df2t;
+use runtime::sos::{Cascade, InterpretedFilters};
 use runtime::{Config, Estimator, Method};
 
 /// f32 or f64 and the generated registry for that type.
@@ -25,7 +25,16 @@ pub trait Sample: Real {
     fn generated_bank(
         any: &Self::Any,
     ) -> (&'static [runtime::bank::BankMode<Self>], &'static [Self]);
+    /// The generated bank's interpolation coordinates.
+    fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<Self>];
+    /// The generated `CONFIG`.
+    fn generated_config(any: &Self::Any) -> Config<Self>;
+    /// The generated `GAINS`, `NOMINAL` and `LOOP` (`None`: no controller).
+    fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<Self>>;
 }
+
+/// A generated gain table, its nominal row and the loop's constants.
+pub type GeneratedLoop<T> = runtime::adaptive::ControllerTables<T>;
 
 impl Sample for f64 {
     type Any = runtime::models::AnyF64;
@@ -42,6 +51,15 @@ impl Sample for f64 {
         any: &Self::Any,
     ) -> (&'static [runtime::bank::BankMode<f64>], &'static [f64]) {
         (any.bank_sections(), any.bank_damping_hypotheses())
+    }
+    fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<f64>] {
+        any.bank_coordinates()
+    }
+    fn generated_config(any: &Self::Any) -> Config<f64> {
+        any.config()
+    }
+    fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<f64>> {
+        any.controller()
     }
 }
 
@@ -61,13 +79,39 @@ impl Sample for f32 {
     ) -> (&'static [runtime::bank::BankMode<f32>], &'static [f32]) {
         (any.bank_sections(), any.bank_damping_hypotheses())
     }
+    fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<f32>] {
+        any.bank_coordinates()
+    }
+    fn generated_config(any: &Self::Any) -> Config<f32> {
+        any.config()
+    }
+    fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<f32>> {
+        any.controller()
+    }
 }
 
-/// The interpreter with owned storage (host side).
+/// A path interpreter over owned storage: the runtime's own
+/// [`runtime::sos::InterpretedFilters`] (the one interpreter), on `Vec`s.
+pub type Paths<T> = InterpretedFilters<Vec<[T; 5]>, Vec<[T; 2]>>;
+
+/// The four paths of sections `[b0, b1, b2, a0, a1, a2]` (f64), rounded to
+/// `T` exactly as the generated code rounds its literals.
+pub fn paths_from_sections<T: Real>(secs: &[Vec<[f64; 6]>; 4]) -> Paths<T> {
+    InterpretedFilters::new(secs.clone().map(|p| {
+        let c: Vec<[T; 5]> = p
+            .iter()
+            .map(|s| [s[0], s[1], s[2], s[4], s[5]].map(T::from_f64))
+            .collect();
+        let state = vec![[T::ZERO; 2]; c.len()];
+        Cascade::new(c, state).expect("one state per section")
+    }))
+}
+
+/// The interpreter with owned storage (host side): the runtime's path
+/// interpreter and, for oe, the bank on the runtime's bank kernel.
 #[derive(Clone, Debug)]
 pub struct OwnedFilters<T> {
-    coefficients: [Vec<[T; 5]>; 4],
-    state: [Vec<[T; 2]>; 4],
+    paths: Paths<T>,
     bank: Option<OwnedBank<T>>,
 }
 
@@ -85,6 +129,18 @@ pub struct OwnedBank<T> {
 }
 
 impl<T: Real> OwnedBank<T> {
+    /// The sections of every hypothesis's modes, row by row.
+    pub fn modes(&self) -> &[runtime::bank::BankMode<T>] {
+        &self.modes
+    }
+    /// The damping hypotheses (one row each).
+    pub fn dampings(&self) -> &[T] {
+        &self.dampings
+    }
+    /// The hypotheses' interpolation coordinates.
+    pub fn coordinates(&self) -> &[runtime::bank::Coordinate<T>] {
+        &self.coords
+    }
     /// From a discretised model's bank, rounded to `T` exactly as the
     /// generated code rounds its literals.
     pub fn from_bank(b: &estimator_codegen::Bank) -> Self {
@@ -124,15 +180,8 @@ impl<T: Real> OwnedBank<T> {
 impl<T: Real> OwnedFilters<T> {
     /// From sections `[b0, b1, b2, a0, a1, a2]` (f64), rounded to `T`.
     pub fn from_sections(secs: &[Vec<[f64; 6]>; 4]) -> Self {
-        let coefficients = secs.clone().map(|p| {
-            p.iter()
-                .map(|s| [s[0], s[1], s[2], s[4], s[5]].map(T::from_f64))
-                .collect::<Vec<_>>()
-        });
-        let state = coefficients.clone().map(|p| vec![[T::ZERO; 2]; p.len()]);
         Self {
-            coefficients,
-            state,
+            paths: paths_from_sections(secs),
             bank: None,
         }
     }
@@ -141,59 +190,25 @@ impl<T: Real> OwnedFilters<T> {
         self.bank = b.map(OwnedBank::from_bank);
         self
     }
-    /// The rounded coefficients.
-    pub fn coefficients(&self) -> &[Vec<[T; 5]>; 4] {
-        &self.coefficients
+    /// The rounded coefficients of path `i` (n_θ, n_Γ, d_θ, d_Γ).
+    pub fn coefficients(&self, i: usize) -> &[[T; 5]] {
+        self.paths.paths()[i].coefficients()
     }
-    fn path(&mut self, i: usize, x: T) -> T {
-        let c = &self.coefficients[i];
-        if c.is_empty() {
-            return T::ZERO;
-        }
-        let mut y = x;
-        for (c, s) in c.iter().zip(self.state[i].iter_mut()) {
-            y = df2t(c, s, y);
-        }
-        y
+    /// The bank, if any.
+    pub fn bank(&self) -> Option<&OwnedBank<T>> {
+        self.bank.as_ref()
     }
 }
 
 impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     fn update(&mut self, theta_m: T, gamma_c: T) -> (T, T) {
-        let n_theta = self.path(0, theta_m);
-        let n_gamma = self.path(1, gamma_c);
-        let d_theta = self.path(2, theta_m);
-        let d_gamma = self.path(3, gamma_c);
-        let n = if self.coefficients[0].is_empty() {
-            n_gamma
-        } else if self.coefficients[1].is_empty() {
-            n_theta
-        } else {
-            n_theta + n_gamma
-        };
-        let d = if self.coefficients[2].is_empty() {
-            d_gamma
-        } else if self.coefficients[3].is_empty() {
-            d_theta
-        } else {
-            d_theta + d_gamma
-        };
-        (n, d)
+        self.paths.update(theta_m, gamma_c)
     }
     fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
-        [
-            self.path(0, theta_m),
-            self.path(1, gamma_c),
-            self.path(2, theta_m),
-            self.path(3, gamma_c),
-        ]
+        self.paths.update_paths(theta_m, gamma_c)
     }
     fn reset(&mut self) {
-        for p in self.state.iter_mut() {
-            for s in p.iter_mut() {
-                *s = [T::ZERO; 2];
-            }
-        }
+        self.paths.reset();
         if let Some(b) = &mut self.bank {
             for s in b.state.iter_mut() {
                 *s = [[T::ZERO; 2]; 2];
@@ -205,10 +220,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
         }
     }
     fn is_finite(&self) -> bool {
-        self.state
-            .iter()
-            .all(|p| p.iter().all(|s| s[0].is_finite() && s[1].is_finite()))
-            && self.bank.as_ref().is_none_or(|b| b.finite)
+        self.paths.is_finite() && self.bank.as_ref().is_none_or(|b| b.finite)
     }
     fn has_bank(&self) -> bool {
         self.bank.is_some()
@@ -326,13 +338,9 @@ impl<T: Sample> Filters<T> {
 }
 
 /// The filters for a discretised model: generated when the runtime has a
-/// model of that name whose coefficients are identical, else interpreted.
-pub fn filters_for<T: Sample>(d: &Discretized) -> Filters<T> {
-    filters_for_method(d, false)
-}
-
-/// [`filters_for`], with an output-error bank when `bank` (the `oe`
-/// method): the generated code only if it carries the same bank.
+/// model of that name whose coefficients are identical, else interpreted;
+/// with an output-error bank when `bank` (the `oe` method), the generated
+/// code only if it carries the same bank.
 pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> {
     let mut owned = OwnedFilters::<T>::from_sections(&d.sections);
     if bank {
@@ -341,6 +349,7 @@ pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> 
     if let Some(any) = T::generated(&d.model.name) {
         let gen_h = T::generated_hypotheses(&any);
         let (gen_b, gen_z) = T::generated_bank(&any);
+        let gen_c = T::generated_coordinates(&any);
         let bits = |x: T, y: T| x.to_f64().to_bits() == y.to_f64().to_bits();
         // The generated bank only where it is this model's bank, bit for
         // bit: a file that shares a shipped model's name but not its beam
@@ -365,19 +374,20 @@ pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> 
                             })
                             && o.dampings.len() == gen_z.len()
                             && o.dampings.iter().zip(gen_z).all(|(p, q)| bits(*p, *q))
+                            && o.coords.len() == gen_c.len()
+                            && o.coords.iter().zip(gen_c).all(|(p, q)| {
+                                bits(p.u, q.u) && bits(p.dm_du, q.dm_du) && bits(p.m, q.m)
+                            })
                     })
             });
         let gen_secs = T::generated_sections(&any);
         let same = (0..4).all(|i| {
-            gen_secs[i].len() == owned.coefficients[i].len()
-                && gen_secs[i]
-                    .iter()
-                    .zip(&owned.coefficients[i])
-                    .all(|(a, b)| {
-                        a.iter()
-                            .zip(b)
-                            .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
-                    })
+            gen_secs[i].len() == owned.coefficients(i).len()
+                && gen_secs[i].iter().zip(owned.coefficients(i)).all(|(a, b)| {
+                    a.iter()
+                        .zip(b)
+                        .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
+                })
         });
         if same && bank_ok {
             return Filters::Generated(any);
@@ -386,31 +396,35 @@ pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> 
     Filters::Interpreted(owned)
 }
 
-/// Estimator settings in `T` from a model (with an optional method override).
-pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T> {
-    let e = &d.model.estimator;
-    let m = method.unwrap_or(match e.method {
+/// The runtime's method for the model file's.
+pub fn runtime_method(m: model_derive::Method) -> Method {
+    match m {
         model_derive::Method::Ratio => Method::Ratio,
         model_derive::Method::Lsq => Method::Lsq,
         model_derive::Method::Iv => Method::Iv,
         model_derive::Method::Oe => Method::Oe,
-    });
+    }
+}
+
+/// Estimator settings in `T` from a model (with an optional method
+/// override): `estimator_codegen::constants::config_values`, the values
+/// the generated `CONFIG` holds, rounded to `T` as its literals are.
+pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T> {
+    let v = estimator_codegen::constants::config_values(d);
     Config {
-        method: m,
-        sigma_limit: T::from_f64(e.sigma_limit),
-        relative_limit: T::from_f64(e.relative_limit),
-        initial: T::from_f64(e.initial),
-        correction: T::from_f64(e.beam_mass_correction * d.model.beam.mass),
-        forgetting: T::from_f64(e.forgetting),
-        bank_forgetting: T::from_f64(e.bank_forgetting),
-        min_excitation: T::from_f64(e.min_excitation),
-        min_correlation: T::from_f64(e.min_correlation),
-        gamma_step_limit: T::from_f64(e.gamma_step_limit),
-        fault_blanking: (4.0 / (d.model.filter.cutoff * d.model.period))
-            .ceil()
-            .min(1e6) as u32,
-        period: d.model.period,
-        gamma_c_scale: T::from_f64(1.0 / d.model.sensors.gauge_gain),
+        method: method.unwrap_or(runtime_method(v.method)),
+        sigma_limit: T::from_f64(v.sigma_limit),
+        relative_limit: T::from_f64(v.relative_limit),
+        initial: T::from_f64(v.initial),
+        correction: T::from_f64(v.correction),
+        forgetting: T::from_f64(v.forgetting),
+        bank_forgetting: T::from_f64(v.bank_forgetting),
+        min_excitation: T::from_f64(v.min_excitation),
+        min_correlation: T::from_f64(v.min_correlation),
+        gamma_step_limit: T::from_f64(v.gamma_step_limit),
+        fault_blanking: v.fault_blanking,
+        period: v.period,
+        gamma_c_scale: T::from_f64(v.gamma_c_scale),
     }
 }
 

@@ -12,9 +12,16 @@ pub struct Overrides {
     pub discretization: Option<Discretization>,
 }
 
-/// Reads, validates and applies the overrides (the order is re-checked for the form).
+/// Reads, validates and applies the overrides (the order is re-checked for
+/// the form). A `path` that is no file but the bare name of a shipped model
+/// (`lab_arm`) loads the embedded copy ([`crate::models`]), so an installed
+/// binary can run the shipped arms from any directory.
 pub fn load(path: &Path, o: &Overrides) -> Result<Model, String> {
-    let mut m = Model::from_path(path).map_err(|e| e.to_string())?;
+    let name = path.to_str().filter(|s| !s.contains(['/', '\\', '.']));
+    let mut m = match name.and_then(crate::models::shipped) {
+        Some(s) if !path.exists() => crate::models::load(s.name)?,
+        _ => Model::from_path(path).map_err(|e| e.to_string())?,
+    };
     if let Some(f) = o.form {
         m.estimator.form = f;
     }

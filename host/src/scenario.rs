@@ -262,7 +262,7 @@ pub fn run<T: Real>(
                     d.model.file
                 ));
             };
-            let (rows, nominal, cfg) = host_loop::<T>(cd, d.model.beam.stiffness, t);
+            let (rows, nominal, cfg) = host_loop::<T>(d, cd);
             Some(AdaptiveController::new(
                 est.clone(),
                 rows,
@@ -411,12 +411,13 @@ pub fn run<T: Real>(
     })
 }
 
-/// The runtime's outer-loop data from the build-time design (the same
-/// numbers the generated `GAINS`, `NOMINAL` and `LOOP` hold).
+/// The runtime's outer-loop data from the build-time design: the rows of
+/// `cd` and `estimator_codegen::constants::loop_values`, the numbers the
+/// generated `GAINS`, `NOMINAL` and `LOOP` hold, rounded to `T` as their
+/// literals are.
 pub fn host_loop<T: runtime::real::Real>(
+    d: &Discretized,
     cd: &estimator_codegen::controller::ControllerDesign,
-    stiffness: f64,
-    period: f64,
 ) -> (Vec<GainRow<T>>, GainRow<T>, LoopConfig<T>) {
     let row = |r: &estimator_codegen::controller::RowDesign| GainRow {
         payload: T::from_f64(r.payload),
@@ -431,22 +432,19 @@ pub fn host_loop<T: runtime::real::Real>(
             None => Observer::ZERO,
         },
     };
-    let (pphi, pgam) = match &cd.prefilter {
-        Some(pf) => (pf.phi, pf.gamma),
-        None => ([[0.0; 2]; 2], [0.0; 2]),
-    };
+    let v = estimator_codegen::constants::loop_values(d, cd);
     let cfg = LoopConfig {
-        stiffness: T::from_f64(stiffness),
-        inv_period: T::from_f64(1.0 / period),
-        derivative_gain: T::from_f64(cd.derivative_gain),
-        offset_decay: T::from_f64(cd.offset_decay),
-        structure: match cd.structure {
+        stiffness: T::from_f64(v.stiffness),
+        inv_period: T::from_f64(v.inv_period),
+        derivative_gain: T::from_f64(v.derivative_gain),
+        offset_decay: T::from_f64(v.offset_decay),
+        structure: match v.structure {
             model_derive::Structure::Observer => runtime::Structure::Observer,
             model_derive::Structure::Paper => runtime::Structure::Paper,
         },
-        prefilter_phi: pphi.map(|r| r.map(T::from_f64)),
-        prefilter_gamma: pgam.map(T::from_f64),
-        fault_samples: cd.fault_samples,
+        prefilter_phi: v.prefilter_phi.map(|r| r.map(T::from_f64)),
+        prefilter_gamma: v.prefilter_gamma.map(T::from_f64),
+        fault_samples: v.fault_samples,
     };
     (cd.rows.iter().map(row).collect(), row(&cd.nominal), cfg)
 }

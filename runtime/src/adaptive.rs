@@ -88,6 +88,10 @@ pub enum Structure {
 }
 
 /// Constants of the outer loop (generated from the model file).
+/// A generated model's outer loop: its gain table (in flash), the nominal
+/// row and the loop's constants (`runtime::models::AnyF64::controller`).
+pub type ControllerTables<T> = (&'static [GainRow<T>], GainRow<T>, LoopConfig<T>);
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoopConfig<T> {
     /// c = 3EI/l, N m/rad.

@@ -159,18 +159,6 @@ pub struct Coordinate<T> {
     pub m: T,
 }
 
-impl Coordinate<f64> {
-    /// The coordinate of hypothesis `m` (kg) of a massless beam:
-    /// u = 1/√m (∝ ω₁), dm/du = −2 m^{3/2}.
-    pub fn of(m: f64) -> Self {
-        Self {
-            u: 1.0 / m.sqrt(),
-            dm_du: -2.0 * m * m.sqrt(),
-            m,
-        }
-    }
-}
-
 /// The minimum of the cubic Hermite interpolant of J over the hypotheses
 /// (ascending in m; `coords` their [`Coordinate`]s) from `sums`; `None` when
 /// J' has no − to + sign change (the minimum is outside the range, or
@@ -479,11 +467,11 @@ mod tests {
     #[test]
     fn no_minimum_no_estimate() {
         let hyps = [0.1f64, 0.2, 0.3].map(|m| {
-            let c = Coordinate::of(m);
+            // The massless beam's u = 1/√m (∝ ω₁), dm/du = −2 m^{3/2}.
             Coordinate {
-                u: c.u as f32,
-                dm_du: c.dm_du as f32,
-                m: c.m as f32,
+                u: (1.0 / m.sqrt()) as f32,
+                dm_du: (-2.0 * m * m.sqrt()) as f32,
+                m: m as f32,
             }
         });
         assert!(estimate(&hyps, &[[1.0, 1.0, 1.0]; 3], 1.0).is_none());

@@ -28,17 +28,23 @@ pub fn df2t<T: Real>(c: &Coefficients<T>, s: &mut [T; 2], x: T) -> T {
     y
 }
 
-/// A cascade of sections over borrowed coefficients and state.
-#[derive(Debug)]
-pub struct Cascade<'a, T> {
-    coefficients: &'a [Coefficients<T>],
-    state: &'a mut [[T; 2]],
+/// One path: a cascade of sections over any storage — borrowed slices
+/// (`Cascade<&[Coefficients<T>], &mut [[T; 2]]>`), arrays, or `Vec`s on a
+/// host. An empty cascade outputs zero (the path is absent).
+#[derive(Clone, Debug)]
+pub struct Cascade<C, S> {
+    coefficients: C,
+    state: S,
 }
 
-impl<'a, T: Real> Cascade<'a, T> {
-    /// Pairs coefficients with state storage; `None` if the lengths differ.
-    pub fn new(coefficients: &'a [Coefficients<T>], state: &'a mut [[T; 2]]) -> Option<Self> {
-        if coefficients.len() != state.len() {
+impl<C, S> Cascade<C, S> {
+    /// `None` unless there is one state per section.
+    pub fn new<T>(coefficients: C, state: S) -> Option<Self>
+    where
+        C: AsRef<[Coefficients<T>]>,
+        S: AsRef<[[T; 2]]>,
+    {
+        if coefficients.as_ref().len() != state.as_ref().len() {
             return None;
         }
         Some(Self {
@@ -46,54 +52,110 @@ impl<'a, T: Real> Cascade<'a, T> {
             state,
         })
     }
-    /// One sample through every section; an empty cascade is identically zero.
+
+    /// The coefficients.
+    pub fn coefficients<T>(&self) -> &[Coefficients<T>]
+    where
+        C: AsRef<[Coefficients<T>]>,
+    {
+        self.coefficients.as_ref()
+    }
+
+    /// Whether the path has no sections (its output is zero and it is left
+    /// out of the sum, as the generated code leaves it out).
+    pub fn is_empty<T>(&self) -> bool
+    where
+        C: AsRef<[Coefficients<T>]>,
+    {
+        self.coefficients.as_ref().is_empty()
+    }
+
+    /// One sample through every section in order.
     #[inline]
-    pub fn update(&mut self, x: T) -> T {
-        if self.coefficients.is_empty() {
+    pub fn update<T: Real>(&mut self, x: T) -> T
+    where
+        C: AsRef<[Coefficients<T>]>,
+        S: AsMut<[[T; 2]]>,
+    {
+        let c = self.coefficients.as_ref();
+        if c.is_empty() {
             return T::ZERO;
         }
         let mut y = x;
-        for (c, s) in self.coefficients.iter().zip(self.state.iter_mut()) {
+        for (c, s) in c.iter().zip(self.state.as_mut().iter_mut()) {
             y = df2t(c, s, y);
         }
         y
     }
-    /// States to zero.
-    pub fn reset(&mut self) {
-        for s in self.state.iter_mut() {
+
+    /// All states zero.
+    pub fn reset<T: Real>(&mut self)
+    where
+        S: AsMut<[[T; 2]]>,
+    {
+        for s in self.state.as_mut().iter_mut() {
             *s = [T::ZERO; 2];
         }
     }
-    /// All states finite.
-    pub fn is_finite(&self) -> bool {
+
+    /// Whether every state is finite.
+    pub fn is_finite<T: Real>(&self) -> bool
+    where
+        S: AsRef<[[T; 2]]>,
+    {
         self.state
+            .as_ref()
             .iter()
             .all(|s| s[0].is_finite() && s[1].is_finite())
     }
 }
 
-/// The four estimator paths, interpreted.
-#[derive(Debug)]
-pub struct InterpretedFilters<'a, T> {
-    paths: [Cascade<'a, T>; 4],
+/// The four paths of Eqs. 36–37 (n_θ, n_Γ, d_θ, d_Γ) interpreted from
+/// arrays. Ñ = n_θ + n_Γ and D̃ = d_θ + d_Γ, with an empty path left out of
+/// the sum exactly as the generated code leaves it out, so the two agree
+/// bit for bit (an absent path is not `+ 0.0`, which would turn a −0.0
+/// into +0.0).
+#[derive(Clone, Debug)]
+pub struct InterpretedFilters<C, S> {
+    paths: [Cascade<C, S>; 4],
 }
 
-impl<'a, T: Real> InterpretedFilters<'a, T> {
-    /// From the four cascades n_θ, n_Γ, d_θ, d_Γ.
-    pub fn new(paths: [Cascade<'a, T>; 4]) -> Self {
+impl<C, S> InterpretedFilters<C, S> {
+    /// From the four paths in the order n_θ, n_Γ, d_θ, d_Γ.
+    pub fn new(paths: [Cascade<C, S>; 4]) -> Self {
         Self { paths }
+    }
+
+    /// The paths.
+    pub fn paths(&self) -> &[Cascade<C, S>; 4] {
+        &self.paths
     }
 }
 
-impl<T: Real> EstimatorFilters<T> for InterpretedFilters<'_, T> {
+/// `a + b` of two paths, an empty one left out.
+#[inline(always)]
+fn sum<T: Real>(a: T, a_empty: bool, b: T, b_empty: bool) -> T {
+    match (a_empty, b_empty) {
+        (true, true) => T::ZERO,
+        (true, false) => b,
+        (false, true) => a,
+        (false, false) => a + b,
+    }
+}
+
+impl<T: Real, C, S> EstimatorFilters<T> for InterpretedFilters<C, S>
+where
+    C: AsRef<[Coefficients<T>]>,
+    S: AsRef<[[T; 2]]> + AsMut<[[T; 2]]>,
+{
     #[inline]
     fn update(&mut self, theta_m: T, gamma_c: T) -> (T, T) {
-        let [a, b, c, d] = &mut self.paths;
-        let n_theta = a.update(theta_m);
-        let n_gamma = b.update(gamma_c);
-        let d_theta = c.update(theta_m);
-        let d_gamma = d.update(gamma_c);
-        (n_theta + n_gamma, d_theta + d_gamma)
+        let [n_t, n_g, d_t, d_g] = self.update_paths(theta_m, gamma_c);
+        let [a, b, c, d] = &self.paths;
+        (
+            sum(n_t, a.is_empty(), n_g, b.is_empty()),
+            sum(d_t, c.is_empty(), d_g, d.is_empty()),
+        )
     }
     fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
         let [a, b, c, d] = &mut self.paths;
@@ -106,10 +168,10 @@ impl<T: Real> EstimatorFilters<T> for InterpretedFilters<'_, T> {
     }
     fn reset(&mut self) {
         for p in self.paths.iter_mut() {
-            p.reset();
+            p.reset::<T>();
         }
     }
     fn is_finite(&self) -> bool {
-        self.paths.iter().all(|p| p.is_finite())
+        self.paths.iter().all(|p| p.is_finite::<T>())
     }
 }
