@@ -1,7 +1,7 @@
 //! Measurement model: strain-gauge noise on Γc, encoder quantisation of θm.
 
-use rand::SeedableRng;
-use rand::rngs::StdRng;
+use chacha20::ChaCha12Rng;
+use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::{SimError, non_negative, positive};
@@ -22,18 +22,20 @@ pub struct Measurement {
 
 /// Turns true [`Sample`]s into measured (θm, Γc).
 ///
-/// The noise is σ·z with z ~ N(0, 1) drawn from rand's [`StdRng`]
-/// (ChaCha12 in rand 0.10) seeded by `StdRng::seed_from_u64(seed)`: one
-/// draw per [`measure`](Self::measure) call, also when σ = 0, so that runs
-/// with the same seed and different variances see the same standardised
-/// noise (common random numbers). Reproducible for a given rand version
-/// (rand does not promise `StdRng` streams across versions).
+/// The noise is σ·z with z ~ N(0, 1) (rand_distr's `StandardNormal`)
+/// drawn from a named generator, ChaCha12 (`chacha20::ChaCha12Rng`) seeded
+/// by `seed_from_u64(seed)`: one draw per [`measure`](Self::measure) call,
+/// also when σ = 0, so that runs with the same seed and different
+/// variances see the same standardised noise (common random numbers).
+/// The generator is named rather than rand's `StdRng`, whose algorithm
+/// rand may change in any release; the stream is pinned by a test
+/// (`tests/sensor.rs`), so an upgrade that changed it would be seen.
 /// The encoder reports step·round(θm/step) (nearest count).
 #[derive(Debug)]
 pub struct Sensor {
     cfg: Measurement,
     std_dev: f64,
-    rng: StdRng,
+    rng: ChaCha12Rng,
 }
 
 impl Sensor {
@@ -59,13 +61,13 @@ impl Sensor {
         Ok(Sensor {
             cfg: *cfg,
             std_dev: cfg.noise_variance.sqrt(),
-            rng: StdRng::seed_from_u64(cfg.seed),
+            rng: ChaCha12Rng::seed_from_u64(cfg.seed),
         })
     }
 
     /// Restarts the noise sequence from the seed.
     pub fn reset(&mut self) {
-        self.rng = StdRng::seed_from_u64(self.cfg.seed);
+        self.rng = ChaCha12Rng::seed_from_u64(self.cfg.seed);
     }
 
     /// The measurement model.

@@ -151,3 +151,29 @@ fn invalid_measurement_is_an_error() {
         assert!(Sensor::try_new(&bad).is_err(), "{bad:?}");
     }
 }
+
+/// The noise stream is pinned: ChaCha12 seeded by `seed_from_u64`, drawn
+/// through rand_distr's `StandardNormal`. A dependency upgrade that changed
+/// either would silently change every seeded table; this test makes it loud.
+#[test]
+fn noise_stream_is_pinned() {
+    let mut s = Sensor::new(&Measurement {
+        noise_variance: 1.0,
+        seed: 42,
+        encoder_step: None,
+    });
+    let zero = zero_sample();
+    let z: Vec<u64> = (0..6).map(|_| s.measure(&zero).1.to_bits()).collect();
+    assert_eq!(z, PINNED);
+}
+
+/// The first six N(0, 1) draws of seed 42, as bits (rand 0.10's `StdRng`
+/// stream, which is ChaCha12; recorded before the generator was named).
+const PINNED: [u64; 6] = [
+    4589667229419389686,
+    4593957620903944039,
+    4598401775058808480,
+    13820657376761054552,
+    13827530061936442495,
+    13820300307127400733,
+];
