@@ -1,4 +1,9 @@
 //! The `flexid` command line.
+//!
+//! The doc comments of the argument structs below are clap's `--help`
+//! texts, written for a terminal (`[controller]` is a model-file section,
+//! not a link), so rustdoc's link check does not apply to them.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 mod calibrate_cmd;
 mod commands;

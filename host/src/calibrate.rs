@@ -3,7 +3,7 @@
 //!
 //! # The fit
 //! Output error, as the bank's estimator but over the arm's parameters with
-//! the payload known: Γc[k] = k_g · Ĥ(θm; EI, ζ, m_b)[k] + v[k], with Ĥ the
+//! the payload known: Γc\[k\] = k_g · Ĥ(θm; EI, ζ, m_b)\[k\] + v\[k\], with Ĥ the
 //! model's own predictor of the loaded arm (`model_derive::output_error`:
 //! the file's `beam_model`, the same modal form, discretisation and
 //! residual mode the bank runs) driven by the encoder's θm, and v the gauge

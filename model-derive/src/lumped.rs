@@ -1,16 +1,17 @@
 //! The n-lumped-mass beam of paper §2.2, derived exactly (Eqs. 6–24).
 //!
 //! Everything here is dimensionless and rational. The physical scales are
-//! put back by [`crate::transfer`]:
+//! put back by [`crate::estimator`] (each [`crate::estimator::SigmaTf`]'s `scale`):
 //! g11 = ĝ11, g12 = (l²/EI)·ĝ12, g21 = (EI/l)·ĝ21, g22 = l·ĝ22, σ = s²/ω².
 //!
-//! **A_n** (Eqs. 9, 11; Ref. [14] "continuity conditions", see the notes):
+//! **A_n** (Eqs. 9, 11; the paper's Ref. \[14\] "continuity conditions"; checked
+//! against the paper in `shared/notes/derivation.md`):
 //! point masses at x_i = i·l/n; the flexibility of a massless clamped–free
 //! Euler–Bernoulli beam C_ij = a²(3b − a)/(6EI), a = min, b = max; K = C⁻¹;
 //! in angle coordinates A_n = (l³/EI)·diag(1/x)·K·diag(x).
 //!
 //! **The reduced model** (Eqs. 13–20): with r the first n−1 entries of A_n's
-//! last row and a = A_n[n,n],
+//! last row and a = A_n\[n,n\],
 //! A_{n−1} = A₁₁ − A_{1:n−1,n}·r/a, P_{n−1} = A_{1:n−1,n}/a (Eq. 18).
 //!
 //! **G(σ) as a state-space system** (Eqs. 14, 19, 22): with the state

@@ -87,11 +87,11 @@ pub enum Structure {
     Paper,
 }
 
-/// Constants of the outer loop (generated from the model file).
 /// A generated model's outer loop: its gain table (in flash), the nominal
 /// row and the loop's constants (`runtime::models::AnyF64::controller`).
 pub type ControllerTables<T> = (&'static [GainRow<T>], GainRow<T>, LoopConfig<T>);
 
+/// Constants of the outer loop (generated from the model file).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoopConfig<T> {
     /// c = 3EI/l, N m/rad.

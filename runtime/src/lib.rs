@@ -20,6 +20,7 @@
 //! ```
 #![no_std]
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod adaptive;
 pub mod bank;
