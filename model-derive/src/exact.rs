@@ -368,11 +368,6 @@ impl QMat {
     }
 }
 
-/// The common denominator's logarithmic size of a rational, for reports.
-pub fn bits(x: &Q) -> u64 {
-    x.numer().bits().max(x.denom().bits())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -498,7 +493,7 @@ pub fn charpoly_bareiss(m: &QMat) -> QPoly {
         out.push(p.coef(k) * &scale);
         scale *= &lq;
     }
-    QPoly(out).trim_public()
+    QPoly(out).trimmed()
 }
 
 fn bareiss_det(a: &mut [BigInt], n: usize) -> BigInt {
@@ -523,13 +518,6 @@ fn bareiss_det(a: &mut [BigInt], n: usize) -> BigInt {
         prev = a[k * n + k].clone();
     }
     sign * &a[n * n - 1]
-}
-
-impl QPoly {
-    /// Drops trailing zero coefficients.
-    pub fn trim_public(self) -> Self {
-        self.trimmed()
-    }
 }
 
 #[cfg(test)]
@@ -648,7 +636,7 @@ pub fn charpoly_exact(m: &QMat) -> QPoly {
         out.push(Q::from_integer(c) * &scale);
         scale *= &lq;
     }
-    QPoly(out).trim_public()
+    QPoly(out).trimmed()
 }
 
 fn mul_mod(a: u64, b: u64, p: u64) -> u64 {

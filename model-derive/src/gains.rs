@@ -500,44 +500,6 @@ pub fn gain_table(
         .collect()
 }
 
-/// Gains for `payload` (kg) from a schedule: linear interpolation of Kp and Kv
-/// between the two grid rows that bracket it (rows may be in any order; rows
-/// with a non-finite payload are ignored), clamped to the lightest / heaviest
-/// row outside the grid. A `NaN` payload (or a table with no finite payload)
-/// returns the first row's gains; an empty table returns
-/// `Gains { kp: 0.0, kv: 0.0 }` (the outer loop then passes `θt_ref` straight
-/// through as `θm_ref`). Never panics.
-pub fn interpolate(table: &[GainRow], payload: f64) -> Gains {
-    let Some(first) = table.first() else {
-        return Gains { kp: 0.0, kv: 0.0 };
-    };
-    if payload.is_nan() {
-        return first.gains;
-    }
-    let finite = || table.iter().filter(|r| r.payload.is_finite());
-    let below = finite()
-        .filter(|r| r.payload <= payload)
-        .max_by(|x, y| x.payload.total_cmp(&y.payload));
-    let above = finite()
-        .filter(|r| r.payload >= payload)
-        .min_by(|x, y| x.payload.total_cmp(&y.payload));
-    match (below, above) {
-        (Some(lo), Some(hi)) => {
-            let span = hi.payload - lo.payload;
-            if span <= 0.0 {
-                return lo.gains;
-            }
-            let w = (payload - lo.payload) / span;
-            Gains {
-                kp: lo.gains.kp + w * (hi.gains.kp - lo.gains.kp),
-                kv: lo.gains.kv + w * (hi.gains.kv - lo.gains.kv),
-            }
-        }
-        (Some(row), None) | (None, Some(row)) => row.gains,
-        (None, None) => first.gains,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -828,38 +790,5 @@ mod tests {
         let z = simulate_step(C_EI, L, 0.06, ALPHA, g, 0.0, 1.0, 1e-3);
         assert!(z.theta_t.iter().all(|v| *v == 0.0));
         assert_eq!((z.overshoot_pct, z.settling_s), (0.0, Some(0.0)));
-    }
-
-    #[test]
-    fn gains_interpolation() {
-        let table = gain_table(C_EI, L, ALPHA, TS, &PAYLOADS).unwrap();
-        for row in &table {
-            assert_eq!(interpolate(&table, row.payload), row.gains);
-        }
-        assert_eq!(interpolate(&table, 0.001), table[0].gains);
-        assert_eq!(interpolate(&table, f64::NEG_INFINITY), table[0].gains);
-        assert_eq!(interpolate(&table, 1.0), table[4].gains);
-        assert_eq!(interpolate(&table, f64::INFINITY), table[4].gains);
-        assert_eq!(interpolate(&table, f64::NAN), table[0].gains);
-        assert_eq!(interpolate(&[], 0.06), Gains { kp: 0.0, kv: 0.0 });
-        // Linear between rows, for a reversed table too.
-        let mut reversed = table.clone();
-        reversed.reverse();
-        for w in [0.25, 0.5, 0.9] {
-            let (lo, hi) = (&table[2], &table[3]);
-            let m = lo.payload + w * (hi.payload - lo.payload);
-            let expect_kp = lo.gains.kp + w * (hi.gains.kp - lo.gains.kp);
-            let expect_kv = lo.gains.kv + w * (hi.gains.kv - lo.gains.kv);
-            for t in [&table, &reversed] {
-                let g = interpolate(t, m);
-                assert!(
-                    (g.kp - expect_kp).abs() < 1e-12 && (g.kv - expect_kv).abs() < 1e-12,
-                    "{g:?}"
-                );
-            }
-            // Strictly between the bracketing rows' gains.
-            let g = interpolate(&table, m);
-            assert!(g.kp > lo.gains.kp && g.kp < hi.gains.kp, "{g:?}");
-        }
     }
 }
