@@ -121,3 +121,61 @@ pub fn interpolate<T: Real>(rows: &[GainRow<T>], payload: T) -> Option<Gains<T>>
         kv: last.kv,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(payload: f64, kp: f64, kv: f64) -> GainRow<f64> {
+        GainRow {
+            payload,
+            kp,
+            kv,
+            observer: Observer::ZERO,
+        }
+    }
+
+    /// The `paper` structure's schedule: each row's own gains at its
+    /// payload, linear between rows, clamped outside, nothing for a
+    /// non-finite payload or an empty table.
+    #[test]
+    fn interpolation_between_rows() {
+        let t = [
+            row(0.02, -0.8, 0.07),
+            row(0.06, -0.7, 0.09),
+            row(0.1, -0.5, 0.12),
+        ];
+        for r in &t {
+            let g = interpolate(&t, r.payload).unwrap();
+            assert_eq!((g.kp, g.kv), (r.kp, r.kv));
+        }
+        let g = interpolate(&t, 0.04).unwrap();
+        assert!(
+            (g.kp + 0.75).abs() < 1e-15 && (g.kv - 0.08).abs() < 1e-15,
+            "{g:?}"
+        );
+        let g = interpolate(&t, 0.09).unwrap();
+        assert!(
+            (g.kp + 0.55).abs() < 1e-15 && (g.kv - 0.1125).abs() < 1e-15,
+            "{g:?}"
+        );
+        assert_eq!(interpolate(&t, 0.0).map(|g| g.kp), Some(-0.8));
+        assert_eq!(interpolate(&t, 5.0).map(|g| g.kp), Some(-0.5));
+        assert!(interpolate(&t, f64::NAN).is_none());
+        assert!(interpolate(&t, f64::INFINITY).is_none());
+        assert!(interpolate::<f64>(&[], 0.05).is_none());
+    }
+
+    /// The `observer` structure switches to the nearest row in ratio.
+    #[test]
+    fn nearest_row_in_ratio() {
+        let t = [row(0.02, 0.0, 0.0), row(0.06, 0.0, 0.0), row(0.2, 0.0, 0.0)];
+        assert_eq!(nearest(&t, 0.03), Some(0)); // 1.5 vs 2
+        assert_eq!(nearest(&t, 0.11), Some(2)); // 0.2/0.11 = 1.82 < 0.11/0.06 = 1.83
+        assert_eq!(nearest(&t, 0.1), Some(1)); // 1.67 < 2
+        assert_eq!(nearest(&t, 0.5), Some(2));
+        assert_eq!(nearest(&t, 0.0), None);
+        assert_eq!(nearest(&t, f64::NAN), None);
+        assert_eq!(nearest::<f64>(&[], 0.1), None);
+    }
+}
