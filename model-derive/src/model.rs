@@ -1,6 +1,6 @@
 //! The beam model file: TOML in, a validated [`Model`] out.
 //!
-//! The key names are a contract (issue 2): model files written elsewhere are
+//! The key names are a contract: model files written elsewhere are
 //! fed to flexid unchanged, so keys are only ever added, never renamed.
 //! Unknown keys are refused. Every refusal names the file, the key, the line
 //! and column where they are known, and the reason.
@@ -71,11 +71,12 @@ impl Discretization {
     }
 
     /// flexid's default, chosen by measurement (see `estimator-codegen`'s
-    /// crate documentation and the closing note of issue 3).
+    /// crate documentation and the `discretization_accuracy` test).
     pub const DEFAULT: Discretization = Discretization::Tustin;
 }
 
-/// Which algebraic form of the estimator is built (issue 2, "a stable estimator").
+/// Which algebraic form of the estimator is built: the paper's Eq. 5 as
+/// written, or the stable form whose paths share no marginally stable poles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Form {
@@ -381,7 +382,8 @@ impl Filter {
     /// kept at least 10·ω_f (300 rad/s at T = 2 ms). The extra poles only
     /// make the stable form proper; they sit well above the payload's modes so
     /// that the estimate is as fast as the paper's second-order filter (see
-    /// the notes: a 2n-th order filter all at ω_f lags by ≈ 2n/ω_f). Without
+    /// `shared/notes/derivation.md`: a 2n-th order filter all at ω_f lags by
+    /// ≈ 2n/ω_f). Without
     /// a file value, ω_h is only the upper limit: the derivation puts pole
     /// pair k at min(ω_uk, ω_h) (`estimator::default_extra_poles`).
     pub fn extra_cutoff_or_default(&self, period: f64) -> f64 {
@@ -450,7 +452,7 @@ pub struct Estimator {
     pub damping_hypotheses: usize,
 }
 
-/// The PD gain table's design inputs (§4.4, issue 5).
+/// The PD gain table's design inputs (§4.4).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Controller {
     /// α of Eq. 39, s.
@@ -859,34 +861,94 @@ fn beam_damping(ck: &Checker, b: &RawBeam) -> Result<Damping, ModelError> {
     Ok(damping)
 }
 
+/// Validates a parsed file, section by section; every error names the file,
+/// the key and what is wrong (with the line where the key is).
 fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, ModelError> {
     let ck = Checker { text, file };
+    let name = model_name(&ck, &raw.name, stem)?;
+    let b = &raw.beam;
+    let g = beam_geometry(&ck, b)?;
+    // The controller first: `beam.lambda` is relative to its nominal payload.
+    let controller = match &raw.controller {
+        None => None,
+        Some(c) => Some(controller_section(&ck, c)?),
+    };
+    let mass = beam_mass(&ck, b, g.masses, controller.as_ref())?;
+    let (stiffness, ei) = stiffness(&ck, b, &g)?;
+    let damping = beam_damping(&ck, b)?;
+    let period = ck.positive("sampling.period", raw.sampling.period)?;
+    let filter = filter_section(&ck, &raw.filter, period)?;
+    let estimator = estimator_section(
+        &ck,
+        raw.estimator.as_ref(),
+        &Arm {
+            masses: g.masses,
+            mass,
+            stiffness,
+            controller: controller.as_ref(),
+            damping: &damping,
+        },
+    )?;
+    let sensors = sensors_section(&ck, raw.sensors.as_ref())?;
+    let model = Model {
+        sensors,
+        name,
+        description: raw.description,
+        file: file.to_string(),
+        beam: Beam {
+            length: g.length,
+            youngs_modulus: g.youngs,
+            second_moment: g.second_moment,
+            ei,
+            stiffness,
+            masses: g.masses,
+            mass,
+            damping,
+        },
+        period,
+        filter,
+        estimator,
+        controller,
+    };
+    model.check_order(model.estimator.form)?;
+    Ok(model)
+}
 
-    // name
-    let name = match &raw.name {
+/// The model's name: `name`, or the file stem in snake case; a Rust
+/// module name either way (the generated code's `runtime::models::<name>`).
+fn model_name(ck: &Checker, name: &Option<String>, stem: &str) -> Result<String, ModelError> {
+    match name {
         Some(n) => {
             if let Some(p) = module_name_problem(n) {
                 return Err(ck.err("name", p));
             }
-            n.clone()
+            Ok(n.clone())
         }
         None => {
             let n = snake_case(stem);
             if let Some(p) = module_name_problem(&n) {
                 return Err(ModelError::new(
-                    file,
+                    ck.file,
                     Some("name"),
                     format!(
                         "no `name` given and the file stem `{stem}` does not make one ({p}); add name = \"...\""
                     ),
                 ));
             }
-            n
+            Ok(n)
         }
-    };
+    }
+}
 
-    // beam
-    let b = &raw.beam;
+/// `[beam]`'s geometry: l, E, I (given, or πr⁴/4 from `radius`) and n.
+struct Geometry {
+    length: f64,
+    youngs: f64,
+    second_moment: f64,
+    masses: usize,
+}
+
+fn beam_geometry(ck: &Checker, b: &RawBeam) -> Result<Geometry, ModelError> {
     let length = ck.positive("beam.length", b.length)?;
     let youngs = ck.positive("beam.youngs_modulus", b.youngs_modulus)?;
     let second_moment = match (b.second_moment, b.radius) {
@@ -898,7 +960,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         }
         (None, None) => {
             return Err(ModelError::new(
-                file,
+                ck.file,
                 Some("beam.second_moment"),
                 "missing: give exactly one of `second_moment` (I, m^4) and `radius` (m) in [beam]",
             ));
@@ -928,72 +990,84 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         ));
     }
     let masses = b.masses as usize;
+    Ok(Geometry {
+        length,
+        youngs,
+        second_moment,
+        masses,
+    })
+}
 
-    // controller (needed for lambda)
-    let controller = match &raw.controller {
-        None => None,
-        Some(c) => {
-            let alpha = ck.positive(
-                "controller.motor_time_constant",
-                c.motor_time_constant.unwrap_or(0.02),
-            )?;
-            let ts = ck.positive("controller.settling_time", c.settling_time.unwrap_or(1.0))?;
-            let nominal = match c.nominal_payload {
-                Some(v) => ck.positive("controller.nominal_payload", v)?,
-                None => {
-                    return Err(ModelError::new(
-                        file,
-                        Some("controller.nominal_payload"),
-                        "missing: the [controller] section needs `nominal_payload` (kg)",
-                    ));
-                }
-            };
-            let payloads = c.payloads.clone().unwrap_or_else(|| vec![nominal]);
-            if payloads.is_empty() {
-                return Err(ck.err("controller.payloads", "must list at least one payload"));
-            }
-            for (i, p) in payloads.iter().enumerate() {
-                if !p.is_finite() || *p <= 0.0 {
-                    return Err(ck.err(
-                        "controller.payloads",
-                        format!("entry {i} must be a positive payload in kg, got {p}"),
-                    ));
-                }
-                if i > 0 && *p <= payloads[i - 1] {
-                    return Err(ck.err(
-                        "controller.payloads",
-                        format!(
-                            "must be strictly increasing (entry {i}: {p} after {})",
-                            payloads[i - 1]
-                        ),
-                    ));
-                }
-            }
-            let tau = c.derivative_filter.unwrap_or(0.01);
-            if !tau.is_finite() || tau < 0.0 {
-                return Err(ck.err(
-                    "controller.derivative_filter",
-                    format!("must be a non-negative time in s, got {tau}"),
-                ));
-            }
-            let tb = ck.positive("controller.bumpless_time", c.bumpless_time.unwrap_or(0.05))?;
-            let fault_time = ck.positive("controller.fault_time", c.fault_time.unwrap_or(0.05))?;
-            Some(Controller {
-                structure: c.structure.unwrap_or(Structure::Observer),
-                fault_time,
-                derivative_filter: tau,
-                bumpless_time: tb,
-                motor_time_constant: alpha,
-                settling_time: ts,
-                nominal_payload: nominal,
-                payloads,
-            })
+/// `[controller]`: the PD gain table's design inputs (§4.4).
+fn controller_section(ck: &Checker, c: &RawController) -> Result<Controller, ModelError> {
+    let alpha = ck.positive(
+        "controller.motor_time_constant",
+        c.motor_time_constant.unwrap_or(0.02),
+    )?;
+    let ts = ck.positive("controller.settling_time", c.settling_time.unwrap_or(1.0))?;
+    let nominal = match c.nominal_payload {
+        Some(v) => ck.positive("controller.nominal_payload", v)?,
+        None => {
+            return Err(ModelError::new(
+                ck.file,
+                Some("controller.nominal_payload"),
+                "missing: the [controller] section needs `nominal_payload` (kg)",
+            ));
         }
     };
+    let payloads = c.payloads.clone().unwrap_or_else(|| vec![nominal]);
+    if payloads.is_empty() {
+        return Err(ck.err("controller.payloads", "must list at least one payload"));
+    }
+    for (i, p) in payloads.iter().enumerate() {
+        if !p.is_finite() || *p <= 0.0 {
+            return Err(ck.err(
+                "controller.payloads",
+                format!("entry {i} must be a positive payload in kg, got {p}"),
+            ));
+        }
+        if i > 0 && *p <= payloads[i - 1] {
+            return Err(ck.err(
+                "controller.payloads",
+                format!(
+                    "must be strictly increasing (entry {i}: {p} after {})",
+                    payloads[i - 1]
+                ),
+            ));
+        }
+    }
+    let tau = c.derivative_filter.unwrap_or(0.01);
+    if !tau.is_finite() || tau < 0.0 {
+        return Err(ck.err(
+            "controller.derivative_filter",
+            format!("must be a non-negative time in s, got {tau}"),
+        ));
+    }
+    let tb = ck.positive("controller.bumpless_time", c.bumpless_time.unwrap_or(0.05))?;
+    let fault_time = ck.positive("controller.fault_time", c.fault_time.unwrap_or(0.05))?;
+    Ok(Controller {
+        structure: c.structure.unwrap_or(Structure::Observer),
+        fault_time,
+        derivative_filter: tau,
+        bumpless_time: tb,
+        motor_time_constant: alpha,
+        settling_time: ts,
+        nominal_payload: nominal,
+        payloads,
+    })
+}
 
-    let mass = match (b.mass, b.lambda) {
+/// m_b: `beam.mass`, or `lambda` × the nominal payload; required for n ≥ 2
+/// (the lumped masses are the beam's), 0 allowed for the massless beam.
+fn beam_mass(
+    ck: &Checker,
+    b: &RawBeam,
+    masses: usize,
+    controller: Option<&Controller>,
+) -> Result<f64, ModelError> {
+    match (b.mass, b.lambda) {
         (Some(_), Some(_)) => {
-            return Err(ck.err("beam.lambda", "give one of `mass` and `lambda`, not both"));
+            Err(ck.err("beam.lambda", "give one of `mass` and `lambda`, not both"))
         }
         (Some(m), None) => {
             let m = ck.finite("beam.mass", m)?;
@@ -1006,58 +1080,55 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
                     ),
                 ));
             }
-            m
+            Ok(m)
         }
         (None, Some(l)) => {
             let l = ck.positive("beam.lambda", l)?;
-            match &controller {
-                Some(c) => l * c.nominal_payload,
-                None => {
-                    return Err(ck.err(
-                        "beam.lambda",
-                        "`lambda` = m_b / nominal payload needs [controller].nominal_payload",
-                    ));
-                }
+            match controller {
+                Some(c) => Ok(l * c.nominal_payload),
+                None => Err(ck.err(
+                    "beam.lambda",
+                    "`lambda` = m_b / nominal payload needs [controller].nominal_payload",
+                )),
             }
         }
         (None, None) => {
             if masses >= 2 {
                 return Err(ModelError::new(
-                    file,
+                    ck.file,
                     Some("beam.mass"),
                     format!(
                         "missing: an n = {masses} beam has mass; give `mass` (m_b, kg) or `lambda` in [beam]"
                     ),
                 ));
             }
-            0.0
+            Ok(0.0)
         }
-    };
+    }
+}
 
-    let (stiffness, ei) = match b.stiffness {
+/// (c, EI): `beam.stiffness` c = 3EI/l if given (then EI = c·l/3), else E·I.
+fn stiffness(ck: &Checker, b: &RawBeam, g: &Geometry) -> Result<(f64, f64), ModelError> {
+    match b.stiffness {
         Some(c) => {
             let c = ck.positive("beam.stiffness", c)?;
-            (c, c * length / 3.0)
+            Ok((c, c * g.length / 3.0))
         }
         None => {
-            let ei = youngs * second_moment;
+            let ei = g.youngs * g.second_moment;
             if !ei.is_finite() || ei <= 0.0 {
                 return Err(ck.err(
                     "beam.youngs_modulus",
                     format!("E·I = {ei} is not a usable bending stiffness"),
                 ));
             }
-            (3.0 * ei / length, ei)
+            Ok((3.0 * ei / g.length, ei))
         }
-    };
+    }
+}
 
-    let damping = beam_damping(&ck, b)?;
-
-    // sampling
-    let period = ck.positive("sampling.period", raw.sampling.period)?;
-
-    // filter
-    let f = &raw.filter;
+/// `[filter]`: the low-pass F of Eq. 34, below the Nyquist frequency.
+fn filter_section(ck: &Checker, f: &RawFilter, period: f64) -> Result<Filter, ModelError> {
     let cutoff = ck.positive("filter.cutoff", f.cutoff)?;
     let nyquist = std::f64::consts::PI / period;
     if cutoff >= nyquist {
@@ -1099,15 +1170,30 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             Some(w)
         }
     };
-    let filter = Filter {
+    Ok(Filter {
         cutoff,
         order,
         discretization: f.discretization.unwrap_or(Discretization::DEFAULT),
         extra_cutoff,
-    };
+    })
+}
 
-    // estimator
-    let e = raw.estimator.as_ref();
+/// What `[estimator]`'s defaults and checks depend on in the rest of the file.
+struct Arm<'a> {
+    masses: usize,
+    mass: f64,
+    stiffness: f64,
+    controller: Option<&'a Controller>,
+    damping: &'a Damping,
+}
+
+/// `[estimator]`: the estimate of Eq. 5 and its stopping rule (§3.3), and
+/// the output-error bank's hypotheses, with their defaults from the arm.
+fn estimator_section(
+    ck: &Checker,
+    e: Option<&RawEstimator>,
+    arm: &Arm,
+) -> Result<Estimator, ModelError> {
     let window = e.and_then(|e| e.window).unwrap_or(40);
     if window < 1 {
         return Err(ck.err(
@@ -1132,14 +1218,15 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     // The default correction: where the estimator's model has no beam mass
     // of its own (one lumped mass, the massless beam of §3.1) and the file
     // gives m_b, the part of the beam the estimate counts as payload.
-    // Measured on the distributed beam (issue 14 closing note): the
+    // Measured on the distributed beam (README, "Identification on a real
+    // arm"): the
     // single-mass output-error fit reads m + 0.234…0.253 m_b over 1 s of
     // the §4.1 ramp (Rayleigh's static-shape value is 33/140 = 0.236), and
     // m + 0.25…0.34 m_b at the stopping rule; the paper's m_b/4 (§4.2.1)
     // lies in both ranges. Models that carry the beam's mass (n ≥ 2, or
     // `beam_model = "distributed"`) need none.
-    let default_correction = if masses == 1
-        && mass > 0.0
+    let default_correction = if arm.masses == 1
+        && arm.mass > 0.0
         && e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped) == BeamModel::Lumped
     {
         DEFAULT_BEAM_MASS_CORRECTION
@@ -1205,7 +1292,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             }
             v
         }
-        None => 0.02 * stiffness,
+        None => 0.02 * arm.stiffness,
     };
     // The distributed bank's cost carries the higher modes' ringing, whose
     // phase moves faster with m than the first mode's: 20 hypotheses left
@@ -1232,14 +1319,15 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             }
             Some([v[0], v[1]])
         }
-        None => match (&controller, mass) {
+        None => match (arm.controller, arm.mass) {
             (Some(c), _) => Some([0.5 * c.payloads[0], 2.0 * c.payloads[c.payloads.len() - 1]]),
             (None, mb) if mb > 0.0 => Some([0.5 * mb, 50.0 * mb]),
             _ => None,
         },
     };
-    // The default: output error where a payload range is known (issue 9:
-    // at the Cramér–Rao bound), else instrumental variables.
+    // The default: output error where a payload range is known (at the
+    // Cramér–Rao bound, BENCHMARKS.md and table 8+), else instrumental
+    // variables.
     let method = e
         .and_then(|e| e.method)
         .unwrap_or(if payload_range.is_some() {
@@ -1254,7 +1342,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         ));
     }
     let beam_model = e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped);
-    if beam_model == BeamModel::Distributed && mass <= 0.0 {
+    if beam_model == BeamModel::Distributed && arm.mass <= 0.0 {
         return Err(ck.err(
             "estimator.beam_model",
             "\"distributed\" builds the bank on the beam's own mass: give `beam.mass` (or `beam.lambda`)",
@@ -1264,7 +1352,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         None => None,
         Some(k) => {
             let max = match beam_model {
-                BeamModel::Lumped => masses.min(MAX_BANK_MODES),
+                BeamModel::Lumped => arm.masses.min(MAX_BANK_MODES),
                 BeamModel::Distributed => MAX_BANK_MODES,
             };
             if k < 1 || k as usize > max {
@@ -1274,7 +1362,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
                         "must lie in 1..={max} (the {} beam{}), got {k}",
                         beam_model.as_str(),
                         if beam_model == BeamModel::Lumped {
-                            format!(" of {masses} masses has {masses} modes")
+                            format!(" of {} masses has {} modes", arm.masses, arm.masses)
                         } else {
                             String::new()
                         }
@@ -1291,13 +1379,13 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("must lie in 2..={MAX_DAMPING_HYPOTHESES}, got {damping_hypotheses}"),
         ));
     }
-    if matches!(damping, Damping::Estimate { .. }) && payload_range.is_none() {
+    if matches!(arm.damping, Damping::Estimate { .. }) && payload_range.is_none() {
         return Err(ck.err(
             "beam.damping",
             "\"estimate\" identifies ζ with the output-error bank, which needs `estimator.payload_range` (or [controller].payloads, or beam.mass)",
         ));
     }
-    if matches!(damping, Damping::Estimate { .. })
+    if matches!(arm.damping, Damping::Estimate { .. })
         && (hypotheses as usize) * (damping_hypotheses as usize) > MAX_HYPOTHESES * 4
     {
         return Err(ck.err(
@@ -1317,7 +1405,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("must lie in (0, 1], got {bank_forgetting}"),
         ));
     }
-    let estimator = Estimator {
+    Ok(Estimator {
         beam_model,
         modes,
         damping_hypotheses: damping_hypotheses as usize,
@@ -1335,14 +1423,14 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         forgetting,
         min_excitation,
         min_correlation,
-    };
+    })
+}
 
+/// `[sensors]`: the strain gauges' calibration k (they read k·Γc).
+fn sensors_section(ck: &Checker, sensors: Option<&RawSensors>) -> Result<Sensors, ModelError> {
     let gauge_gain = ck.positive(
         "sensors.gauge_gain",
-        raw.sensors
-            .as_ref()
-            .and_then(|s| s.gauge_gain)
-            .unwrap_or(1.0),
+        sensors.and_then(|s| s.gauge_gain).unwrap_or(1.0),
     )?;
     if !(0.1..=10.0).contains(&gauge_gain) {
         return Err(ck.err(
@@ -1350,28 +1438,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             format!("{gauge_gain} is not a plausible gauge calibration (expected 0.1 … 10; the gauges read k·Γc)"),
         ));
     }
-    let model = Model {
-        sensors: Sensors { gauge_gain },
-        name,
-        description: raw.description,
-        file: file.to_string(),
-        beam: Beam {
-            length,
-            youngs_modulus: youngs,
-            second_moment,
-            ei,
-            stiffness,
-            masses,
-            mass,
-            damping,
-        },
-        period,
-        filter,
-        estimator,
-        controller,
-    };
-    model.check_order(model.estimator.form)?;
-    Ok(model)
+    Ok(Sensors { gauge_gain })
 }
 
 #[cfg(test)]

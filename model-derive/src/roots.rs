@@ -273,72 +273,14 @@ impl IntPoly {
             return None;
         }
         let m = deg - zero_mult;
-        let mut out = vec![0.0; zero_mult];
         if m == 0 {
-            return Some(out);
+            return Some(vec![0.0; zero_mult]);
         }
         if zero_mult > 0 {
-            // Deflate the exact zero roots: σ^k changes sign at 0 itself.
-            let c: Vec<num_bigint::BigInt> = self.c[zero_mult..].to_vec();
-            let d = c
-                .iter()
-                .enumerate()
-                .skip(1)
-                .map(|(k, v)| v * num_bigint::BigInt::from(k))
-                .collect();
-            let deflated = IntPoly { c, d };
-            let nonzero: Vec<C64> = {
-                let mut e = estimates.to_vec();
-                e.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
-                e.split_off(zero_mult)
-            };
-            let mut rest = deflated.certified_real_roots(&nonzero)?;
-            out.append(&mut rest);
-            return Some(out);
+            return self.deflated_real_roots(zero_mult, estimates);
         }
-        // Root bounds for the nonzero roots (Fujiwara, on p and on its
-        // reverse: |x| ≤ 2·max_k |c_k/c_m|^{1/(m−k)}), in log2 from the bit
-        // lengths (|c| < 2^bits ≤ 2|c|), so rounded outward.
-        let nz = &self.c[zero_mult..];
-        let lg = |x: &num_bigint::BigInt| x.bits() as f64;
-        let (lo_c, hi_c) = (lg(&nz[0]) - 1.0, lg(&nz[m]) - 1.0);
-        let up_log2 = (0..m)
-            .filter(|&k| nz[k].bits() > 0)
-            .map(|k| (lg(&nz[k]) - hi_c) / (m - k) as f64)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let lo_log2 = (1..=m)
-            .filter(|&k| nz[k].bits() > 0)
-            .map(|k| (lg(&nz[k]) - lo_c) / k as f64)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let upper = 2f64.powf(up_log2 + 1.0);
-        let lower = 2f64.powf(-(lo_log2 + 1.0));
-        if !(upper.is_finite() && lower > 0.0 && lower < upper) {
-            return None;
-        }
+        let (lower, upper) = self.root_bounds()?;
         let in_range = |x: f64| x.abs() > lower && x.abs() < upper;
-        let brackets_from = |points: &mut Vec<f64>| -> Option<Vec<(f64, f64, i8)>> {
-            points.retain(|x| x.is_finite() && *x != 0.0);
-            points.push(upper);
-            points.push(-upper);
-            points.push(lower);
-            points.push(-lower);
-            points.sort_by(f64::total_cmp);
-            points.dedup();
-            let signs: Vec<i8> = points
-                .iter()
-                .map(|&x| self.sign_at(x))
-                .collect::<Option<_>>()?;
-            let mut b = Vec::new();
-            for k in 1..points.len() {
-                if signs[k] == 0 || signs[k - 1] == 0 {
-                    return None; // a grid point hit a root exactly: let the caller refine
-                }
-                if signs[k] != signs[k - 1] {
-                    b.push((points[k - 1], points[k], signs[k - 1]));
-                }
-            }
-            Some(b)
-        };
         // Pass 1: geometric midpoints between consecutive estimates.
         let mut est: Vec<f64> = estimates
             .iter()
@@ -353,94 +295,27 @@ impl IntPoly {
                 points.push(w[0].signum() * (w[0] * w[1]).abs().sqrt());
             }
         }
-        let mut brackets = brackets_from(&mut points).unwrap_or_default();
+        let mut brackets = self
+            .brackets_at(&mut points, lower, upper)
+            .unwrap_or_default();
         if brackets.len() != m {
-            // Pass 2: a dense logarithmic grid on both half-lines between the
-            // root bounds (the estimates cannot be trusted to say where: at
-            // n = 32 the zero matrices' eigenvalues reach 1e12·i).
-            let (l0, l1) = (lower.log10(), upper.log10());
-            let steps = ((l1 - l0) * 200.0).ceil().clamp(1.0, 10_000.0) as usize;
-            // Descartes: no sign variation in p(x) (p(−x)) means no positive
-            // (negative) root, and that half-line needs no grid.
-            let variations = |flip: bool| {
-                let signs: Vec<bool> = nz
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, c)| c.bits() > 0)
-                    .map(|(k, c)| (c.sign() == num_bigint::Sign::Minus) ^ (flip && k % 2 == 1))
-                    .collect();
-                signs.windows(2).filter(|w| w[0] != w[1]).count()
-            };
-            let (pos, neg) = (variations(false) > 0, variations(true) > 0);
-            let mut grid: Vec<f64> = Vec::with_capacity(2 * steps + 2);
-            for k in 0..=steps {
-                let x = 10f64.powf(l0 + (l1 - l0) * k as f64 / steps as f64);
-                if pos {
-                    grid.push(x);
-                }
-                if neg {
-                    grid.push(-x);
-                }
-            }
-            grid.push(upper);
-            grid.push(-upper);
-            grid.push(lower);
-            grid.push(-lower);
-            grid.retain(|x| x.is_finite() && *x != 0.0);
-            grid.sort_by(f64::total_cmp);
-            grid.dedup();
-            let mut at: Vec<(f64, i8, f64)> = grid
-                .iter()
-                .map(|&x| self.value_at(x).map(|(s, l)| (x, s, l)))
-                .collect::<Option<_>>()?;
-            // Pass 3: roots closer than the grid's 1.2 % hide as a local
-            // minimum of |p| without a sign change: zoom into each such
-            // minimum (64 points across its two cells), up to 4 times.
-            for _ in 0..4 {
-                brackets = brackets_of(&at)?;
-                if brackets.len() >= m {
-                    break;
-                }
-                let mut zoom: Vec<f64> = Vec::new();
-                for k in 1..at.len().saturating_sub(1) {
-                    let (a, b, c) = (at[k - 1], at[k], at[k + 1]);
-                    if a.1 == b.1 && b.1 == c.1 && b.2 < a.2 && b.2 < c.2 {
-                        for i in 1..64 {
-                            let x = a.0 + (c.0 - a.0) * i as f64 / 64.0;
-                            if x != a.0 && x != b.0 && x != c.0 && x != 0.0 {
-                                zoom.push(x);
-                            }
-                        }
+            match self.grid_brackets(m, lower, upper)? {
+                Bracketed::All(b) => brackets = b,
+                Bracketed::AllButOneOrTwo(b) => {
+                    // One or two roots still hidden (the crowded top of the
+                    // spectrum, closer than 1 %): every other root is
+                    // bracketed, so Vieta's sum and product give the rest.
+                    let mut found = Vec::with_capacity(m);
+                    for &(lo, hi, s_lo) in &b {
+                        found.push(self.refine_in(lo, hi, s_lo, None)?);
                     }
+                    let mut rest = self.vieta_rest(&found, m - found.len())?;
+                    found.append(&mut rest);
+                    return Some(found);
                 }
-                if zoom.is_empty() {
-                    break;
-                }
-                for x in zoom {
-                    let (sg, l) = self.value_at(x)?;
-                    at.push((x, sg, l));
-                }
-                at.sort_by(|p, q| p.0.total_cmp(&q.0));
-                at.dedup_by(|p, q| p.0 == q.0);
-            }
-            brackets = brackets_of(&at)?;
-            if brackets.len() + 2 == m || brackets.len() + 1 == m {
-                // One or two roots still hidden (the crowded top of the
-                // spectrum, closer than 1 %): every other root is
-                // bracketed, so Vieta's sum and product give the rest.
-                let mut found = Vec::with_capacity(m);
-                for &(lo, hi, s_lo) in &brackets {
-                    found.push(self.refine_in(lo, hi, s_lo, None)?);
-                }
-                let mut rest = self.vieta_rest(&found, m - found.len())?;
-                out.append(&mut found);
-                out.append(&mut rest);
-                return Some(out);
-            }
-            if brackets.len() != m {
-                return None;
             }
         }
+        let mut out = Vec::with_capacity(m);
         for (lo, hi, s_lo) in brackets {
             let start = estimates
                 .iter()
@@ -449,6 +324,158 @@ impl IntPoly {
             out.push(self.refine_in(lo, hi, s_lo, start)?);
         }
         Some(out)
+    }
+
+    /// [`certified_real_roots`](Self::certified_real_roots) of p(σ) = σ^k·q(σ):
+    /// the k exact zero roots (σ^k changes sign at 0 itself), then q's roots
+    /// from the estimates of largest modulus.
+    fn deflated_real_roots(&self, zero_mult: usize, estimates: &[C64]) -> Option<Vec<f64>> {
+        let c: Vec<num_bigint::BigInt> = self.c[zero_mult..].to_vec();
+        let d = c
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, v)| v * num_bigint::BigInt::from(k))
+            .collect();
+        let deflated = IntPoly { c, d };
+        let nonzero: Vec<C64> = {
+            let mut e = estimates.to_vec();
+            e.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+            e.split_off(zero_mult)
+        };
+        let mut out = vec![0.0; zero_mult];
+        out.append(&mut deflated.certified_real_roots(&nonzero)?);
+        Some(out)
+    }
+
+    /// Bounds lower < |x| < upper on the (nonzero) roots, p(0) ≠ 0: Fujiwara
+    /// on p and on its reverse, |x| ≤ 2·max_k |c_k/c_m|^{1/(m−k)}, in log2
+    /// from the bit lengths (|c| < 2^bits ≤ 2|c|), so rounded outward.
+    fn root_bounds(&self) -> Option<(f64, f64)> {
+        let nz = &self.c;
+        let m = nz.len() - 1;
+        let lg = |x: &num_bigint::BigInt| x.bits() as f64;
+        let (lo_c, hi_c) = (lg(&nz[0]) - 1.0, lg(&nz[m]) - 1.0);
+        let up_log2 = (0..m)
+            .filter(|&k| nz[k].bits() > 0)
+            .map(|k| (lg(&nz[k]) - hi_c) / (m - k) as f64)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let lo_log2 = (1..=m)
+            .filter(|&k| nz[k].bits() > 0)
+            .map(|k| (lg(&nz[k]) - lo_c) / k as f64)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let upper = 2f64.powf(up_log2 + 1.0);
+        let lower = 2f64.powf(-(lo_log2 + 1.0));
+        (upper.is_finite() && lower > 0.0 && lower < upper).then_some((lower, upper))
+    }
+
+    /// The sign changes of p over `points` and ±lower, ±upper: (lo, hi,
+    /// sign at lo) per change; `None` if a point hits a root exactly (the
+    /// caller then tries the grid).
+    fn brackets_at(
+        &self,
+        points: &mut Vec<f64>,
+        lower: f64,
+        upper: f64,
+    ) -> Option<Vec<(f64, f64, i8)>> {
+        points.retain(|x| x.is_finite() && *x != 0.0);
+        points.extend([upper, -upper, lower, -lower]);
+        points.sort_by(f64::total_cmp);
+        points.dedup();
+        let signs: Vec<i8> = points
+            .iter()
+            .map(|&x| self.sign_at(x))
+            .collect::<Option<_>>()?;
+        let mut b = Vec::new();
+        for k in 1..points.len() {
+            if signs[k] == 0 || signs[k - 1] == 0 {
+                return None;
+            }
+            if signs[k] != signs[k - 1] {
+                b.push((points[k - 1], points[k], signs[k - 1]));
+            }
+        }
+        Some(b)
+    }
+
+    /// Descartes: whether p(x) (`flip`: p(−x)) has a sign variation, i.e.
+    /// may have a positive (negative) root.
+    fn may_have_roots(&self, flip: bool) -> bool {
+        let signs: Vec<bool> = self
+            .c
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.bits() > 0)
+            .map(|(k, c)| (c.sign() == num_bigint::Sign::Minus) ^ (flip && k % 2 == 1))
+            .collect();
+        signs.windows(2).any(|w| w[0] != w[1])
+    }
+
+    /// Passes 2 and 3 of [`certified_real_roots`](Self::certified_real_roots):
+    /// the `m` roots' brackets on a dense logarithmic grid on both half-lines
+    /// between the root bounds (the estimates cannot be trusted to say
+    /// where: at n = 32 the zero matrices' eigenvalues reach 1e12·i), then
+    /// zooms into local minima of |p| without a sign change (roots closer
+    /// than the grid's 1.2 %: 64 points across the minimum's two cells, up
+    /// to 4 times). `None` if fewer than m − 2 are found.
+    fn grid_brackets(&self, m: usize, lower: f64, upper: f64) -> Option<Bracketed> {
+        let (l0, l1) = (lower.log10(), upper.log10());
+        let steps = ((l1 - l0) * 200.0).ceil().clamp(1.0, 10_000.0) as usize;
+        // No sign variation in p(x) (p(−x)): no positive (negative) root,
+        // and that half-line needs no grid.
+        let (pos, neg) = (self.may_have_roots(false), self.may_have_roots(true));
+        let mut grid: Vec<f64> = Vec::with_capacity(2 * steps + 2);
+        for k in 0..=steps {
+            let x = 10f64.powf(l0 + (l1 - l0) * k as f64 / steps as f64);
+            if pos {
+                grid.push(x);
+            }
+            if neg {
+                grid.push(-x);
+            }
+        }
+        grid.extend([upper, -upper, lower, -lower]);
+        grid.retain(|x| x.is_finite() && *x != 0.0);
+        grid.sort_by(f64::total_cmp);
+        grid.dedup();
+        let mut at: Vec<(f64, i8, f64)> = grid
+            .iter()
+            .map(|&x| self.value_at(x).map(|(s, l)| (x, s, l)))
+            .collect::<Option<_>>()?;
+        for _ in 0..4 {
+            if brackets_of(&at)?.len() >= m {
+                break;
+            }
+            let mut zoom: Vec<f64> = Vec::new();
+            for k in 1..at.len().saturating_sub(1) {
+                let (a, b, c) = (at[k - 1], at[k], at[k + 1]);
+                if a.1 == b.1 && b.1 == c.1 && b.2 < a.2 && b.2 < c.2 {
+                    for i in 1..64 {
+                        let x = a.0 + (c.0 - a.0) * i as f64 / 64.0;
+                        if x != a.0 && x != b.0 && x != c.0 && x != 0.0 {
+                            zoom.push(x);
+                        }
+                    }
+                }
+            }
+            if zoom.is_empty() {
+                break;
+            }
+            for x in zoom {
+                let (sg, l) = self.value_at(x)?;
+                at.push((x, sg, l));
+            }
+            at.sort_by(|p, q| p.0.total_cmp(&q.0));
+            at.dedup_by(|p, q| p.0 == q.0);
+        }
+        let brackets = brackets_of(&at)?;
+        if brackets.len() == m {
+            Some(Bracketed::All(brackets))
+        } else if brackets.len() + 2 == m || brackets.len() + 1 == m {
+            Some(Bracketed::AllButOneOrTwo(brackets))
+        } else {
+            None
+        }
     }
 
     /// The root in (lo, hi), where p changes sign once (p(lo) has sign
@@ -573,6 +600,13 @@ impl IntPoly {
     }
 }
 
+/// What the grid found: a bracket for every root, or for all but one or
+/// two (which Vieta's relations then give).
+enum Bracketed {
+    All(Vec<(f64, f64, i8)>),
+    AllButOneOrTwo(Vec<(f64, f64, i8)>),
+}
+
 /// The sign changes of evaluated, sorted points (x, sign, ln|p|) as
 /// brackets (lo, hi, sign at lo); `None` if a point is an exact root.
 fn brackets_of(at: &[(f64, i8, f64)]) -> Option<Vec<(f64, f64, i8)>> {
@@ -631,7 +665,8 @@ pub fn eigenvalues(m: &QMat) -> Vec<C64> {
 /// hangs and never panics: a matrix with non-finite entries, or one on which
 /// both solvers fail to converge, gives NaN eigenvalues, which every caller
 /// refuses with an error naming the model (a derivation must not hang a
-/// build on an absurd but finite model file: issue 8).
+/// build on an absurd but finite model file; `tests/properties.rs` feeds it
+/// mutated files).
 pub fn general_eigenvalues(a: &DMatrix<f64>) -> Vec<C64> {
     let n = a.nrows();
     let nan = || vec![C64::new(f64::NAN, f64::NAN); n];
