@@ -16,7 +16,9 @@ fn tf_json(tf: &SigmaTf) -> Value {
     })
 }
 
-/// The `--json` document (issue 2's fields, issue 3's `"discrete"`, and extras).
+/// The `--json` document: the model, A_n, the g_ij, the estimator's paths,
+/// `"discrete"` and `"bank"`. The JSON field names are a contract (scripts
+/// read them).
 pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
     let m = &d.model;
     let n = m.beam.masses;

@@ -113,7 +113,8 @@ fn simulate_json_contract() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["converged"], true);
     // The single-mass file on the distributed beam it describes, with the
-    // default m_b/4 correction: within 1 % (issue 14, item 3).
+    // default m_b/4 correction: within 1 % (README.md, "Identification on a
+    // real arm").
     assert!(
         v["error_pct"].as_f64().unwrap().abs() < 1.0,
         "{}",
@@ -145,9 +146,10 @@ fn json_of(out: &std::process::Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-/// Issue 8's "done when": a trace written by `flexid simulate --csv`, read
-/// back by `flexid estimate`, gives the simulation's own estimate — bit for
-/// bit, in f64 and f32, for the default estimator and for an override.
+/// A trace written by `flexid simulate --csv` (a valid trace, README.md
+/// "Commands"), read back by `flexid estimate`, gives the simulation's own
+/// estimate — bit for bit, in f64 and f32, for the default estimator and
+/// for an override.
 #[test]
 fn estimate_on_a_simulated_trace_gives_the_simulations_estimate() {
     let dir = scratch("estimate");
@@ -347,10 +349,11 @@ fn estimate_refuses_bad_traces_naming_line_and_column() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A rig's log (issue 14, item 5): the arm the file describes (distributed
-/// beam, noise, encoder steps), written as a rig writes it — its own column
-/// names, `;`-separated, ms, degrees, gauge volts at 0.5 N m/V — gives
-/// `estimate` (and `calibrate`) the same answer as the SI trace.
+/// A rig's log (`flexid estimate`'s trace-format flags, README.md
+/// "Commands"): the arm the file describes (distributed beam, noise, encoder
+/// steps), written as a rig writes it — its own column names, `;`-separated,
+/// ms, degrees, gauge volts at 0.5 N m/V — gives `estimate` (and
+/// `calibrate`) the same answer as the SI trace.
 #[test]
 fn a_rig_log_in_its_own_columns_and_units_gives_the_same_estimate() {
     let dir = scratch("riglog");
@@ -459,7 +462,7 @@ fn a_rig_log_in_its_own_columns_and_units_gives_the_same_estimate() {
 }
 
 /// A closed output pipe ends a command quietly, as it ends any Unix tool
-/// (SIGPIPE), with no panic or backtrace (issue 15).
+/// (SIGPIPE), with no panic or backtrace.
 #[cfg(unix)]
 #[test]
 fn a_closed_pipe_ends_quietly() {

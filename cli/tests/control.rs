@@ -1,6 +1,7 @@
-//! `flexid control` (issue 13): the runtime's adaptive controller behind a
-//! line protocol, co-simulated through the pipes with the simulator's
-//! distributed beam, against `flexid simulate --loop adaptive`.
+//! `flexid control` (README.md, "Commands"): the runtime's adaptive
+//! controller behind a line protocol, co-simulated through the pipes with
+//! the simulator's distributed beam, against
+//! `flexid simulate --loop adaptive`.
 
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};

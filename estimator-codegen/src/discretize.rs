@@ -1,6 +1,7 @@
 //! Continuous estimator paths → z-plane zeros, poles and gain.
 //!
-//! Three methods (issue 3, model key `[filter].discretization`):
+//! Three methods (model key `[filter].discretization`, README.md "A model
+//! file"):
 //! - `paper`: the paper's Eqs. 36–37. Each filter factor ω/(s+ω) becomes its
 //!   impulse-invariant (1−e^{−ωT})z/(z−e^{−ωT}) (Eq. 36 as used in Eqs.
 //!   42–43, unity DC gain, no delay); every other `s` becomes the backward

@@ -15,8 +15,9 @@
 //!
 //! ## The default discretization: Tustin
 //! Measured on the exact, noise-free single-mass maneuver of §4.1 (see the
-//! integration test `discretization_accuracy` and the closing note of issue
-//! 3): the paper's method (backward differences on the differentiated paths
+//! integration test `discretization_accuracy`, which prints every method's
+//! errors, and `shared/notes/derivation.md`, "Filter and discretization"):
+//! the paper's method (backward differences on the differentiated paths
 //! only) puts Ñ and D̃ out of step and biases the estimate by percents; the
 //! bilinear map warps all four paths alike and keeps m·D̃ = Ñ to O((ωT)²);
 //! zoh delays every path by the same T/2 and is nearly as good. Tustin is the

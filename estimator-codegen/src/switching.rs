@@ -34,7 +34,7 @@ use simulator::{SampledPlant, StepMetrics, StepTracker};
 /// Switch times verified, multiples of the settling time t_s. The paper's
 /// runs converge in 0.1–0.4 s for t_s = 1 s; on the arm (distributed beam,
 /// damping) flexid's converge later: the Table 1 arm 0.35–0.9 s, the
-/// aluminium strip at 0.5 kg 1.49 s = 0.75 t_s (measured, issue 13), so
+/// aluminium strip at 0.5 kg 1.49 s = 0.75 t_s (measured), so
 /// the grid runs to 0.75 t_s.
 pub const SWITCH_FACTORS: [f64; 7] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75];
 

@@ -5,7 +5,8 @@
 //! Setups (§4.1–4.3): 1 rad/s ramp through the motor loop (α = 0.02 s),
 //! T = 2 ms, window 40, σ_m = 1 g, initial −2 kg, no noise. The lab arm's
 //! beam mass is not given by the paper; 6.9 g is used (a solid carbon-fibre
-//! rod of r = 1.4 mm, l = 0.7 m; see `models/lab_arm.toml` and the notes).
+//! rod of r = 1.4 mm, l = 0.7 m; see `models/lab_arm.toml` and
+//! `shared/notes/derivation.md`, "Table 1 data").
 //!
 //! Two methods per row:
 //! - `paper`: the paper's algorithm as printed — its discretization (Eqs.

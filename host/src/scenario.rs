@@ -38,7 +38,8 @@ impl Loop {
     }
 }
 
-/// A sensor fault injected on the measured Γc (issue 8).
+/// A sensor fault injected on the measured Γc (`flexid simulate --fault`;
+/// README.md, "What the estimator does with bad data").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Fault {
     /// One sample at time `t` gets `amplitude` (N m) added.

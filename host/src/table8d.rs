@@ -1,4 +1,4 @@
-//! Table "8d" (issue 13): Table 8 on the arm rather than on the design model.
+//! Table "8d": Table 8 on the arm rather than on the design model.
 //!
 //! The adaptive closed loop of §4.4 (a step of 1 rad, T = 2 ms) with the
 //! model's generated controller, run on a plant it was not derived from:
@@ -36,7 +36,8 @@ pub const ENCODER_STEP: f64 = 7e-5;
 /// Run length in settling times.
 pub const DURATION_FACTOR: f64 = 4.0;
 
-/// One row of table 8d (the JSON contract of issue 13).
+/// One row of table 8d (the JSON field names are a contract: scripts read
+/// them).
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     /// "8d"

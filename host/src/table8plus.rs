@@ -1,4 +1,4 @@
-//! Table "8+" (issue 9): every estimator against the Cramér–Rao bound.
+//! Table "8+": every estimator against the Cramér–Rao bound.
 //!
 //! For the Table 8 setup (closed loop, adaptive PD, 1 rad step, noise
 //! variance 1e-5 (N m)² per Γc sample) and for the §4.1 open-loop ramp
@@ -30,7 +30,8 @@ use simulator::{PlantKind, Reference, TABLE1_PAYLOADS};
 /// The noise of Table 8, (N m)² per Γc sample.
 pub const NOISE_VARIANCE: f64 = 1e-5;
 
-/// One row of table 8+ (the JSON contract of issue 9).
+/// One row of table 8+ (the JSON field names are a contract: scripts read
+/// them).
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     /// g

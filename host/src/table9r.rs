@@ -1,4 +1,4 @@
-//! Table "9r" (issue 14): the paper's Table 9 — the payload identified on
+//! Table "9r": the paper's Table 9 — the payload identified on
 //! the real arm, in the adaptive loop — simulated as a real rig, per
 //! estimator configuration.
 //!
@@ -69,7 +69,8 @@ pub const PAPER: [(f64, f64, f64); 5] = [
     (199.92, 196.29, 1.82),
 ];
 
-/// One row of table 9r (the JSON contract of issue 14).
+/// One row of table 9r (the JSON field names are a contract: scripts read
+/// them).
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     /// "9r"

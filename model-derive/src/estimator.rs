@@ -9,11 +9,11 @@
 //! The four paths are Ñ = n_θ·θm + n_Γ·Γc and D̃ = d_θ·θm + d_Γ·Γc.
 //!
 //! **Forms.** In the paper's form each path keeps the g_ij's denominator
-//! d(σ), whose roots are the undamped modes of the unloaded beam (notes: "A
-//! structural fact for n ≥ 2"): the paths are marginally stable. The stable
-//! form (the default) multiplies N and D by d(σ)/d(0) — the ratio is
-//! unchanged, the static gains are unchanged, and every path then has only
-//! the filter's poles. Its paths have numerators of degree 2n in s, so the
+//! d(σ), whose roots are the undamped modes of the unloaded beam
+//! (`shared/notes/derivation.md`, "A structural fact for n ≥ 2"): the paths
+//! are marginally stable. The stable form (the default) multiplies N and D
+//! by d(σ)/d(0) — the ratio is unchanged, the static gains are unchanged,
+//! and every path then has only the filter's poles. Its paths have numerators of degree 2n in s, so the
 //! filter order rises to 2n: F(s) = (ω_f/(s+ω_f))²·(ω_h/(s+ω_h))^(2n−2), with
 //! the extra poles at ω_h well above ω_f so the estimate is not slowed.
 
@@ -113,9 +113,9 @@ impl FilterSpec {
 /// second-order filter at ω_f lets through. Placing all of them at
 /// ω_h (the previous default) amplifies everything between ω_u1 and ω_h by up
 /// to Π(ω_h/ω_uk)², which on a very flexible arm (ω_u1 below ω_f) buries the
-/// payload's signal under the start-up transient and the higher modes (issue
-/// 8, property tests: converged errors up to +1300 %). Poles beyond 2n are at
-/// ω_h.
+/// payload's signal under the start-up transient and the higher modes
+/// (`tests/tests/properties.rs`: converged errors up to +1300 %). Poles
+/// beyond 2n are at ω_h.
 pub fn default_extra_poles(order: usize, omega_h: f64, modes: &[f64]) -> Vec<f64> {
     (0..order.saturating_sub(2))
         .map(|i| match modes.get(i / 2) {

@@ -1,9 +1,10 @@
 //! Exact rational arithmetic: polynomials and matrices over ℚ.
 //!
 //! A_n and every coefficient of the g_ij in σ = s²/ω² are rational numbers
-//! (issue 2). They are derived here without rounding; physical parameters are
-//! substituted only afterwards, and floating point is used only for roots,
-//! which come from eigenproblems (see [`crate::roots`]).
+//! (`flexid derive` prints them as fractions). They are derived here without
+//! rounding; physical parameters are substituted only afterwards, and
+//! floating point is used only for roots, which come from eigenproblems (see
+//! [`crate::roots`]).
 
 use num_bigint::BigInt;
 use num_rational::BigRational;

@@ -540,7 +540,8 @@ mod tests {
         // 3EI/l reproduces Table 7's Kp to its four digits.
         assert!((g.kp - kp7).abs() < 5e-5, "Kp = {}", g.kp);
         assert!((g.kv - 0.07382).abs() < 5e-6, "Kv = {}", g.kv);
-        // The notes' figures (−0.7962, 0.07391) are those of Table 1's c.
+        // The figures of shared/notes/derivation.md (−0.7962, 0.07391) are
+        // those of Table 1's c.
         let g1 = design(C_TABLE1, L, 0.06082, ALPHA, TS).unwrap();
         assert!((g1.kp - -0.7962).abs() < 5e-5, "Kp = {}", g1.kp);
         assert!((g1.kv - 0.07391).abs() < 5e-6, "Kv = {}", g1.kv);

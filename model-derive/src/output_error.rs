@@ -1,6 +1,6 @@
-//! The output-error estimator's model (issue 9): the loaded arm's modal form
-//! θm → Γc at a bank of payload hypotheses, with its derivative in the
-//! payload.
+//! The output-error estimator's model (`oe`, the default): the loaded arm's
+//! modal form θm → Γc at a bank of payload hypotheses, with its derivative
+//! in the payload.
 //!
 //! # Why output error
 //! The equation-error estimators (Eq. 5 filtered: ratio, lsq, iv) see the

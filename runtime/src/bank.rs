@@ -1,6 +1,6 @@
-//! The output-error estimator (issue 9): a bank of predictors of Γc from θm
-//! over K payload hypotheses, and the maximum-likelihood payload from their
-//! costs.
+//! The output-error estimator (`oe`, flexid's default, beyond the paper's
+//! Eq. 5): a bank of predictors of Γc from θm over K payload hypotheses, and
+//! the maximum-likelihood payload from their costs.
 //!
 //! For each hypothesis m_j the loaded arm's modal form (built at build time by
 //! `model_derive::output_error`) predicts Γ̂c_j = s² Σ_k a_k/(s² + ω_k²) θm as

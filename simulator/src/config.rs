@@ -30,8 +30,8 @@ impl Beam {
     /// I = 3.02e−12 m⁴ (EI = 0.37146 N m², c = 3EI/l = 1.5920 N m).
     ///
     /// The paper does not give the link mass; a solid carbon-fibre rod of
-    /// radius 1.4 mm and length 0.7 m weighs ≈ 6.9 g (derivation notes,
-    /// "Table 1 data"), which is used here.
+    /// radius 1.4 mm and length 0.7 m weighs ≈ 6.9 g
+    /// (`shared/notes/derivation.md`, "Table 1 data"), which is used here.
     pub const TABLE1: Beam = Beam {
         length: 0.7,
         ei: 123.0e9 * 3.02e-12,

@@ -1,5 +1,5 @@
-//! The Cramér–Rao bound on the payload (issue 9): how well *any* unbiased
-//! estimator can identify the tip mass from the samples it saw.
+//! The Cramér–Rao bound on the payload (the yardstick of table 8+): how well
+//! *any* unbiased estimator can identify the tip mass from the samples it saw.
 //!
 //! # Model of the data
 //! The estimator sees θm\[k\] (encoder) and Γc\[k\] = Γc⁰\[k; m\] + e\[k\],
@@ -139,9 +139,10 @@ mod tests {
         }
     }
 
-    /// The derivation notes' independent computation: for the §4.1 ramp
-    /// through M(s) with σ² = 1e-5, the bound is ≈ 0.7–2 % of the payload
-    /// from the first 0.25 s and ≈ 0.1–0.2 % from the first 0.5 s (21–200 g).
+    /// The independent computation of `shared/notes/derivation.md`: for the
+    /// §4.1 ramp through M(s) with σ² = 1e-5, the bound is ≈ 0.7–2 % of the
+    /// payload from the first 0.25 s and ≈ 0.1–0.2 % from the first 0.5 s
+    /// (21–200 g).
     #[test]
     fn the_notes_bounds_for_the_ramp() {
         let t = 0.002;
@@ -152,7 +153,7 @@ mod tests {
             let at = |k: usize| 100.0 * crlb_std(fi[k]) / m;
             let (q, h) = (at(125), at(250));
             // Measured: 0.25 s: 0.37 / 0.71 / 1.07 / 1.54 / 2.00 %; 0.5 s:
-            // 0.150 / 0.106 / 0.115 / 0.141 / 0.171 % (the notes' 0.25 s
+            // 0.150 / 0.106 / 0.115 / 0.141 / 0.171 % (derivation.md's 0.25 s
             // range starts at 60.82 g; 21.34 g is already at 0.37 %).
             if m > 0.05 {
                 assert!((0.6..=2.2).contains(&q), "{m} kg, 0.25 s: {q} %");

@@ -16,8 +16,8 @@
 //!   encoder quantisation of θm (§5.1).
 //! * Frequency-domain checks: [`natural_frequencies`], [`gamma_c_response`].
 //!
-//! Sign convention (derivation notes, "Signs"): Γc is the torque the hub
-//! applies to the beam, positive while the arm accelerates forward;
+//! Sign convention (`shared/notes/derivation.md`, "Signs"): Γc is the torque
+//! the hub applies to the beam, positive while the arm accelerates forward;
 //! Γc = c(θm − θt) for the massless beam, Γc = −EI w''(0, t) for the
 //! distributed one, with w the deflection in the direction of motion and
 //! θt = θm + w(l, t)/l.

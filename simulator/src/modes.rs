@@ -43,8 +43,9 @@ pub struct Mode {
 ///
 /// A_n = (l³/EI)·diag(1/x)·K·diag(x), K = C⁻¹ and C_ij = a²(3b − a)/(6EI),
 /// a = min(x_i, x_j), b = max(x_i, x_j), x_i = i·l/n: the flexibility of a
-/// massless clamped–free beam written in angle coordinates (derivation
-/// notes). A_1 = 3 (Eq. 27), A_2 = (24/7)[[32, −20], [−5, 4]] (Eq. 31).
+/// massless clamped–free beam written in angle coordinates
+/// (`shared/notes/derivation.md`). A_1 = 3 (Eq. 27),
+/// A_2 = (24/7)[[32, −20], [−5, 4]] (Eq. 31).
 pub fn lumped_a_matrix(n: usize) -> Result<DMatrix<f64>, SimError> {
     if n == 0 || n > crate::MAX_ORDER {
         return Err(SimError::InvalidOrder {

@@ -22,7 +22,7 @@ pub fn natural_frequencies(cfg: &PlantConfig) -> Result<Vec<f64>, SimError> {
 ///
 /// For the single plant this is c s²/(s² + ω₁²) (from Eqs. 25–26 with
 /// F_t = −m l s² θt, Eq. 2); for n = 2 it equals g21 − g22·m l s² g11 /
-/// (1 + m l s² g12) with the corrected Eq. 32 (derivation notes).
+/// (1 + m l s² g12) with the corrected Eq. 32 (`shared/notes/derivation.md`).
 pub fn gamma_c_response(cfg: &PlantConfig, omega: f64) -> Complex<f64> {
     try_gamma_c_response(cfg, omega).unwrap_or(Complex::new(f64::NAN, f64::NAN))
 }

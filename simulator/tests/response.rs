@@ -173,7 +173,8 @@ fn two_mass_response_matches_notes_closed_form() {
         }
         println!("m = {m}: worst relative difference over 0.5…1200 rad/s: {worst:.2e}");
         assert!(worst < 1e-10, "m = {m}: {worst}");
-        // the notes' reciprocity g22 = −l g11 and G(0) = [[1, l²/(3EI)], [0, −l]]
+        // shared/notes/derivation.md's reciprocity g22 = −l g11 and
+        // G(0) = [[1, l²/(3EI)], [0, −l]]
         let [g11, g12, g21, g22] = g_two_mass(&cfg, Complex::new(0.0, 0.0));
         assert!((g11.re - 1.0).abs() < 1e-15 && (g22.re + l).abs() < 1e-15 && g21.norm() == 0.0);
         assert!((g12.re - l * l / (3.0 * cfg.beam.ei)).abs() < 1e-14);

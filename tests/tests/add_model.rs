@@ -1,7 +1,8 @@
-//! "Adding a new beam model file to `models/` and rebuilding" (issue 3): a
-//! scratch models folder with one extra, never-seen model is handed to the
-//! runtime's build script (FLEXID_MODELS_DIR), a tiny crate that uses the new
-//! module is built against it, run, and must print the module's estimate.
+//! Adding a new beam model file to `models/` and rebuilding (README.md, "A
+//! model file"): a scratch models folder with one extra, never-seen model is
+//! handed to the runtime's build script (FLEXID_MODELS_DIR), a tiny crate that
+//! uses the new module is built against it, run, and must print the module's
+//! estimate.
 //! Also: a broken model file fails the build with the file, key and reason.
 
 use std::path::{Path, PathBuf};

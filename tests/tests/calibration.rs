@@ -1,8 +1,9 @@
-//! `flexid calibrate` (issue 14, item 4) on a simulated rig the model file
-//! gets wrong: E 8 % off, modal damping 0.015 the file does not give, gauges
-//! reading 0.97 Γc; a distributed beam of 5 modes with gauge noise and
-//! encoder steps. Calibrated on one payload, the file then identifies the
-//! others; refusals of what a trace cannot identify.
+//! `flexid calibrate` (README.md, "Commands", quotes this test's figures) on
+//! a simulated rig the model file gets wrong: E 8 % off, modal damping 0.015
+//! the file does not give, gauges reading 0.97 Γc; a distributed beam of 5
+//! modes with gauge noise and encoder steps. Calibrated on one payload, the
+//! file then identifies the others; refusals of what a trace cannot
+//! identify.
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The adaptive loop on the arm (issue 13), not on the model it was designed
+//! The adaptive loop on the arm, not on the model it was designed
 //! from: every shipped model with a `[controller]`, in the runtime's own
 //! adaptive loop (`flexid::scenario::run`, the code `flexid simulate` and the
 //! firmware run), on its own n-mass plant and on the distributed beam (5
@@ -185,12 +185,13 @@ fn the_paper_loop_on_the_beam_enters_its_fault_state() {
 }
 
 /// Table 8d reduced (8 seeds per payload instead of 2000, both models): the
-/// controller's goals of issue 13 — every run converges, none wrong
+/// controller's goals — every run converges, none wrong
 /// (> 10 %) or faulted, overshoot ≤ 1 %, and 2 % settling by 1.6 t_s after
 /// the gain switch. (The identification goals of the table, |mean error|
 /// and the p95 time to converge, depend on the estimator's model of the
-/// beam's mass and damping: issue 14. They are printed here and measured
-/// at full size by `flexid reproduce --tables 8d`.)
+/// beam's mass and damping: README.md, "Identification on a real arm". They
+/// are printed here and measured at full size by
+/// `flexid reproduce --tables 8d`.)
 #[test]
 fn table_8d_reduced_meets_the_controller_goals() {
     let rows = flexid::table8d::table8d(8, &|_, _| {}).unwrap();

@@ -1,8 +1,9 @@
-//! Issue 3, "done when": the exact, noise-free θm and Γc of a single-mass
-//! maneuver (exact matrix-exponential simulation of §4.1: 1 rad/s ramp
-//! through the motor loop, T = 2 ms) fed to the estimator recover the payload
-//! within 0.1 % in f64 and 1 % in f32 with the default discretization. The
-//! other methods are measured and printed (run with --nocapture).
+//! The discretizations' accuracy: the exact, noise-free θm and Γc of a
+//! single-mass maneuver (exact matrix-exponential simulation of §4.1: 1 rad/s
+//! ramp through the motor loop, T = 2 ms) fed to the estimator recover the
+//! payload within 0.1 % in f64 and 1 % in f32 with the default
+//! discretization. The other methods are measured and printed (run with
+//! --nocapture).
 
 use flexid::scenario::{Loop, Scenario, run};
 use model_derive::model::{Discretization, Form, Model};
@@ -91,8 +92,9 @@ fn all_methods_measured() {
             );
         }
     }
-    // The paper's discretization is measurably worse than Tustin (notes: one
-    // sample out of step): its worst converged error exceeds Tustin's.
+    // The paper's discretization is measurably worse than Tustin
+    // (shared/notes/derivation.md: one sample out of step): its worst
+    // converged error exceeds Tustin's.
     let worst = |m| {
         errors(m)
             .iter()

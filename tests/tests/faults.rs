@@ -1,7 +1,8 @@
-//! Sensor faults on Γc (issue 8): whatever the fault, the estimator never
-//! reports a converged payload more than 10 % off because of it. Spikes are
-//! rejected (|ΔΓc| above `gamma_step_limit`), missing readings are held, a
-//! confirmed new level restarts the window, and a stuck gauge never converges.
+//! Sensor faults on Γc (README.md, "What the estimator does with bad data"):
+//! whatever the fault, the estimator never reports a converged payload more
+//! than 10 % off because of it. Spikes are rejected (|ΔΓc| above
+//! `gamma_step_limit`), missing readings are held, a confirmed new level
+//! restarts the window, and a stuck gauge never converges.
 
 use flexid::scenario::{Fault, Loop, Scenario, run};
 use model_derive::model::Model;

@@ -1,8 +1,9 @@
-//! Fuzzing the runtime's `update` (issue 8): arbitrary f32 and f64 sample
-//! sequences — NaN, ±inf, subnormals, ±1e38 and ±f64::MAX, alternating
-//! huge/tiny values, every bit pattern, stretches of a real maneuver, the
-//! same maneuver scaled by 1e30 — fed to every built-in model's generated
-//! estimator, f32 and f64, both methods.
+//! Fuzzing the runtime's `update` (README.md, "What the estimator does with
+//! bad data"): arbitrary f32 and f64 sample sequences — NaN, ±inf,
+//! subnormals, ±1e38 and ±f64::MAX, alternating huge/tiny values, every bit
+//! pattern, stretches of a real maneuver, the same maneuver scaled by 1e30 —
+//! fed to every built-in model's generated estimator, f32 and f64, both
+//! methods.
 //!
 //! Asserted after every sample: no panic; a converged estimate is finite;
 //! `accepted == false` for a non-finite input; the step's status is the
@@ -393,8 +394,8 @@ fn the_fuzz_reaches_convergence_and_every_model() {
     assert!(conv);
 }
 
-/// Found by this fuzz (issue 8 report): with no motion at all — θm held at
-/// a constant (a non-zero encoder reading when the estimator starts, which
+/// Found by this fuzz: with no motion at all — θm held at a constant (a
+/// non-zero encoder reading when the estimator starts, which
 /// the filters saw as a step) and Γc constant (a strain-gauge offset) — the
 /// stopping rule fired on a meaningless payload: `aluminium_strip` (lsq)
 /// converged at sample 57 to 2.26e-5 kg on (θm, Γc) = (0.1, 0) and (1,

@@ -1,4 +1,4 @@
-//! Property tests (issue 8).
+//! Property tests.
 //!
 //! 1. **A model identifies its own plant.** For random beams and payloads,
 //!    the estimator derived from a model file written with those values, run
@@ -544,8 +544,8 @@ fn discretize_within(m: &Model, limit: std::time::Duration) -> Option<Result<(),
     rx.recv_timeout(limit).ok()
 }
 
-/// Found by `parser_never_panics_on_mutated_valid_files` (issue 8 report): a
-/// valid file with n = 3, `discretization = "zoh"` and an absurd but finite
+/// Found by `parser_never_panics_on_mutated_valid_files`: a valid file with
+/// n = 3, `discretization = "zoh"` and an absurd but finite
 /// beam (mass ≥ about 1e180 kg, or `stiffness = 6.57e-139`) never returns
 /// from `discretize_default`:
 /// `estimator_codegen::discretize::eig` calls nalgebra's

@@ -1,8 +1,9 @@
-//! Identification on a real arm (issue 14): the output-error bank on plants
-//! it was not built from — the distributed Euler–Bernoulli beam truncated
-//! to other mode counts than the bank's (whose higher modes are one
-//! residual mode), with modal damping, gauge noise and encoder steps — and
-//! the shipped single-mass file with its default beam-mass correction.
+//! Identification on a real arm (README.md, "Identification on a real
+//! arm"): the output-error bank on plants it was not built from — the
+//! distributed Euler–Bernoulli beam truncated to other mode counts than the
+//! bank's (whose higher modes are one residual mode), with modal damping,
+//! gauge noise and encoder steps — and the shipped single-mass file with its
+//! default beam-mass correction.
 //!
 //! Accuracy is judged against the Cramér–Rao bound of the very run
 //! (`flexid::scenario::crlb_std_kg`: the plant's own sensitivities along the
@@ -225,7 +226,8 @@ fn estimated_damping_recovers_payload_and_damping() {
 
 /// The shipped single-mass file on the distributed beam it describes: the
 /// default m_b/4 correction keeps every Table 1 payload within 1 % at the
-/// stopping rule (issue 14, item 3), with noise and encoder steps.
+/// stopping rule, with noise and encoder steps (README.md, "Identification
+/// on a real arm").
 #[test]
 fn the_shipped_single_mass_file_is_within_one_percent_on_the_distributed_beam() {
     let m = Model::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))

@@ -1,5 +1,5 @@
-//! The reproduction's goals that flexid reaches (issue 4), asserted; the
-//! rows it misses are reported in the closing note, not hidden here.
+//! The reproduction's goals that flexid reaches, asserted; the rows it misses
+//! are not hidden: `flexid reproduce` prints them beside the paper's numbers.
 
 use flexid::reproduce::{parse_tables, run_tables};
 
@@ -74,8 +74,8 @@ fn unknown_tables_are_refused() {
 
 /// Table 8 on a small Monte Carlo (100 seeds): flexid's default never
 /// converges to a wrong value and its mean error is below the paper's on
-/// every row. (Not every run converges within 2 s: the closing note of issue
-/// 5 gives the measured fractions; this asserts the floor we reach.)
+/// every row. (The fraction of runs converged within 2 s is measured in
+/// BENCHMARKS.md §3 and §7.3; this asserts the floor we reach.)
 #[test]
 fn table8_small_monte_carlo() {
     let rows = flexid::reproduce::table8(100, &|_, _| {}).unwrap();
@@ -119,8 +119,8 @@ fn table7_nominal_row() {
     assert!(rows.last().unwrap().nominal_overshoot_pct > 10.0);
 }
 
-/// Issue 9's goals for flexid's default estimator, on 200 seeds (the
-/// reproduction runs 2000, the closing note 10,000): converged in every
+/// Table 8+'s goals for flexid's default estimator, on 200 seeds (the
+/// reproduction runs 2000; also measured on 10,000): converged in every
 /// run, within 0.5 s on average, no wrong convergence, and RMS error within
 /// 2× the Cramér–Rao bound at the stopping time, closed and open loop.
 /// Measured: RMS/CRLB 0.96–1.07, 0.24–0.48 s.

@@ -22,7 +22,7 @@ fn model(name: &str) -> Model {
 
 /// Eqs. 31–32: A_2, A_1 = 24, P_1 = −5 and the four g_ij of the two-mass beam,
 /// exactly. The paper prints g22 = l(¼s² + 24ω²)/…; the sign is lost in print
-/// (notes): g22 = −l(24ω² − s²/4)/(s² + 24ω²).
+/// (`shared/notes/derivation.md`): g22 = −l(24ω² − s²/4)/(s² + 24ω²).
 #[test]
 fn eq31_32_two_mass_model() {
     let l = Lumped::new(2);

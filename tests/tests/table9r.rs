@@ -1,8 +1,9 @@
 //! Table 9r reduced (6 seeds per configuration and payload instead of
 //! 2000): the paper's Table 9 on a simulated rig the files do not describe
 //! (distributed beam, ζ = 0.01, noise, encoder steps, E 3 % off), in the
-//! adaptive loop. Asserts the issue's goals where they are met and pins
-//! where they are not (see the closing note of issue 14).
+//! adaptive loop. Asserts the goals (every run converged, none wrong, better
+//! than Table 9; the calibrated bank within 0.5 % and 2× the Cramér–Rao
+//! bound) where they are met, and pins where they are not.
 
 #[test]
 fn table_9r_reduced() {

@@ -320,7 +320,7 @@ fn callgrind(quick: bool) {
         }
         println!("\n(`empty` overhead, {ty}: {base:.1} instructions per sample)\n");
     }
-    // Issue 9: the output-error bank against the paper's estimator.
+    // BENCHMARKS.md §7.1: the output-error bank against the paper's estimator.
     println!(
         "| model | type | oe (generated, default) | iv (generated) | paper's estimator (interpreted: its form is not generated) | oe / paper | oe / iv |"
     );
