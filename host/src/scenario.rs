@@ -156,9 +156,11 @@ pub struct Row {
     pub theta_t: f64,
     /// Γc as measured, N m.
     pub gamma_c: f64,
-    /// Ñ.
+    /// `Step::n`: Ñ (ratio, lsq, iv) or the bank's cost J (oe); see
+    /// `runtime::Step::statistics`. CSV column `n_tilde` or `cost`.
     pub n: f64,
-    /// D̃.
+    /// `Step::d`: D̃ (ratio, lsq, iv) or the information Σŝ² (oe). CSV
+    /// column `d_tilde` or `information`.
     pub d: f64,
     /// Window mean minus correction, kg.
     pub estimate: f64,

@@ -606,9 +606,11 @@ pub fn check_period(
 pub struct TraceRow {
     /// t, s (from the trace).
     pub t: f64,
-    /// Ñ.
+    /// `Step::n`: Ñ (ratio, lsq, iv) or the bank's cost J (oe); see
+    /// `runtime::Step::statistics`. CSV column `n_tilde` or `cost`.
     pub n: f64,
-    /// D̃.
+    /// `Step::d`: D̃ (ratio, lsq, iv) or the information Σŝ² (oe). CSV
+    /// column `d_tilde` or `information`.
     pub d: f64,
     /// What the estimator reports after this sample, kg ([`runtime::Step::estimate`]).
     pub estimate: f64,

@@ -90,9 +90,12 @@ pub enum Status<T> {
 /// What one update produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step<T> {
-    /// Ñ.
+    /// ratio, lsq, iv: Ñ, the filtered numerator of Eq. 36. oe: the bank's
+    /// cost J at the estimate (the same slot, so `Step` stays small; read it
+    /// by name with [`Step::statistics`]).
     pub n: T,
-    /// D̃.
+    /// ratio, lsq, iv: D̃, the filtered denominator of Eq. 37. oe: the
+    /// information Σŝ² (the payload sensitivity's energy) at the estimate.
     pub d: T,
     /// The instantaneous estimate (NaN when none could be formed).
     pub instantaneous: T,
@@ -114,6 +117,51 @@ pub struct Step<T> {
     /// Half the profile cost's curvature in ζ, (N m)²: J/N_eff over this
     /// is ζ's variance (0 when ζ is not estimated).
     pub damping_information: T,
+}
+
+/// What [`Step::n`] and [`Step::d`] hold, named by the method that ran.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Statistics<T> {
+    /// ratio, lsq, iv: the filtered paths of Eqs. 36–37 (m ≈ Ñ/D̃).
+    Filtered {
+        /// Ñ.
+        n_tilde: T,
+        /// D̃.
+        d_tilde: T,
+    },
+    /// oe: the bank's cost and information at the estimate; √(J/N_eff/Σŝ²)
+    /// is the estimate's own standard deviation.
+    OutputError {
+        /// J, (N m)² summed over the forgetting window.
+        cost: T,
+        /// Σŝ², (N m/kg)² summed over the forgetting window.
+        information: T,
+    },
+}
+
+impl<T: Copy> Step<T> {
+    /// [`Step::n`] and [`Step::d`] under the names of what they hold for
+    /// `method` (the method this step's estimator ran).
+    ///
+    /// ```
+    /// use flexid_runtime::{Statistics, models::lab_arm};
+    /// let mut est = lab_arm::f64::estimator(); // lab_arm runs oe
+    /// let method = est.config().method;
+    /// let step = est.update(0.01, 0.002);
+    /// assert!(matches!(step.statistics(method), Statistics::OutputError { .. }));
+    /// ```
+    pub fn statistics(&self, method: Method) -> Statistics<T> {
+        match method {
+            Method::Oe => Statistics::OutputError {
+                cost: self.n,
+                information: self.d,
+            },
+            _ => Statistics::Filtered {
+                n_tilde: self.n,
+                d_tilde: self.d,
+            },
+        }
+    }
 }
 
 /// The estimator: filters, on-line estimate, stopping rule.

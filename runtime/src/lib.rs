@@ -38,6 +38,6 @@ pub mod models {
 }
 
 pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig, Structure};
-pub use estimator::{Config, Estimator, Method, Settings, Status, Step};
+pub use estimator::{Config, Estimator, Method, Settings, Statistics, Status, Step};
 pub use filters::EstimatorFilters;
 pub use gains::{GainRow, Gains, OBSERVER_STATES, Observer};
