@@ -4,7 +4,7 @@
 //! (N m)² on Γc, seed 1). Every variant of a benchmark sees the same samples.
 
 use estimator_codegen::Discretized;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, Sensor, Simulation};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, Sensor, Simulation};
 
 /// The payload used for the trajectory: the model's nominal payload, else
 /// the paper's nominal 60.82 g.
@@ -23,11 +23,7 @@ pub fn trajectory(d: &Discretized, len: usize) -> Vec<(f64, f64)> {
     } else {
         PlantKind::Lumped(m.beam.masses)
     };
-    let beam = Beam {
-        length: m.beam.length,
-        ei: m.beam.ei,
-        beam_mass: m.beam.mass,
-    };
+    let beam = m.plant_beam();
     let cfg = PlantConfig::new(beam, payload(d), kind);
     let mut sim = Simulation::new(&cfg, m.period).expect("plant");
     let mut sensor = Sensor::new(&Measurement {

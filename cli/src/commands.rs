@@ -1,5 +1,6 @@
 //! The bodies of `flexid simulate` and `flexid reproduce`.
 
+use crate::Outputs;
 use flexid::plot::{Figure, Panel, Series, render};
 use flexid::reproduce::{Recorded, format_tables, run_tables};
 use flexid::scenario::{Loop, Outcome, run};
@@ -7,27 +8,16 @@ use flexid::simulate::Request;
 use model_derive::model::Model;
 use serde_json::json;
 use simulator::{PlantKind, Reference};
-use std::path::{Path, PathBuf};
-
-/// `flexid simulate`'s outputs besides the report.
-#[derive(Clone, Debug, Default)]
-pub struct SimulateOutputs {
-    /// CSV path.
-    pub csv: Option<PathBuf>,
-    /// Plot path.
-    pub plot: Option<PathBuf>,
-    /// JSON summary instead of text.
-    pub json: bool,
-}
+use std::path::Path;
 
 /// Runs `flexid simulate`: [`flexid::simulate::run`], then the CSV, the plot
 /// and the report.
-pub fn simulate(m: &Model, r: &Request, out: &SimulateOutputs) -> Result<(), String> {
+pub fn simulate(m: &Model, r: &Request, out: &Outputs) -> Result<(), String> {
     let mut r = r.clone();
     r.record = out.csv.is_some() || out.plot.is_some();
     let (rep, o) = flexid::simulate::run(m, &r)?;
     if let Some(p) = &out.csv {
-        write_run_csv(p, &o, rep_method_is_oe(m, &r))?;
+        o.write_csv(p, rep_method_is_oe(m, &r))?;
     }
     if let Some(p) = &out.plot {
         let fig = Figure {
@@ -78,48 +68,6 @@ fn rep_method_is_oe(m: &Model, r: &Request) -> bool {
         Some(k) => k == runtime::Method::Oe,
         None => m.estimator.method == model_derive::model::Method::Oe,
     }
-}
-
-/// The columns of `simulate --csv`: Ñ and D̃ (Eqs. 36–37) for ratio, lsq
-/// and iv; for oe the same two slots hold the bank's cost J and its
-/// information Σŝ², and are named so.
-fn run_header(oe: bool) -> [&'static str; 9] {
-    let (n, d) = if oe {
-        ("cost", "information")
-    } else {
-        ("n_tilde", "d_tilde")
-    };
-    [
-        "t",
-        "theta_m_ref",
-        "theta_m",
-        "theta_t",
-        "gamma_c",
-        n,
-        d,
-        "estimate",
-        "window_std",
-    ]
-}
-
-fn write_run_csv(path: &Path, o: &Outcome, oe: bool) -> Result<(), String> {
-    flexid::csvout::write_csv(
-        path,
-        &run_header(oe),
-        o.rows.iter().map(|r| {
-            vec![
-                r.t,
-                r.theta_m_ref,
-                r.theta_m,
-                r.theta_t,
-                r.gamma_c,
-                r.n,
-                r.d,
-                r.estimate,
-                r.std,
-            ]
-        }),
-    )
 }
 
 fn estimate_panels(o: &Outcome, payload: f64, label: &str) -> Vec<Panel> {
@@ -288,9 +236,8 @@ pub fn reproduce(
             r.method,
             r.payload * 1e3
         );
-        write_run_csv(
+        r.outcome.write_csv(
             &out.join("runs").join(format!("{stem}.csv")),
-            &r.outcome,
             r.method == "oe",
         )?;
     }

@@ -20,12 +20,8 @@ pub struct EstimateArgs {
     pub format: flexid::trace::TraceFormat,
     /// The estimator and its checks.
     pub request: Request,
-    /// Per-sample CSV out.
-    pub csv: Option<PathBuf>,
-    /// Plot path (.svg / .png).
-    pub plot: Option<PathBuf>,
-    /// JSON summary on stdout.
-    pub json: bool,
+    /// CSV, plot, JSON.
+    pub outputs: crate::Outputs,
 }
 
 /// The window std at about `points` evenly spaced samples (and the last one):
@@ -56,13 +52,13 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
     let trace = read_trace_with(&a.trace, &a.format)?;
     let label = a.trace.display().to_string();
     let (rep, o, period) = flexid::estimate::run(m, &trace, &label, &a.request)?;
-    if let Some(p) = &a.csv {
+    if let Some(p) = &a.outputs.csv {
         write_estimate_csv(p, &trace, &o, rep.method == "oe")?;
     }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.outputs.plot {
         render(&figure(m, &label, &o, a.request.reference_payload), p)?;
     }
-    if a.json {
+    if a.outputs.json {
         println!(
             "{}",
             serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?

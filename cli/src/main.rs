@@ -42,6 +42,21 @@ struct Common {
     discretization: Option<Discretization>,
 }
 
+/// Where a run's results go besides the text report (`simulate`, `estimate`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Outputs {
+    /// Write every sample to this CSV (t, signals, Ñ and D̃ — for oe its
+    /// cost and information — the estimate and the window std).
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Plot the estimate and its window std (.svg or .png).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// JSON summary on stdout instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// How a recorded trace is laid out (`estimate`, `calibrate`).
 #[derive(clap::Args)]
 struct TraceFormatArgs {
@@ -161,7 +176,7 @@ enum Command {
     /// Print the PD gain table of a model's [controller] section with each
     /// row's overshoot and settling time on the exact closed loop.
     Gains {
-        /// The model file (TOML).
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
         model: PathBuf,
         /// JSON instead of text.
         #[arg(long)]
@@ -173,7 +188,7 @@ enum Command {
     /// line per input line `theta_t_ref,theta_m,gamma_c` (blank and `#`
     /// lines skipped), flushed each time; a summary on stderr at the end.
     Control {
-        /// The model file (TOML); it needs a [controller] section.
+        /// The model file (TOML) or a shipped model's name; it needs a [controller] section.
         model: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -187,10 +202,12 @@ enum Command {
         #[arg(long, value_parser = ["adaptive", "nominal"], default_value = "adaptive")]
         gains: String,
     },
-    /// Simulate one maneuver with the model's estimator in the loop.
+    /// Simulate one maneuver of the model's arm — open loop, nominal PD or
+    /// the adaptive loop — on a plant of your choice, with the model's
+    /// estimator in the loop; optional noise, encoder steps and Γc faults.
     #[command(allow_negative_numbers = true)]
     Simulate {
-        /// The model file (TOML).
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
         model: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -229,15 +246,8 @@ enum Command {
         /// Run in f32 instead of f64.
         #[arg(long)]
         f32: bool,
-        /// Write every sample to this CSV.
-        #[arg(long)]
-        csv: Option<PathBuf>,
-        /// Plot the estimate and its window std (.svg or .png).
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// JSON summary on stdout.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        outputs: Outputs,
         /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0.
         #[arg(long, value_parser = Fault::parse)]
         fault: Option<Fault>,
@@ -247,9 +257,10 @@ enum Command {
         horizon: Option<f64>,
     },
     /// Identify the payload from a recorded experiment: CSV with columns
-    /// t (s), theta_m (rad), gamma_c (N m) — e.g. what `simulate --csv` writes.
+    /// t (s), theta_m (rad), gamma_c (N m) — e.g. what `simulate --csv` writes;
+    /// other names, separators and units with --columns, --delimiter and --*-unit.
     Estimate {
-        /// The model file (TOML).
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
         model: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -268,22 +279,15 @@ enum Command {
         /// The weighed payload, kg, if known: the report adds the error.
         #[arg(long, value_parser = positive)]
         reference_payload: Option<f64>,
-        /// Write every sample (t, θm, Γc, Ñ, D̃, estimate, window std) to this CSV.
-        #[arg(long)]
-        csv: Option<PathBuf>,
-        /// Plot the estimate and its window std (.svg or .png).
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// JSON summary on stdout.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        outputs: Outputs,
         #[command(flatten)]
         format: TraceFormatArgs,
     },
     /// Fit the parameters a datasheet gets wrong (stiffness, damping, beam
     /// mass, gauge gain) to one recorded maneuver with a known payload.
     Calibrate {
-        /// The model file (TOML).
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
         model: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -317,7 +321,7 @@ enum Command {
     },
     /// Print the derivation of a model: A_n, ω, G(s), the estimator's paths, the discrete sections.
     Derive {
-        /// The model file (TOML).
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
         model: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -382,9 +386,7 @@ fn run() -> Result<(), Failure> {
             estimator,
             outer,
             f32,
-            csv,
-            plot,
-            json,
+            outputs,
             fault,
             horizon,
         } => {
@@ -408,7 +410,6 @@ fn run() -> Result<(), Failure> {
             // The checks that need the model (a run that fits in memory at its
             // period) are usage errors too.
             flexid::simulate::check(&m, &request).map_err(usage)?;
-            let outputs = commands::SimulateOutputs { csv, plot, json };
             commands::simulate(&m, &request, &outputs)?;
         }
         Command::Estimate {
@@ -419,9 +420,7 @@ fn run() -> Result<(), Failure> {
             f32,
             period_tolerance,
             reference_payload,
-            csv,
-            plot,
-            json,
+            outputs,
             format,
         } => {
             let format = format.build().map_err(usage)?;
@@ -435,9 +434,7 @@ fn run() -> Result<(), Failure> {
                     period_tolerance,
                     reference_payload,
                 },
-                csv,
-                plot,
-                json,
+                outputs,
             };
             estimate_cmd::estimate(&m, &args)?;
         }

@@ -1,15 +1,9 @@
 //! The `flexid` binary: JSON contracts and errors that name file and key.
 
 use std::path::Path;
-use std::process::Command;
 
-fn flexid() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flexid"))
-}
-
-fn root() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+mod common;
+use common::{flexid, json_labelled, json_of, root};
 
 #[test]
 fn derive_json_has_the_contract_fields_for_n_1_to_16() {
@@ -27,12 +21,7 @@ fn derive_json_has_the_contract_fields_for_n_1_to_16() {
             .arg(&f)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "n = {n}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_labelled(&out, &format!("n = {n}"));
         for k in [
             "name",
             "masses",
@@ -105,12 +94,7 @@ fn simulate_json_contract() {
         .arg(root().join("models/lab_arm.toml"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert_eq!(v["converged"], true);
     // The single-mass file on the distributed beam it describes, with the
     // default m_b/4 correction: within 1 % (README.md, "Identification on a
@@ -135,15 +119,6 @@ fn scratch(tag: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("flexid-cli-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn json_of(out: &std::process::Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// A trace written by `flexid simulate --csv` (a valid trace, README.md

@@ -4,16 +4,23 @@
 //! `flexid simulate --loop adaptive`.
 
 use std::io::{BufRead, BufReader, Write};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Sensor, Simulation};
+use simulator::{Measurement, PlantConfig, PlantKind, Sensor, Simulation};
 
-fn flexid() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flexid"))
-}
+mod common;
+use common::{flexid, json_of, root};
 
-fn root() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+/// `flexid control MODEL` with all three pipes.
+fn spawn_control(model: &std::path::Path) -> std::process::Child {
+    flexid()
+        .arg("control")
+        .arg(model)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 fn scratch(tag: &str) -> std::path::PathBuf {
@@ -56,12 +63,7 @@ fn control_co_simulation_reproduces_simulate_sample_for_sample() {
         .arg(&csv)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sim_json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sim_json = json_of(&out);
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -75,14 +77,7 @@ fn control_co_simulation_reproduces_simulate_sample_for_sample() {
         .collect();
 
     // The co-simulation.
-    let mut child = flexid()
-        .arg("control")
-        .arg(&model)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_control(&model);
     let mut stdin = child.stdin.take().unwrap();
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
@@ -92,15 +87,7 @@ fn control_co_simulation_reproduces_simulate_sample_for_sample() {
         "theta_m_ref,theta_t_hat,estimate_kg,status"
     );
 
-    let mut cfg = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        payload,
-        PlantKind::Distributed(5),
-    );
+    let mut cfg = PlantConfig::new(m.plant_beam(), payload, PlantKind::Distributed(5));
     cfg.modal_damping = damping;
     cfg.motor_time_constant = m.controller.as_ref().unwrap().motor_time_constant;
     let mut sim = Simulation::new(&cfg, period).unwrap();
@@ -154,14 +141,7 @@ fn control_co_simulation_reproduces_simulate_sample_for_sample() {
 #[test]
 fn control_refuses_a_malformed_line() {
     let model = root().join("models/lab_arm.toml");
-    let mut child = flexid()
-        .arg("control")
-        .arg(&model)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_control(&model);
     {
         let mut stdin = child.stdin.take().unwrap();
         writeln!(stdin, "1,0,0\n\n# note\n1,zero,0").unwrap();

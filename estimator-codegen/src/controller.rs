@@ -454,11 +454,7 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
     let Some(ctl) = &model.controller else {
         return Vec::new();
     };
-    let beam = simulator::Beam {
-        length: model.beam.length,
-        ei: model.beam.ei,
-        beam_mass: model.beam.mass,
-    };
+    let beam = model.plant_beam();
     let mk = |kind, zeta| PlantConfig {
         beam,
         payload,

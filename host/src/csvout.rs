@@ -135,16 +135,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn temp_dir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!(
-            "flexid-csvout-{}-{}-{name}",
-            std::process::id(),
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos())
-                .unwrap_or(0)
-        ));
-        let _ = std::fs::remove_dir_all(&d);
-        d
+        crate::testutil::temp_dir("csvout", name)
     }
 
     /// A minimal RFC 4180 parser for the tests (quoted fields, doubled quotes,

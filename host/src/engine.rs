@@ -36,59 +36,39 @@ pub trait Sample: Real {
 /// A generated gain table, its nominal row and the loop's constants.
 pub type GeneratedLoop<T> = runtime::adaptive::ControllerTables<T>;
 
-impl Sample for f64 {
-    type Any = runtime::models::AnyF64;
-    fn generated(name: &str) -> Option<Self::Any> {
-        runtime::models::AnyF64::by_name(name)
-    }
-    fn generated_sections(any: &Self::Any) -> &'static [&'static [[f64; 5]]; 4] {
-        any.sections()
-    }
-    fn generated_hypotheses(any: &Self::Any) -> &'static [f64] {
-        any.bank_hypotheses()
-    }
-    fn generated_bank(
-        any: &Self::Any,
-    ) -> (&'static [runtime::bank::BankMode<f64>], &'static [f64]) {
-        (any.bank_sections(), any.bank_damping_hypotheses())
-    }
-    fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<f64>] {
-        any.bank_coordinates()
-    }
-    fn generated_config(any: &Self::Any) -> Config<f64> {
-        any.config()
-    }
-    fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<f64>> {
-        any.controller()
-    }
+/// The two float types' registries (the generated `AnyF64`, `AnyF32`).
+macro_rules! sample_impl {
+    ($t:ty, $any:ty) => {
+        impl Sample for $t {
+            type Any = $any;
+            fn generated(name: &str) -> Option<Self::Any> {
+                <$any>::by_name(name)
+            }
+            fn generated_sections(any: &Self::Any) -> &'static [&'static [[$t; 5]]; 4] {
+                any.sections()
+            }
+            fn generated_hypotheses(any: &Self::Any) -> &'static [$t] {
+                any.bank_hypotheses()
+            }
+            fn generated_bank(
+                any: &Self::Any,
+            ) -> (&'static [runtime::bank::BankMode<$t>], &'static [$t]) {
+                (any.bank_sections(), any.bank_damping_hypotheses())
+            }
+            fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<$t>] {
+                any.bank_coordinates()
+            }
+            fn generated_config(any: &Self::Any) -> Config<$t> {
+                any.config()
+            }
+            fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<$t>> {
+                any.controller()
+            }
+        }
+    };
 }
-
-impl Sample for f32 {
-    type Any = runtime::models::AnyF32;
-    fn generated(name: &str) -> Option<Self::Any> {
-        runtime::models::AnyF32::by_name(name)
-    }
-    fn generated_sections(any: &Self::Any) -> &'static [&'static [[f32; 5]]; 4] {
-        any.sections()
-    }
-    fn generated_hypotheses(any: &Self::Any) -> &'static [f32] {
-        any.bank_hypotheses()
-    }
-    fn generated_bank(
-        any: &Self::Any,
-    ) -> (&'static [runtime::bank::BankMode<f32>], &'static [f32]) {
-        (any.bank_sections(), any.bank_damping_hypotheses())
-    }
-    fn generated_coordinates(any: &Self::Any) -> &'static [runtime::bank::Coordinate<f32>] {
-        any.bank_coordinates()
-    }
-    fn generated_config(any: &Self::Any) -> Config<f32> {
-        any.config()
-    }
-    fn generated_controller(any: &Self::Any) -> Option<GeneratedLoop<f32>> {
-        any.controller()
-    }
-}
+sample_impl!(f64, runtime::models::AnyF64);
+sample_impl!(f32, runtime::models::AnyF32);
 
 /// A path interpreter over owned storage: the runtime's own
 /// [`runtime::sos::InterpretedFilters`] (the one interpreter), on `Vec`s.
@@ -256,6 +236,16 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     }
 }
 
+/// `$body` on whichever filters `$self` holds (the same call on both).
+macro_rules! both {
+    ($self:ident, $f:ident => $body:expr) => {
+        match $self {
+            Filters::Generated($f) => $body,
+            Filters::Interpreted($f) => $body,
+        }
+    };
+}
+
 /// Generated or interpreted filters.
 #[derive(Clone, Debug)]
 // The generated variant holds the registry enum of every built-in model's
@@ -272,34 +262,19 @@ pub enum Filters<T: Sample> {
 impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     #[inline]
     fn update(&mut self, theta_m: T, gamma_c: T) -> (T, T) {
-        match self {
-            Filters::Generated(f) => f.update(theta_m, gamma_c),
-            Filters::Interpreted(f) => f.update(theta_m, gamma_c),
-        }
+        both!(self, f => f.update(theta_m, gamma_c))
     }
     fn update_paths(&mut self, theta_m: T, gamma_c: T) -> [T; 4] {
-        match self {
-            Filters::Generated(f) => f.update_paths(theta_m, gamma_c),
-            Filters::Interpreted(f) => f.update_paths(theta_m, gamma_c),
-        }
+        both!(self, f => f.update_paths(theta_m, gamma_c))
     }
     fn reset(&mut self) {
-        match self {
-            Filters::Generated(f) => f.reset(),
-            Filters::Interpreted(f) => f.reset(),
-        }
+        both!(self, f => f.reset())
     }
     fn is_finite(&self) -> bool {
-        match self {
-            Filters::Generated(f) => f.is_finite(),
-            Filters::Interpreted(f) => f.is_finite(),
-        }
+        both!(self, f => f.is_finite())
     }
     fn has_bank(&self) -> bool {
-        match self {
-            Filters::Generated(f) => f.has_bank(),
-            Filters::Interpreted(f) => f.has_bank(),
-        }
+        both!(self, f => f.has_bank())
     }
     fn bank_update(
         &mut self,
@@ -308,22 +283,13 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
         lambda: T,
         energy: T,
     ) -> Option<runtime::bank::BankEstimate<T>> {
-        match self {
-            Filters::Generated(f) => f.bank_update(theta_m, gamma_c, lambda, energy),
-            Filters::Interpreted(f) => f.bank_update(theta_m, gamma_c, lambda, energy),
-        }
+        both!(self, f => f.bank_update(theta_m, gamma_c, lambda, energy))
     }
     fn bank_restart(&mut self) {
-        match self {
-            Filters::Generated(f) => f.bank_restart(),
-            Filters::Interpreted(f) => f.bank_restart(),
-        }
+        both!(self, f => f.bank_restart())
     }
     fn bank_is_finite(&self) -> bool {
-        match self {
-            Filters::Generated(f) => f.bank_is_finite(),
-            Filters::Interpreted(f) => f.bank_is_finite(),
-        }
+        both!(self, f => f.bank_is_finite())
     }
 }
 

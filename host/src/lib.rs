@@ -32,4 +32,6 @@ pub mod simulate;
 pub mod table8d;
 pub mod table8plus;
 pub mod table9r;
+#[cfg(test)]
+mod testutil;
 pub mod trace;

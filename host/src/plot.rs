@@ -932,16 +932,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn temp_dir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!(
-            "flexid-plot-{}-{}-{name}",
-            std::process::id(),
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos())
-                .unwrap_or(0)
-        ));
-        let _ = std::fs::remove_dir_all(&d);
-        d
+        crate::testutil::temp_dir("plot", name)
     }
 
     const PAYLOADS: [f64; 5] = [0.1, 0.25, 0.5, 1.0, 2.0];

@@ -21,7 +21,7 @@ use crate::scenario::{Loop, Outcome, Scenario, run};
 use estimator_codegen::Discretized;
 use model_derive::model::{Discretization, Form, Method, Model};
 use serde::Serialize;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
 
 /// One row of a reproduced table.
 #[derive(Clone, Debug, Serialize)]
@@ -214,15 +214,7 @@ const SETUPS: [Setup; 6] = [
 /// The open-loop scenario of §4.1 for a payload on a plant of the lab arm's beam.
 pub fn open_loop(m: &Model, payload: f64, plant: PlantKind, duration: f64) -> Scenario {
     Scenario {
-        plant: PlantConfig::new(
-            Beam {
-                length: m.beam.length,
-                ei: m.beam.ei,
-                beam_mass: m.beam.mass,
-            },
-            payload,
-            plant,
-        ),
+        plant: PlantConfig::new(m.plant_beam(), payload, plant),
         reference: Reference::Ramp { rate: 1.0 },
         duration,
         measurement: Measurement {

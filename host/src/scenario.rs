@@ -212,6 +212,52 @@ pub struct Outcome {
     pub damping: (f64, f64),
 }
 
+/// The columns of a run's CSV (`flexid simulate --csv`): Ñ and D̃ (Eqs.
+/// 36–37) for ratio, lsq and iv; for oe (`oe`) the same two slots hold the
+/// bank's cost J and its information Σŝ², and are named so.
+pub fn run_csv_header(oe: bool) -> [&'static str; 9] {
+    let (n, d) = if oe {
+        ("cost", "information")
+    } else {
+        ("n_tilde", "d_tilde")
+    };
+    [
+        "t",
+        "theta_m_ref",
+        "theta_m",
+        "theta_t",
+        "gamma_c",
+        n,
+        d,
+        "estimate",
+        "window_std",
+    ]
+}
+
+impl Outcome {
+    /// Writes the recorded samples (`record` on) as CSV with
+    /// [`run_csv_header`]; `oe`: the run's estimator was the bank.
+    pub fn write_csv(&self, path: &std::path::Path, oe: bool) -> Result<(), String> {
+        crate::csvout::write_csv(
+            path,
+            &run_csv_header(oe),
+            self.rows.iter().map(|r| {
+                vec![
+                    r.t,
+                    r.theta_m_ref,
+                    r.theta_m,
+                    r.theta_t,
+                    r.gamma_c,
+                    r.n,
+                    r.d,
+                    r.estimate,
+                    r.std,
+                ]
+            }),
+        )
+    }
+}
+
 /// The output-error estimator's own standard deviation of its estimate, kg:
 /// √(σ̂²/Σŝ²) with σ̂² = J/N_eff, N_eff = Σ_{j ≤ k} λʲ the forgetting
 /// window's weight after k + 1 samples (restarts after faults ignored): the

@@ -8,7 +8,7 @@ use crate::scenario::{Fault, Loop, MAX_SAMPLES, Outcome, Scenario};
 use model_derive::model::Model;
 use runtime::Method;
 use serde::Serialize;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference};
 
 /// Parses `single`, `lumped:N`, `distributed:K` (1 ≤ N, K ≤
 /// [`simulator::MAX_ORDER`]).
@@ -242,15 +242,7 @@ pub fn check(m: &Model, r: &Request) -> Result<(), String> {
 
 /// The scenario `r` describes on `m`'s arm.
 pub fn scenario(m: &Model, r: &Request) -> Scenario {
-    let mut cfg = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        r.payload,
-        r.plant,
-    );
+    let mut cfg = PlantConfig::new(m.plant_beam(), r.payload, r.plant);
     match r.damping {
         Some(z) => cfg.modal_damping = z,
         None => apply_model_damping(&mut cfg, m),

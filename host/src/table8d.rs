@@ -21,7 +21,7 @@ use crate::figure::{Figure, Panel, Series};
 use crate::reproduce::load;
 use crate::scenario::{Loop, Outcome, Scenario, run};
 use serde::Serialize;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
 
 /// The models of the table.
 pub const MODELS: [&str; 2] = ["lab_arm", "lab_arm_eight_mass"];
@@ -95,15 +95,7 @@ pub fn scenario(m: &model_derive::Model, payload: f64, seed: u64) -> Result<Scen
             m.file
         )
     })?;
-    let mut plant = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        payload,
-        PlantKind::Distributed(MODES),
-    );
+    let mut plant = PlantConfig::new(m.plant_beam(), payload, PlantKind::Distributed(MODES));
     plant.modal_damping = DAMPING;
     plant.motor_time_constant = ctl.motor_time_constant;
     Ok(Scenario {

@@ -688,7 +688,7 @@ mod tests {
     use super::*;
     use crate::scenario::{Loop, Scenario, run};
     use model_derive::model::Model;
-    use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference};
+    use simulator::{Measurement, PlantConfig, PlantKind, Reference};
 
     const L: &str = "rec.csv";
 
@@ -732,7 +732,7 @@ mod tests {
     }
 
     /// A real `flexid simulate` run written by the same writer and header
-    /// (`csvout::write_csv`), read back: the trace's estimator gives the
+    /// (`Outcome::write_csv`), read back: the trace's estimator gives the
     /// simulation's estimate bit for bit (the CSV round-trips every f64).
     #[test]
     fn a_simulated_run_read_back_gives_the_same_estimate() {
@@ -740,11 +740,7 @@ mod tests {
         let d = estimator_codegen::discretize_default(&m).unwrap();
         let sc = Scenario {
             plant: PlantConfig::new(
-                Beam {
-                    length: m.beam.length,
-                    ei: m.beam.ei,
-                    beam_mass: m.beam.mass,
-                },
+                m.plant_beam(),
                 0.06082,
                 // The arm the file describes (its beam has mass).
                 PlantKind::Distributed(5),
@@ -764,34 +760,7 @@ mod tests {
         assert!(o.converged);
         let dir = std::env::temp_dir().join(format!("flexid-trace-{}", std::process::id()));
         let path = dir.join("run.csv");
-        crate::csvout::write_csv(
-            &path,
-            &[
-                "t",
-                "theta_m_ref",
-                "theta_m",
-                "theta_t",
-                "gamma_c",
-                "n_tilde",
-                "d_tilde",
-                "estimate",
-                "window_std",
-            ],
-            o.rows.iter().map(|r| {
-                vec![
-                    r.t,
-                    r.theta_m_ref,
-                    r.theta_m,
-                    r.theta_t,
-                    r.gamma_c,
-                    r.n,
-                    r.d,
-                    r.estimate,
-                    r.std,
-                ]
-            }),
-        )
-        .unwrap();
+        o.write_csv(&path, true).unwrap();
         let tr = read_trace(&path).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
         assert_eq!(tr.len(), o.rows.len());

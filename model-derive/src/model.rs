@@ -508,6 +508,16 @@ pub struct Sensors {
 }
 
 impl Model {
+    /// The beam a simulated plant of this arm is built on: l, EI and m_b as
+    /// the file gives them.
+    pub fn plant_beam(&self) -> simulator::Beam {
+        simulator::Beam {
+            length: self.beam.length,
+            ei: self.beam.ei,
+            beam_mass: self.beam.mass,
+        }
+    }
+
     /// Reads and validates a model file.
     pub fn from_path(path: &Path) -> Result<Model, ModelError> {
         let file = path.display().to_string();

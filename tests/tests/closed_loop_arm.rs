@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use flexid::scenario::{Loop, Outcome, Scenario, run};
 use model_derive::Model;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference};
 
 fn models_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
@@ -32,15 +32,7 @@ fn controller_models() -> Vec<Model> {
 
 fn scenario(m: &Model, payload: f64, kind: PlantKind, damping: f64, duration: f64) -> Scenario {
     let ctl = m.controller.as_ref().unwrap();
-    let mut plant = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        payload,
-        kind,
-    );
+    let mut plant = PlantConfig::new(m.plant_beam(), payload, kind);
     plant.modal_damping = damping;
     plant.motor_time_constant = ctl.motor_time_constant;
     Scenario {

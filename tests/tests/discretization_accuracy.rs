@@ -7,7 +7,7 @@
 
 use flexid::scenario::{Loop, Scenario, run};
 use model_derive::model::{Discretization, Form, Model};
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
 use std::path::Path;
 
 /// The Table 1 arm on its own massless-beam plant: the file's beam-mass
@@ -22,15 +22,7 @@ fn lab_arm() -> Model {
 
 fn scenario(payload: f64, m: &Model) -> Scenario {
     Scenario {
-        plant: PlantConfig::new(
-            Beam {
-                length: m.beam.length,
-                ei: m.beam.ei,
-                beam_mass: m.beam.mass,
-            },
-            payload,
-            PlantKind::Single,
-        ),
+        plant: PlantConfig::new(m.plant_beam(), payload, PlantKind::Single),
         reference: Reference::Ramp { rate: 1.0 },
         duration: 2.0,
         measurement: Measurement {

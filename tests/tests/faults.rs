@@ -6,7 +6,7 @@
 
 use flexid::scenario::{Fault, Loop, Scenario, run};
 use model_derive::model::Model;
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, TABLE1_PAYLOADS};
 use std::path::Path;
 
 #[test]
@@ -28,15 +28,7 @@ fn faults_never_give_a_wrong_converged_estimate() {
         for &p in &TABLE1_PAYLOADS {
             for seed in 1..=3 {
                 let sc = Scenario {
-                    plant: PlantConfig::new(
-                        Beam {
-                            length: m.beam.length,
-                            ei: m.beam.ei,
-                            beam_mass: m.beam.mass,
-                        },
-                        p,
-                        PlantKind::Single,
-                    ),
+                    plant: PlantConfig::new(m.plant_beam(), p, PlantKind::Single),
                     reference: Reference::Step { angle: 1.0 },
                     duration: 2.0,
                     measurement: Measurement {

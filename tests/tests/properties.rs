@@ -109,7 +109,7 @@ use model_derive::model::Model;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
-use simulator::{Beam, Measurement, PlantConfig, PlantKind, Reference, natural_frequencies};
+use simulator::{Measurement, PlantConfig, PlantKind, Reference, natural_frequencies};
 use std::path::Path;
 
 // ------------------------------------------------------------ identification
@@ -239,15 +239,7 @@ fn identify(
         m.estimator.beam_mass_correction = 0.0;
     }
     let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
-    let plant = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        a.payload(),
-        PlantKind::Lumped(a.n),
-    );
+    let plant = PlantConfig::new(m.plant_beam(), a.payload(), PlantKind::Lumped(a.n));
     let w = natural_frequencies(&plant).map_err(|e| e.to_string())?;
     let sc = Scenario {
         plant,

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use flexid::scenario::{Loop, Scenario, crlb_std_kg, run};
 use model_derive::Model;
-use simulator::{Beam, DampingProfile, Measurement, PlantConfig, PlantKind, Reference};
+use simulator::{DampingProfile, Measurement, PlantConfig, PlantKind, Reference};
 
 const NOISE: f64 = 1e-5;
 const ENCODER: f64 = 7e-5;
@@ -33,15 +33,7 @@ fn variant(beam: &str, estimator: &str) -> Model {
 }
 
 fn scenario(m: &Model, payload: f64, kind: PlantKind, zeta: f64, seed: u64) -> Scenario {
-    let mut plant = PlantConfig::new(
-        Beam {
-            length: m.beam.length,
-            ei: m.beam.ei,
-            beam_mass: m.beam.mass,
-        },
-        payload,
-        kind,
-    );
+    let mut plant = PlantConfig::new(m.plant_beam(), payload, kind);
     plant.modal_damping = zeta;
     Scenario {
         plant,
