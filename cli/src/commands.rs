@@ -620,34 +620,7 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
         return Err(format!("{}: no gain table", m.file));
     };
     if json_out {
-        let v = json!({
-            "model": m.name,
-            "stiffness": m.beam.stiffness,
-            "length": m.beam.length,
-            "motor_time_constant": c.motor_time_constant,
-            "settling_time": c.settling_time,
-            "nominal": {"payload_kg": c.nominal_payload, "kp": nominal.kp, "kv": nominal.kv},
-            "rows": rows.iter().map(|r| json!({
-                "payload_kg": r.payload, "kp": r.gains.kp, "kv": r.gains.kv,
-                "overshoot_pct": r.overshoot_pct, "settling_s": r.settling_s,
-            })).collect::<Vec<_>>(),
-            "structure": d.controller.as_ref().map(|cd| cd.structure.as_str()),
-            "prefilter_rad_s": d.controller.as_ref().and_then(|cd| cd.prefilter.as_ref().map(|p| p.omega)),
-            "damping_margin": estimator_codegen::controller::DAMPING_MARGIN,
-            "verification": d.controller.as_ref().map(|cd| {
-                std::iter::once(("nominal", &cd.nominal))
-                    .chain(cd.rows.iter().map(|r| ("row", r)))
-                    .map(|(kind, r)| json!({
-                        "kind": kind,
-                        "payload_kg": r.payload,
-                        "kp": r.gains.kp,
-                        "kv": r.gains.kv,
-                        "observer": r.observer.as_ref().map(|o| json!({"omega_d": o.omega_d, "zeta_d": o.zeta_d})),
-                        "plants": r.checks,
-                    }))
-                    .collect::<Vec<_>>()
-            }),
-        });
+        let v = flexid::derive_report::gains_json(m, &d)?;
         println!(
             "{}",
             serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?

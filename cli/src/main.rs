@@ -7,7 +7,6 @@
 
 mod calibrate_cmd;
 mod commands;
-mod derive_cmd;
 mod estimate_cmd;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
@@ -516,7 +515,7 @@ fn run() -> Result<(), Failure> {
             let disc = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
             let d = &disc.derivation;
             if json {
-                let v = derive_cmd::derive_json(d, &disc);
+                let v = flexid::derive_report::derive_json(d, &disc);
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?

@@ -19,6 +19,7 @@
 pub mod calibrate;
 pub mod control;
 pub mod csvout;
+pub mod derive_report;
 pub mod engine;
 pub mod estimate;
 pub mod figure;

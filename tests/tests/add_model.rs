@@ -28,7 +28,7 @@ fn write_probe(dir: &Path, main: &str) -> PathBuf {
     std::fs::write(
         krate.join("Cargo.toml"),
         format!(
-            "[package]\nname = \"probe\"\nversion = \"0.0.0\"\nedition = \"2024\"\n[workspace]\n[dependencies]\nruntime = {{ path = \"{}\" }}\n",
+            "[package]\nname = \"probe\"\nversion = \"0.0.0\"\nedition = \"2024\"\n[workspace]\n[dependencies]\nruntime = {{ package = \"flexid-runtime\", path = \"{}\" }}\n",
             root().join("runtime").display()
         ),
     )

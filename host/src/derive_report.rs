@@ -1,4 +1,5 @@
-//! `flexid derive`: the derivation of one model, as text or JSON.
+//! The documents of `flexid derive --json` and `flexid gains --json`: the
+//! derivation of one model and its verified PD gain table, as JSON values.
 
 use estimator_codegen::{Discretized, PATH_NAMES};
 use model_derive::estimator::{Derivation, SigmaTf};
@@ -101,4 +102,48 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
             }).collect::<Vec<_>>(),
         })),
     })
+}
+
+/// The `flexid gains --json` document: the PD gain table of `m`'s
+/// `[controller]` section, each row's overshoot and settling time on the
+/// exact closed loop, and the outer loop's verification on the arm. The
+/// JSON field names are a contract (scripts read them).
+pub fn gains_json(m: &model_derive::Model, d: &Discretized) -> Result<Value, String> {
+    let Some(c) = &m.controller else {
+        return Err(format!(
+            "{}: no [controller] section: nothing to design",
+            m.file
+        ));
+    };
+    let Some((rows, nominal)) = &d.gains else {
+        return Err(format!("{}: no gain table", m.file));
+    };
+    Ok(json!({
+        "model": m.name,
+        "stiffness": m.beam.stiffness,
+        "length": m.beam.length,
+        "motor_time_constant": c.motor_time_constant,
+        "settling_time": c.settling_time,
+        "nominal": {"payload_kg": c.nominal_payload, "kp": nominal.kp, "kv": nominal.kv},
+        "rows": rows.iter().map(|r| json!({
+            "payload_kg": r.payload, "kp": r.gains.kp, "kv": r.gains.kv,
+            "overshoot_pct": r.overshoot_pct, "settling_s": r.settling_s,
+        })).collect::<Vec<_>>(),
+        "structure": d.controller.as_ref().map(|cd| cd.structure.as_str()),
+        "prefilter_rad_s": d.controller.as_ref().and_then(|cd| cd.prefilter.as_ref().map(|p| p.omega)),
+        "damping_margin": estimator_codegen::controller::DAMPING_MARGIN,
+        "verification": d.controller.as_ref().map(|cd| {
+            std::iter::once(("nominal", &cd.nominal))
+                .chain(cd.rows.iter().map(|r| ("row", r)))
+                .map(|(kind, r)| json!({
+                    "kind": kind,
+                    "payload_kg": r.payload,
+                    "kp": r.gains.kp,
+                    "kv": r.gains.kv,
+                    "observer": r.observer.as_ref().map(|o| json!({"omega_d": o.omega_d, "zeta_d": o.zeta_d})),
+                    "plants": r.checks,
+                }))
+                .collect::<Vec<_>>()
+        }),
+    }))
 }
