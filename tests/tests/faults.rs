@@ -71,7 +71,7 @@ fn bad_fault_specs_are_refused() {
     assert!(
         Fault::parse("dropout:0.5,0.2")
             .unwrap_err()
-            .contains("--fault `dropout:0.5,0.2`")
+            .contains("`dropout:0.5,0.2`: expected spike:T,AMPLITUDE")
     );
     assert!(Fault::parse("melt:1").is_err());
 }
