@@ -891,8 +891,10 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
 /// the design model's mode ω₁ = √(c/(m l²)) at every payload of the table
 /// and the motor loop's 1/α outside 1e-6 … 1e12 rad/s (the bound of
 /// `model_derive::estimator::derive`): such a file has its units wrong, and
-/// the eigen-solvers and matrix exponentials of the design would lose it.
-fn check_frequencies(model: &Model) -> Result<(), ControllerError> {
+/// the eigen-solvers and matrix exponentials of the design would lose it
+/// (or, scaling and squaring an exponential of norm 1e89, take minutes).
+/// `discretize_model` calls it before the PD gain table's design.
+pub fn check_frequencies(model: &Model) -> Result<(), ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let b = &model.beam;
     let range = 1e-6..=1e12;

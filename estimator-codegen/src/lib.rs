@@ -385,6 +385,10 @@ pub fn discretize_model(
                 file: file.clone(),
                 reason: e.to_string(),
             };
+            // Units first: a loop frequency no sampled controller can mean
+            // is refused before any design (the PD search simulates the
+            // loop many times; see `controller::check_frequencies`).
+            controller::check_frequencies(model).map_err(|e| CodegenError::Controller(e.0))?;
             let b = &model.beam;
             let table = model_derive::gains::gain_table(
                 b.stiffness,

@@ -585,32 +585,43 @@ fn zoh_discretization_terminates_on_a_huge_mass() {
 #[test]
 fn controller_design_refuses_an_absurd_stiffness_at_once() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml");
-    let text = std::fs::read_to_string(&path)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            if l.starts_with("youngs_modulus") {
-                "youngs_modulus = 3.455443920505741e290".to_string()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    let m = Model::from_str_named(&text, "huge_e.toml", "huge_e").unwrap();
-    let r = discretize_within(&m, DISCRETIZE_TIMEOUT);
-    assert!(
-        r.is_some(),
-        "discretize_default did not return within {DISCRETIZE_TIMEOUT:?}"
-    );
-    let e = r.unwrap().unwrap_err();
-    assert!(
-        e.starts_with("huge_e.toml")
-            && e.contains("beam.youngs_modulus")
-            && e.contains("controller.payloads")
-            && e.contains("outside 1e-6"),
-        "{e}"
-    );
+    let original = std::fs::read_to_string(&path).unwrap();
+    // The second case was found by `parser_never_panics_on_mutated_valid_files`
+    // after a comment in lab_arm.toml changed (the mutations landed
+    // elsewhere): I = 3.8e75 m⁴, ω₁ ≈ 1e44 rad/s, which the derivation
+    // accepts and the PD gain search then simulated for minutes. The check
+    // now runs before the gain table's design.
+    for (key, value) in [
+        ("youngs_modulus", "3.455443920505741e290"),
+        ("second_moment", "3.8227636386875334e75"),
+    ] {
+        let text = original
+            .lines()
+            .map(|l| {
+                if l.starts_with(key) {
+                    format!("{key} = {value}")
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let m = Model::from_str_named(&text, "huge_e.toml", "huge_e").unwrap();
+        let r = discretize_within(&m, DISCRETIZE_TIMEOUT);
+        assert!(
+            r.is_some(),
+            "{key}: discretize_default did not return within {DISCRETIZE_TIMEOUT:?}"
+        );
+        let e = r.unwrap().unwrap_err();
+        assert!(
+            e.starts_with("huge_e.toml")
+                && e.contains("beam.youngs_modulus")
+                && e.contains("beam.second_moment")
+                && e.contains("controller.payloads")
+                && e.contains("outside 1e-6"),
+            "{key}: {e}"
+        );
+    }
 }
 
 fn valid_files() -> Vec<String> {
