@@ -205,7 +205,9 @@ generated_impl!(f32);
 generated_impl!(f64);
 
 fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, iters: usize) {
-    let d = discretized(model);
+    // Run under valgrind: no gain-table design in the set-up (see
+    // `discretized_estimator`), it would take minutes there.
+    let d = benches::discretized_estimator(model);
     let input: Vec<(T, T)> = inputs::trajectory(&d, INPUT_LEN)
         .into_iter()
         .map(|(a, b)| (T::from_f64(a), T::from_f64(b)))
@@ -220,7 +222,8 @@ fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, 
         "generated-ram" => T::run_generated(model, &input, iters, false, true),
         "generated-oe" => T::run_generated_oe(model, &input, iters),
         "paper" => {
-            let m = flexid::reproduce::load(model).expect("shipped model");
+            let mut m = flexid::reproduce::load(model).expect("shipped model");
+            m.controller = None;
             let p = flexid::reproduce::paper_variant(&m, 0.0).expect("paper variant");
             let mut e = interp::estimator_method::<T>(&p, None);
             drive(&input, iters, |a, b| step_est(&mut e, a, b));
@@ -329,7 +332,10 @@ fn callgrind(quick: bool) {
         let base = per_sample(&exe, "empty", "lab_arm", ty);
         for m in &models {
             let v = |variant: &str| per_sample(&exe, variant, m, ty) - base;
-            let method = discretized(m).model.estimator.method;
+            let method = flexid::reproduce::load(m)
+                .expect("shipped model")
+                .estimator
+                .method;
             if method != model_derive::Method::Oe {
                 println!(
                     "| {m} | {ty} | — (the file's method is {}) | | | | |",
