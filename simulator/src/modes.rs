@@ -130,6 +130,15 @@ fn single_mode(cfg: &PlantConfig) -> Vec<Mode> {
 }
 
 fn lumped_modes(cfg: &PlantConfig, n: usize) -> Result<Vec<Mode>, SimError> {
+    Ok(lumped_modes_shapes(cfg, n)?
+        .into_iter()
+        .map(|(m, _)| m)
+        .collect())
+}
+
+/// The lumped modes with their mass-normalised shapes at the nodes
+/// x_i = i·l/n (sign as the mode's: γ ≥ 0).
+fn lumped_modes_shapes(cfg: &PlantConfig, n: usize) -> Result<Vec<(Mode, Vec<f64>)>, SimError> {
     let l = cfg.beam.length;
     let x = nodes(n, l);
     let masses: Vec<f64> = (0..n)
@@ -158,16 +167,20 @@ fn lumped_modes(cfg: &PlantConfig, n: usize) -> Result<Vec<Mode>, SimError> {
         let phi = DVector::from_fn(n, |i, _| v[i] * inv_sqrt_m[i]);
         let mut gamma: f64 = (0..n).map(|i| masses[i] * x[i] * phi[i]).sum();
         let mut tip = phi[n - 1] / l;
+        let sign = if gamma < 0.0 { -1.0 } else { 1.0 };
         if gamma < 0.0 {
             gamma = -gamma;
             tip = -tip;
         }
-        out.push(Mode {
-            omega: omega2.sqrt(),
-            gamma,
-            tip,
-            root_moment: omega2 * gamma,
-        });
+        out.push((
+            Mode {
+                omega: omega2.sqrt(),
+                gamma,
+                tip,
+                root_moment: omega2 * gamma,
+            },
+            phi.iter().map(|v| sign * v).collect(),
+        ));
     }
     Ok(out)
 }
@@ -355,6 +368,17 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 }
 
 fn distributed_modes(cfg: &PlantConfig, k: usize) -> Result<Vec<Mode>, SimError> {
+    Ok(distributed_modes_shapes(cfg, k)?
+        .into_iter()
+        .map(|(m, _, _)| m)
+        .collect())
+}
+
+/// The distributed modes with their shapes: φ_j(x) = scale_j·shape_j(β_j x).
+fn distributed_modes_shapes(
+    cfg: &PlantConfig,
+    k: usize,
+) -> Result<Vec<(Mode, Shape, f64)>, SimError> {
     let l = cfg.beam.length;
     let ei = cfg.beam.ei;
     let m = cfg.payload;
@@ -388,19 +412,117 @@ fn distributed_modes(cfg: &PlantConfig, k: usize) -> Result<Vec<Mode>, SimError>
         let mut tip = phi_tip / (norm * l);
         // φ''(0) = β² (cosh 0 + cos 0 − σ(sinh 0 + sin 0)) = 2β².
         let mut kappa = ei * 2.0 * beta * beta / norm;
+        let mut scale = 1.0 / norm;
         if gamma < 0.0 {
             gamma = -gamma;
             tip = -tip;
             kappa = -kappa;
+            scale = -scale;
         }
-        out.push(Mode {
-            omega: beta * beta * (ei / rho_a).sqrt(),
-            gamma,
-            tip,
-            root_moment: kappa,
-        });
+        out.push((
+            Mode {
+                omega: beta * beta * (ei / rho_a).sqrt(),
+                gamma,
+                tip,
+                root_moment: kappa,
+            },
+            shape,
+            scale,
+        ));
     }
     Ok(out)
+}
+
+/// The beam's mass as point masses: (x, mass) at the lumped nodes, or a
+/// composite Gauss–Legendre rule of ρA over [0, l] for the distributed
+/// beam; the payload at x = l last. The single model is the payload alone.
+fn mass_points(cfg: &PlantConfig) -> Vec<(f64, f64)> {
+    let l = cfg.beam.length;
+    let mut out = Vec::new();
+    match cfg.kind {
+        PlantKind::Single | PlantKind::Lumped(1) => {}
+        PlantKind::Lumped(n) => {
+            let mi = cfg.beam.beam_mass / (n - 1) as f64;
+            out.extend(nodes(n, l)[..n - 1].iter().map(|&x| (x, mi)));
+        }
+        PlantKind::Distributed(k) => {
+            let rho_a = cfg.beam.beam_mass / l;
+            let gl = gauss_legendre(10);
+            let panels = 8 * k.max(4);
+            let h = l / panels as f64;
+            for p in 0..panels {
+                let mid = (p as f64 + 0.5) * h;
+                for &(xi, wi) in &gl {
+                    out.push((mid + 0.5 * h * xi, rho_a * 0.5 * h * wi));
+                }
+            }
+        }
+    }
+    out.push((l, cfg.payload));
+    out
+}
+
+/// φ_j at the points of [`mass_points`], one row per mode (mass-normalised,
+/// sign as the mode's).
+fn shapes_at_mass_points(cfg: &PlantConfig) -> Result<Vec<Vec<f64>>, SimError> {
+    let l = cfg.beam.length;
+    Ok(match cfg.kind {
+        PlantKind::Single | PlantKind::Lumped(1) => {
+            single_mode(cfg).iter().map(|m| vec![m.tip * l]).collect()
+        }
+        PlantKind::Lumped(n) => lumped_modes_shapes(cfg, n)?
+            .into_iter()
+            .map(|(_, phi)| phi)
+            .collect(),
+        PlantKind::Distributed(k) => {
+            let pts = mass_points(cfg);
+            distributed_modes_shapes(cfg, k)?
+                .into_iter()
+                .map(|(_, shape, scale)| {
+                    pts.iter()
+                        .map(|&(x, _)| scale * shape.at(shape.lam * x / l))
+                        .collect()
+                })
+                .collect()
+        }
+    })
+}
+
+/// The modal state of `to` (a plant that differs from `from` in its
+/// payload) that has the same deflection and velocity fields as the modal
+/// state `q` of `from`: w(x) = Σ φ_j(x) q_j projected onto the new
+/// mass-normalised modes with the new mass distribution,
+/// q'_k = Σ_p m'_p φ'_k(x_p) w(x_p) (exact for the single and lumped
+/// models, whose modes are complete; the distributed beam's truncated modes
+/// keep the part of the field they span). A payload picked up or put down
+/// at the tip: positions and velocities are continuous.
+pub fn transfer_state(
+    from: &PlantConfig,
+    to: &PlantConfig,
+    q: &[[f64; 2]],
+) -> Result<Vec<[f64; 2]>, SimError> {
+    let old = shapes_at_mass_points(from)?;
+    let new = shapes_at_mass_points(to)?;
+    let pts = mass_points(to);
+    let np = pts.len();
+    let mut w = vec![[0.0; 2]; np];
+    for (phi, qj) in old.iter().zip(q) {
+        for (wp, f) in w.iter_mut().zip(phi) {
+            wp[0] += f * qj[0];
+            wp[1] += f * qj[1];
+        }
+    }
+    Ok(new
+        .iter()
+        .map(|phi| {
+            let mut out = [0.0; 2];
+            for ((f, wp), (_, mass)) in phi.iter().zip(&w).zip(&pts) {
+                out[0] += mass * f * wp[0];
+                out[1] += mass * f * wp[1];
+            }
+            out
+        })
+        .collect())
 }
 
 /// Mode-shape values for the tests: φ_j(x) mass-normalised, at the given

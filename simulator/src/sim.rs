@@ -308,6 +308,28 @@ impl Simulation {
         }
     }
 
+    /// Changes the payload now, the arm's state continuous (a part picked
+    /// up or put down at the tip): θm, θ̇m and θref are kept, and the beam's
+    /// deflection and velocity fields are carried over to the new payload's
+    /// modes ([`transfer_state`](crate::transfer_state)). The time and step
+    /// count go on. Errors (the plant unchanged) on an invalid payload.
+    pub fn set_payload(&mut self, payload: f64) -> Result<(), SimError> {
+        let mut cfg = self.cfg;
+        cfg.payload = payload;
+        let mut next = Simulation::new(&cfg, self.period)?;
+        let q = crate::modes::transfer_state(&self.cfg, &cfg, &self.q)?;
+        if q.len() != next.q.len() || q.iter().any(|v| !(v[0].is_finite() && v[1].is_finite())) {
+            return Err(SimError::Numerical("the state could not be carried over"));
+        }
+        next.q = q;
+        next.theta_m = self.theta_m;
+        next.theta_m_dot = self.theta_m_dot;
+        next.theta_ref = self.theta_ref;
+        next.k = self.k;
+        *self = next;
+        Ok(())
+    }
+
     /// The modal state (q_j, q̇_j), one pair per mode of [`modes`](Self::modes).
     pub fn modal_state(&self) -> &[[f64; 2]] {
         &self.q
