@@ -297,6 +297,9 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            change: T::ZERO,
+            change_delta: T::ZERO,
+            rearm: None,
         }
     }
 
@@ -427,6 +430,9 @@ impl<T: SingleMass, S: WindowStats<T>> HandSingle<T, S> {
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            change: T::ZERO,
+            change_delta: T::ZERO,
+            rearm: None,
         }
     }
 

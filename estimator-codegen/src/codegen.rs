@@ -245,11 +245,13 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
         fields: quote! {
             bank_state: [crate::bank::ModeState<#t>; #total],
             bank_sums: [crate::bank::BankSums<#t>; #rows_total],
+            bank_outputs: [crate::bank::BankOutput<#t>; #rows_total],
             bank_finite: bool,
         },
         new: quote! {
             bank_state: [[[#zero; 2]; 2]; #total],
             bank_sums: [[#zero; 3]; #rows_total],
+            bank_outputs: [[#zero; 2]; #rows_total],
             bank_finite: true,
         },
         finite: quote! {
@@ -261,7 +263,7 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             }
             #[inline]
             fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
-                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, theta_m, gamma_c, lambda);
+                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, &mut self.bank_outputs, theta_m, gamma_c, lambda);
                 crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy)
             }
             fn bank_restart(&mut self) {
@@ -269,6 +271,12 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             }
             fn bank_is_finite(&self) -> bool {
                 self.bank_finite
+            }
+            fn bank_view(&self) -> Option<crate::bank::BankView<'_, #t>> {
+                Some(crate::bank::BankView { coords: &BANK_COORDINATES, dampings: &BANK_DAMPINGS, outputs: &self.bank_outputs })
+            }
+            fn bank_rest(&mut self, theta_m: #t) {
+                crate::bank::rest(&BANK, &mut self.bank_state, theta_m);
             }
         },
     })
@@ -339,6 +347,11 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let forgetting = ft.lit(ft.round(cv.forgetting));
     let bank_forgetting = ft.lit(ft.round(cv.bank_forgetting));
     let gamma_c_scale = ft.lit(ft.round(cv.gamma_c_scale));
+    let change_threshold = ft.lit(ft.round(cv.change_threshold));
+    let change_forgetting = ft.lit(ft.round(cv.change_forgetting));
+    let change_min = ft.lit(ft.round(cv.change_min));
+    let rest_angle = ft.lit(ft.round(cv.rest_angle));
+    let rest_samples = Literal::u32_unsuffixed(cv.rest_samples);
     let bank = bank_code(ft, d);
     let (bank_hyps, bank_coords, bank_rows, bank_zetas) = if bank.is_some() {
         (
@@ -465,7 +478,8 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 /// (The gain table stays in flash: the controller holds a
                 /// `&'static` to `GAINS`, not a copy in RAM.)
                 pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], &'static [crate::gains::GainRow<#t>; #n], Settings>;
-                /// Starts on the nominal gains, switches once the payload is identified.
+                /// Starts on the nominal gains, switches once the payload is identified
+                /// (and again after every `rearm` or detected change).
                 pub const fn adaptive() -> Adaptive {
                     crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, true)
                 }
@@ -499,6 +513,11 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 fault_blanking: #blank,
                 period: #period,
                 gamma_c_scale: #gamma_c_scale,
+                change_threshold: #change_threshold,
+                change_forgetting: #change_forgetting,
+                change_min: #change_min,
+                rest_angle: #rest_angle,
+                rest_samples: #rest_samples,
             };
 
             /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).
@@ -808,6 +827,12 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 }
                 fn bank_is_finite(&self) -> bool {
                     match self { #(Self::#idents(f) => f.bank_is_finite(),)* }
+                }
+                fn bank_view(&self) -> Option<crate::bank::BankView<'_, #t>> {
+                    match self { #(Self::#idents(f) => f.bank_view(),)* }
+                }
+                fn bank_rest(&mut self, theta_m: #t) {
+                    match self { #(Self::#idents(f) => f.bank_rest(theta_m),)* }
                 }
             }
         });

@@ -41,6 +41,16 @@ pub struct ConfigValues {
     pub period: f64,
     /// Applied to every Γc reading: 1 / `[sensors] gauge_gain`.
     pub gamma_c_scale: f64,
+    /// The change detection's level; 0 with `change_detection = false`.
+    pub change_threshold: f64,
+    /// e^(−T/`change_window`).
+    pub change_forgetting: f64,
+    /// `change_min`.
+    pub change_min: f64,
+    /// `change_rest_angle`, rad.
+    pub rest_angle: f64,
+    /// `change_rest_time` in samples, ⌈τ/T⌉.
+    pub rest_samples: u32,
 }
 
 /// The estimator's constants of `d`.
@@ -61,6 +71,15 @@ pub fn config_values(d: &Discretized) -> ConfigValues {
         fault_blanking: (4.0 / (m.filter.cutoff * m.period)).ceil().min(1e6) as u32,
         period: m.period,
         gamma_c_scale: 1.0 / m.sensors.gauge_gain,
+        change_threshold: if e.change_detection {
+            e.change_threshold
+        } else {
+            0.0
+        },
+        change_forgetting: (-m.period / e.change_window).exp(),
+        change_min: e.change_min,
+        rest_angle: e.change_rest_angle,
+        rest_samples: (e.change_rest_time / m.period).ceil().min(1e6) as u32,
     }
 }
 

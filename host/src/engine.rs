@@ -104,6 +104,7 @@ pub struct OwnedBank<T> {
     modes: Vec<runtime::bank::BankMode<T>>,
     state: Vec<runtime::bank::ModeState<T>>,
     sums: Vec<runtime::bank::BankSums<T>>,
+    outputs: Vec<runtime::bank::BankOutput<T>>,
     dampings: Vec<T>,
     finite: bool,
 }
@@ -150,6 +151,7 @@ impl<T: Real> OwnedBank<T> {
             n: b.modes_per_hypothesis,
             state: vec![[[T::ZERO; 2]; 2]; modes.len()],
             sums: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
+            outputs: vec![[T::ZERO; 2]; b.hypotheses.len() * b.damping_rows()],
             dampings: b.dampings.iter().map(|&z| T::from_f64(z)).collect(),
             finite: true,
             modes,
@@ -196,6 +198,9 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             for s in b.sums.iter_mut() {
                 *s = [T::ZERO; 3];
             }
+            for o in b.outputs.iter_mut() {
+                *o = [T::ZERO; 2];
+            }
             b.finite = true;
         }
     }
@@ -218,6 +223,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             b.n,
             &mut b.state,
             &mut b.sums,
+            &mut b.outputs,
             theta_m,
             gamma_c,
             lambda,
@@ -233,6 +239,18 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     }
     fn bank_is_finite(&self) -> bool {
         self.bank.as_ref().is_none_or(|b| b.finite)
+    }
+    fn bank_rest(&mut self, theta_m: T) {
+        if let Some(b) = &mut self.bank {
+            runtime::bank::rest(&b.modes, &mut b.state, theta_m);
+        }
+    }
+    fn bank_view(&self) -> Option<runtime::bank::BankView<'_, T>> {
+        self.bank.as_ref().map(|b| runtime::bank::BankView {
+            coords: &b.coords,
+            dampings: &b.dampings,
+            outputs: &b.outputs,
+        })
     }
 }
 
@@ -290,6 +308,12 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     }
     fn bank_is_finite(&self) -> bool {
         both!(self, f => f.bank_is_finite())
+    }
+    fn bank_view(&self) -> Option<runtime::bank::BankView<'_, T>> {
+        both!(self, f => f.bank_view())
+    }
+    fn bank_rest(&mut self, theta_m: T) {
+        both!(self, f => f.bank_rest(theta_m))
     }
 }
 
@@ -391,6 +415,11 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         fault_blanking: v.fault_blanking,
         period: v.period,
         gamma_c_scale: T::from_f64(v.gamma_c_scale),
+        change_threshold: T::from_f64(v.change_threshold),
+        change_forgetting: T::from_f64(v.change_forgetting),
+        change_min: T::from_f64(v.change_min),
+        rest_angle: T::from_f64(v.rest_angle),
+        rest_samples: v.rest_samples,
     }
 }
 

@@ -25,6 +25,7 @@ pub mod estimate;
 pub mod figure;
 pub mod load;
 pub mod models;
+pub mod pickplace;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod reproduce;
@@ -33,6 +34,7 @@ pub mod simulate;
 pub mod table8d;
 pub mod table8plus;
 pub mod table9r;
+pub mod tablepp;
 #[cfg(test)]
 mod testutil;
 pub mod trace;

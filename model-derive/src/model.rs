@@ -167,6 +167,22 @@ impl Damping {
 /// measurement on the uniform distributed beam confirms (see `validate`).
 pub const DEFAULT_BEAM_MASS_CORRECTION: f64 = 0.25;
 
+/// The default `[estimator] change_threshold`: the GLR level of a payload
+/// change (see `Estimator::change_threshold`).
+pub const DEFAULT_CHANGE_THRESHOLD: f64 = 20.0;
+
+/// The default `[estimator] change_window`, s.
+pub const DEFAULT_CHANGE_WINDOW: f64 = 0.1;
+
+/// The default `[estimator] change_min`: 8 % of the payload.
+pub const DEFAULT_CHANGE_MIN: f64 = 0.08;
+
+/// The default `[estimator] change_rest_angle`, rad.
+pub const DEFAULT_CHANGE_REST_ANGLE: f64 = 1e-3;
+
+/// The default `[estimator] change_rest_time`, s.
+pub const DEFAULT_CHANGE_REST_TIME: f64 = 0.2;
+
 /// The largest number of per-mode damping ratios a file may list.
 pub const MAX_DAMPING_ENTRIES: usize = 16;
 
@@ -325,6 +341,12 @@ struct RawEstimator {
     modes: Option<i64>,
     damping_hypotheses: Option<i64>,
     bank_forgetting: Option<f64>,
+    change_detection: Option<bool>,
+    change_threshold: Option<f64>,
+    change_window: Option<f64>,
+    change_min: Option<f64>,
+    change_rest_angle: Option<f64>,
+    change_rest_time: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -433,6 +455,30 @@ pub struct Estimator {
     /// keeps ≈ 2 s of data at T = 2 ms, where lsq/iv's 0.99 keeps 0.2 s).
     /// `forgetting` is lsq/iv's alone.
     pub bank_forgetting: f64,
+    /// After convergence, watch the identified model against the data and
+    /// rearm when the payload has changed (pick and place;
+    /// `runtime::change`). Default false: one identification per run, as
+    /// the paper.
+    pub change_detection: bool,
+    /// The GLR level a change must reach (default
+    /// [`DEFAULT_CHANGE_THRESHOLD`]). Higher: fewer false alarms, later
+    /// detection; T ≈ χ²₁ without a change on white noise, and about the
+    /// number of informative samples in the window with one.
+    pub change_threshold: f64,
+    /// τ_c, s: the detector's forgetting time constant (default
+    /// [`DEFAULT_CHANGE_WINDOW`]). Shorter: a faster reaction and a noisier
+    /// statistic.
+    pub change_window: f64,
+    /// The smallest relative change |Δ̂|/m̂ declared (default
+    /// [`DEFAULT_CHANGE_MIN`]): below it the model's own error on the arm
+    /// would rearm it; a change that small leaves the old gains' row.
+    pub change_min: f64,
+    /// oe with change detection: the arm is at rest when θm stays within
+    /// this of where it was (rad, default [`DEFAULT_CHANGE_REST_ANGLE`]) …
+    pub change_rest_angle: f64,
+    /// … for this long (s, default [`DEFAULT_CHANGE_REST_TIME`]); at rest
+    /// the bank's predictors are held at rest (`runtime::bank::rest`).
+    pub change_rest_time: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).
     pub hypotheses: usize,
@@ -897,6 +943,7 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             stiffness,
             controller: controller.as_ref(),
             damping: &damping,
+            period,
         },
     )?;
     let sensors = sensors_section(&ck, raw.sensors.as_ref())?;
@@ -1195,6 +1242,8 @@ struct Arm<'a> {
     stiffness: f64,
     controller: Option<&'a Controller>,
     damping: &'a Damping,
+    /// T, s.
+    period: f64,
 }
 
 /// `[estimator]`: the estimate of Eq. 5 and its stopping rule (§3.3), and
@@ -1415,7 +1464,61 @@ fn estimator_section(
             format!("must lie in (0, 1], got {bank_forgetting}"),
         ));
     }
+    let period = arm.period;
+    let change_detection = e.and_then(|e| e.change_detection).unwrap_or(false);
+    let change_threshold = ck.positive(
+        "estimator.change_threshold",
+        e.and_then(|e| e.change_threshold)
+            .unwrap_or(DEFAULT_CHANGE_THRESHOLD),
+    )?;
+    let change_window = ck.positive(
+        "estimator.change_window",
+        e.and_then(|e| e.change_window)
+            .unwrap_or(DEFAULT_CHANGE_WINDOW),
+    )?;
+    if change_window < 2.0 * period || change_window > 1e4 * period {
+        return Err(ck.err(
+            "estimator.change_window",
+            format!(
+                "{change_window} s is outside 2 … 10000 sampling periods ({} … {} s)",
+                2.0 * period,
+                1e4 * period
+            ),
+        ));
+    }
+    let change_min = e.and_then(|e| e.change_min).unwrap_or(DEFAULT_CHANGE_MIN);
+    if !change_min.is_finite() || !(0.0..1.0).contains(&change_min) {
+        return Err(ck.err(
+            "estimator.change_min",
+            format!("must lie in [0, 1) (a fraction of the payload), got {change_min}"),
+        ));
+    }
+    let change_rest_angle = ck.positive(
+        "estimator.change_rest_angle",
+        e.and_then(|e| e.change_rest_angle)
+            .unwrap_or(DEFAULT_CHANGE_REST_ANGLE),
+    )?;
+    let change_rest_time = ck.positive(
+        "estimator.change_rest_time",
+        e.and_then(|e| e.change_rest_time)
+            .unwrap_or(DEFAULT_CHANGE_REST_TIME),
+    )?;
+    if change_rest_time < period || change_rest_time > 1e6 * period {
+        return Err(ck.err(
+            "estimator.change_rest_time",
+            format!(
+                "{change_rest_time} s is outside 1 … 10⁶ sampling periods ({period} … {} s)",
+                1e6 * period
+            ),
+        ));
+    }
     Ok(Estimator {
+        change_rest_angle,
+        change_rest_time,
+        change_detection,
+        change_threshold,
+        change_window,
+        change_min,
         beam_model,
         modes,
         damping_hypotheses: damping_hypotheses as usize,

@@ -38,7 +38,7 @@
 //!
 //! [`reset`]: AdaptiveController::reset
 
-use crate::estimator::{Config, Estimator, Settings, Status, Step};
+use crate::estimator::{Config, Estimator, Identification, Settings, Status, Step};
 use crate::filters::EstimatorFilters;
 use crate::gains::{GainRow, Gains, OBSERVER_STATES, interpolate, nearest};
 use crate::real::Real;
@@ -54,6 +54,9 @@ pub enum GainSource<T> {
         payload: T,
         /// The sample at which the estimator converged.
         sample: u32,
+        /// Why that identification ran: the first one, the caller's
+        /// [`AdaptiveController::rearm`], or a detected payload change.
+        reason: Identification,
     },
     /// The fault state, entered at `sample` (persistent rejected Γc): the
     /// gains are frozen and θm_ref held.
@@ -141,6 +144,9 @@ pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
     rejects: u32,
     /// Samples since start or reset.
     k: u32,
+    /// An identification is running whose convergence switches the gains
+    /// (from start, [`AdaptiveController::rearm`] or a detected change).
+    pending: bool,
 }
 
 impl<
@@ -182,6 +188,7 @@ impl<
             last_u: T::ZERO,
             rejects: 0,
             k: 0,
+            pending: true,
         }
     }
 
@@ -219,6 +226,22 @@ impl<
         self.last_u = T::ZERO;
         self.rejects = 0;
         self.k = 0;
+        self.pending = true;
+    }
+
+    /// Starts a new identification now (a grasp or a release: the payload
+    /// is about to change) and keeps everything else: the gains in use, the
+    /// observer and the offset, so θm_ref goes on without a bump. When the
+    /// estimator converges again the gains switch to the new payload's row
+    /// with the bumpless offset, as after the first identification
+    /// ([`GainSource::Identified`] with `reason` `Rearmed`). In the fault
+    /// state this does nothing (only [`reset`](Self::reset) leaves it).
+    pub fn rearm(&mut self) {
+        if self.is_fault() {
+            return;
+        }
+        self.estimator.rearm();
+        self.pending = true;
     }
 
     fn law(g: Gains<T>, theta_t_ref: T, theta_hat: T, rate: T) -> T {
@@ -235,6 +258,10 @@ impl<
     /// One sample: the tip reference θt_ref and the measurements θm, Γc.
     pub fn update(&mut self, theta_t_ref: T, theta_m: T, gamma_c: T) -> Control<T> {
         let step = self.estimator.update(theta_m, gamma_c);
+        if step.rearm == Some(Identification::ChangeDetected) {
+            // The estimator found the payload changed and rearmed itself.
+            self.pending = true;
+        }
         // The estimator scales its own reading; the loop needs Γc too.
         let gamma_c = gamma_c * self.estimator.config().gamma_c_scale;
         let c = self.config.stiffness;
@@ -301,11 +328,14 @@ impl<
         };
         self.started = true;
 
-        // Switch once, to the identified payload's gains, bumplessly.
+        // Switch on each convergence (the first, and after every rearm) to
+        // the identified payload's gains, bumplessly.
         if self.adapt
-            && let (GainSource::Nominal, Status::Converged { sample, estimate }) =
-                (self.source, step.status)
+            && self.pending
+            && !self.is_fault()
+            && let Status::Converged { sample, estimate } = step.status
         {
+            self.pending = false;
             let table = self.table.as_ref();
             let chosen = match self.config.structure {
                 Structure::Observer => nearest(table, estimate).and_then(|i| {
@@ -327,6 +357,7 @@ impl<
                 self.source = GainSource::Identified {
                     payload: estimate,
                     sample,
+                    reason: self.estimator.identification(),
                 };
             }
         }

@@ -19,8 +19,33 @@
 //! division, and two passes over the `W`-sample window (the two-pass mean and
 //! variance is exact where running sums would drift in f32).
 
+use crate::bank::Probe;
+use crate::change::ChangeDetector;
 use crate::filters::EstimatorFilters;
 use crate::real::Real;
+
+/// Why the identification in progress (or the last one) was started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Identification {
+    /// The first one since start or [`Estimator::reset`].
+    Initial,
+    /// The application called [`Estimator::rearm`] (a grasp or a release).
+    Rearmed,
+    /// The change detection ([`crate::change`]) found the identified
+    /// payload no longer fits the data.
+    ChangeDetected,
+}
+
+impl Identification {
+    /// `initial`, `caller`, `detected` (the CLI's and JSON's spelling).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Identification::Initial => "initial",
+            Identification::Rearmed => "caller",
+            Identification::ChangeDetected => "detected",
+        }
+    }
+}
 
 /// How the instantaneous estimate is formed from (Ñ, D̃).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,6 +96,20 @@ pub struct Config<T> {
     /// 1/k, k the gauges' calibration (`[sensors] gauge_gain`): every Γc
     /// reading is multiplied by this first (1: readings are Γc).
     pub gamma_c_scale: T,
+    /// Change detection after convergence ([`crate::change`]): the GLR
+    /// level T a change must reach; 0 = off (`[estimator]
+    /// change_detection = false`).
+    pub change_threshold: T,
+    /// Forgetting factor of the detector's sums, e^(−T/τ_c)
+    /// (`change_window` = τ_c).
+    pub change_forgetting: T,
+    /// The smallest relative change |Δ̂|/|m̂| declared (`change_min`).
+    pub change_min: T,
+    /// oe with change detection: θm within this of where it was for
+    /// `rest_samples` is the arm at rest (`change_rest_angle`, rad).
+    pub rest_angle: T,
+    /// … for this many samples (`change_rest_time` / T).
+    pub rest_samples: u32,
 }
 
 /// Where the estimator stands.
@@ -117,6 +156,14 @@ pub struct Step<T> {
     /// Half the profile cost's curvature in ζ, (N m)²: J/N_eff over this
     /// is ζ's variance (0 when ζ is not estimated).
     pub damping_information: T,
+    /// The change detection's statistic T after convergence
+    /// ([`crate::change`]; 0 while identifying or with detection off).
+    pub change: T,
+    /// Its estimate Δ̂ of the payload's change, kg (0 likewise).
+    pub change_delta: T,
+    /// Set on the sample at which a new identification started: the
+    /// caller's [`Estimator::rearm`] or a detected change.
+    pub rearm: Option<Identification>,
 }
 
 /// What [`Step::n`] and [`Step::d`] hold, named by the method that ran.
@@ -196,6 +243,19 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     last_good: Option<(T, T)>,
     candidate: Option<T>,
     blank: u32,
+    /// Why the current identification runs.
+    cause: Identification,
+    /// A rearm not yet reported in a [`Step`].
+    event: Option<Identification>,
+    /// The change detection's sums, and whether it watches (converged).
+    detector: ChangeDetector<T>,
+    watching: bool,
+    /// oe: where the identified payload sits in the bank.
+    probe: Option<Probe<T>>,
+    /// oe with change detection: θm at the start of the current quiet
+    /// stretch, and its length in samples.
+    rest_ref: T,
+    rest_count: u32,
 }
 
 /// Where an [`Estimator`] reads its settings from.
@@ -243,6 +303,13 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             last_good: None,
             candidate: None,
             blank: 0,
+            cause: Identification::Initial,
+            event: None,
+            detector: ChangeDetector::new(),
+            watching: false,
+            probe: None,
+            rest_ref: T::ZERO,
+            rest_count: 0,
             config,
         }
     }
@@ -287,6 +354,43 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.blank = 0;
         self.theta_zero = None;
         self.bank_broken = false;
+        self.cause = Identification::Initial;
+        self.event = None;
+        self.watching = false;
+        self.probe = None;
+    }
+
+    /// Starts a new identification now, keeping everything that tracks the
+    /// arm: the filters' and the bank's predictor states, the encoder's
+    /// zero, the fault history. The window, the sums and the stopping rule
+    /// restart; the status is `Running` until the rule fires again. Call it
+    /// at a grasp or a release (the payload is about to change); the next
+    /// [`Step`] reports it in [`Step::rearm`].
+    ///
+    /// Call it with the arm at rest: the output-error bank's predictors are
+    /// put at rest at the last motor angle ([`crate::bank::rest`]), so that
+    /// vibration the predictors still carry from earlier moves (their modes
+    /// are the model's, undamped or lightly damped; the loop damps the arm's)
+    /// does not bias the new identification.
+    pub fn rearm(&mut self) {
+        if let Some((theta, _)) = self.last_good {
+            self.filters.bank_rest(theta);
+        }
+        self.rearm_for(Identification::Rearmed);
+    }
+
+    fn rearm_for(&mut self, why: Identification) {
+        self.restart_window();
+        self.status = Status::Running;
+        self.cause = why;
+        self.event = Some(why);
+        self.watching = false;
+        self.probe = None;
+    }
+
+    /// Why the identification in progress (or the last one) was started.
+    pub fn identification(&self) -> Identification {
+        self.cause
     }
 
     /// ρ² of Ñ and D̃ over the forgetting window (NaN before any excitation).
@@ -308,6 +412,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.c_dd = T::ZERO;
         self.c_nd = T::ZERO;
         self.filters.bank_restart();
+        self.detector.reset();
     }
 
     /// The window length.
@@ -351,6 +456,14 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// at t = 0, whose transient converges to a meaningless payload.) A
     /// simulation that starts at θm = 0 is unchanged to the bit.
     pub fn update(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
+        let mut step = self.update_inner(theta_m, gamma_c);
+        if let Some(why) = self.event.take() {
+            step.rearm = Some(why);
+        }
+        step
+    }
+
+    fn update_inner(&mut self, theta_m: T, gamma_c: T) -> Step<T> {
         let gamma_c = gamma_c * self.config.config().gamma_c_scale;
         let k = self.samples;
         self.samples = self.samples.saturating_add(1);
@@ -492,7 +605,54 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         let correlated = self.config.config().min_correlation <= T::ZERO
             || (self.c_nd / self.c_nn) * (self.c_nd / self.c_dd)
                 >= self.config.config().min_correlation;
-        self.finish(k, n, d, inst, correlated, accepted)
+        let mut step = self.finish(k, n, d, inst, correlated, accepted);
+        if self.config.config().change_threshold <= T::ZERO {
+            return step;
+        }
+        // The equation error of Eq. 5 at the identified payload (before the
+        // correction: Ñ = m D̃ holds for the raw value).
+        let residual = match self.status {
+            Status::Converged { estimate, .. } if accepted => {
+                let m = estimate + self.config.config().correction;
+                Some((n - m * d, d))
+            }
+            _ => None,
+        };
+        self.watch(&mut step, residual);
+        step
+    }
+
+    /// The change detection ([`crate::change`]) on one sample's residual
+    /// and sensitivity at the identified payload; on a change, the
+    /// estimator rearms itself.
+    fn watch(&mut self, step: &mut Step<T>, residual: Option<(T, T)>) {
+        let cfg = *self.config.config();
+        if cfg.change_threshold <= T::ZERO {
+            return;
+        }
+        let Status::Converged { estimate, .. } = self.status else {
+            return;
+        };
+        if !self.watching {
+            // Converged on this sample: the detector starts from here.
+            self.watching = true;
+            self.detector.reset();
+            self.probe = self
+                .filters
+                .bank_view()
+                .and_then(|v| Probe::locate(&v, estimate + cfg.correction, step.damping));
+            return;
+        }
+        let Some((r, s)) = residual else {
+            return;
+        };
+        let c = self.detector.update(r, s, cfg.change_forgetting);
+        step.change = c.statistic;
+        step.change_delta = c.delta;
+        if c.statistic >= cfg.change_threshold && c.delta.abs() >= cfg.change_min * estimate.abs() {
+            self.rearm_for(Identification::ChangeDetected);
+            step.status = self.status;
+        }
     }
 
     /// The output-error path ([`Method::Oe`]): the bank's estimate, its
@@ -501,6 +661,22 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// `Step::d` the information Σŝ² there.
     fn update_bank(&mut self, k: u32, theta_m: T, gamma_c: T, accepted: bool) -> Step<T> {
         let lam = self.config.config().bank_forgetting;
+        if self.config.config().change_threshold > T::ZERO {
+            // At rest, the predictors are held at rest at θm: vibration
+            // they carry from earlier moves (the model's modes are not
+            // the arm's, nor damped as the arm is) would otherwise be read
+            // as a change on the next move. A payload exchanged during the
+            // rest then meets predictors that start with the arm.
+            if (theta_m - self.rest_ref).abs() <= self.config.config().rest_angle {
+                self.rest_count = self.rest_count.saturating_add(1);
+            } else {
+                self.rest_ref = theta_m;
+                self.rest_count = 0;
+            }
+            if self.rest_count >= self.config.config().rest_samples {
+                self.filters.bank_rest(theta_m);
+            }
+        }
         if gamma_c.is_finite() {
             let en = lam * self.c_nn + gamma_c * gamma_c;
             self.c_nn = if en.is_finite() { en } else { T::ZERO };
@@ -530,6 +706,18 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             step.damping = b.damping;
             step.damping_information = b.damping_information;
         }
+        if self.config.config().change_threshold <= T::ZERO {
+            return step;
+        }
+        // The prediction error at the identified payload, read from the
+        // bank's predictors (a rejected Γc gives none).
+        let residual = match (self.probe, self.filters.bank_view()) {
+            (Some(p), Some(v)) if gamma_c.is_finite() && accepted => {
+                p.read(v.outputs).map(|(pred, sens)| (gamma_c - pred, sens))
+            }
+            _ => None,
+        };
+        self.watch(&mut step, residual);
         step
     }
 
@@ -578,6 +766,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            change: T::ZERO,
+            change_delta: T::ZERO,
+            rearm: None,
         }
     }
 
@@ -598,6 +789,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            change: T::ZERO,
+            change_delta: T::ZERO,
+            rearm: None,
         }
     }
 

@@ -38,6 +38,13 @@ pub trait EstimatorFilters<T> {
     fn bank_is_finite(&self) -> bool {
         self.is_finite()
     }
+    /// The bank's tables and latest outputs (the change detection reads the
+    /// prediction at the identified payload); `None` without a bank.
+    fn bank_view(&self) -> Option<crate::bank::BankView<'_, T>> {
+        None
+    }
+    /// Every predictor of the bank at rest at `theta_m` ([`crate::bank::rest`]).
+    fn bank_rest(&mut self, _theta_m: T) {}
 }
 
 impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
@@ -70,5 +77,11 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     }
     fn bank_is_finite(&self) -> bool {
         (**self).bank_is_finite()
+    }
+    fn bank_view(&self) -> Option<crate::bank::BankView<'_, T>> {
+        (**self).bank_view()
+    }
+    fn bank_rest(&mut self, theta_m: T) {
+        (**self).bank_rest(theta_m)
     }
 }

@@ -24,6 +24,7 @@
 
 pub mod adaptive;
 pub mod bank;
+pub mod change;
 pub mod estimator;
 pub mod filters;
 pub mod gains;
@@ -38,6 +39,8 @@ pub mod models {
 }
 
 pub use adaptive::{AdaptiveController, Control, GainSource, LoopConfig, Structure};
-pub use estimator::{Config, Estimator, Method, Settings, Statistics, Status, Step};
+pub use estimator::{
+    Config, Estimator, Identification, Method, Settings, Statistics, Status, Step,
+};
 pub use filters::EstimatorFilters;
 pub use gains::{GainRow, Gains, OBSERVER_STATES, Observer};

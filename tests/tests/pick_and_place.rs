@@ -1,0 +1,139 @@
+//! Pick and place (a payload that changes between moves), on the arm, not
+//! on the model: `lab_arm` (massless single-mass model) on the distributed
+//! beam (5 modes, ζ = 0.01) with Γc noise 1e-5 and encoder steps 7e-5 rad,
+//! the payload redrawn at every move (`flexid::tablepp::cycle`).
+
+use flexid::pickplace::{Rearm, parse_schedule};
+use flexid::tablepp::{MOVE_S, run_cycle};
+use runtime::{GainSource, Identification};
+
+fn lab_arm() -> estimator_codegen::Discretized {
+    let m = flexid::reproduce::load("lab_arm").unwrap();
+    estimator_codegen::discretize_default(&m).unwrap()
+}
+
+/// The caller rearms at every grasp: every move after the first is
+/// re-identified during the move, the gains switch with the bumpless
+/// offset (the θm_ref second difference at a switch is no larger than in
+/// motion), and the estimate in use is within 3 % of the payload.
+///
+/// The 3 % is what these three cycles measure (worst 2.55 %, seed 2), a
+/// regression bound, not the goal: the pick-and-place goals (identified
+/// within 0.5 s of the move's start, |error| ≤ 1 %) are not reached yet.
+/// Measured over 20 cycles (240 moves): median |error| 1.03 %, median
+/// delay 0.77 s; and in some cycles a heavy payload's gains on a light
+/// payload make Γc slew faster than `gamma_step_limit` at a reference
+/// step, the slew is rejected as spikes and the controller ends in its
+/// fault state (seeds 4, 8, 9, 10, 12, 14 of 20).
+#[test]
+fn the_caller_rearming_reidentifies_every_move() {
+    let d = lab_arm();
+    let mut worst_err: f64 = 0.0;
+    let mut worst_delay: f64 = 0.0;
+    for seed in 1..=3 {
+        let o = run_cycle(&d, seed, Rearm::Caller, false, false).unwrap();
+        assert_eq!(o.moves.len(), 12);
+        for (i, mv) in o.moves.iter().enumerate() {
+            let at = mv
+                .identified_at_s
+                .unwrap_or_else(|| panic!("seed {seed} move {i} never identified: {mv:?}"));
+            let delay = at - mv.start_s;
+            assert!(delay < MOVE_S, "seed {seed} move {i}: {mv:?}");
+            worst_delay = worst_delay.max(delay);
+            if i > 0 {
+                assert_eq!(mv.rearm, Some("caller"), "seed {seed} move {i}");
+            }
+            let e = mv.error_pct.unwrap();
+            worst_err = worst_err.max(e.abs());
+            assert!(e.abs() <= 3.0, "seed {seed} move {i}: error {e} %: {mv:?}");
+            if let Some(b) = mv.switch_bump_rad {
+                assert!(
+                    b <= o.motion_second_difference_rad,
+                    "seed {seed} move {i}: a bump of {b:e} rad at the switch (motion {:e})",
+                    o.motion_second_difference_rad
+                );
+            }
+        }
+        assert!(
+            o.detections_s.is_empty(),
+            "detection is off for the caller run"
+        );
+        assert_eq!(o.fault_s, None, "seed {seed}");
+    }
+    eprintln!("worst |error| {worst_err:.2} %, worst delay {worst_delay:.3} s");
+}
+
+/// After a rearm the gains stay those of the last payload until the new
+/// identification converges; then they switch, with the reason `Rearmed`.
+#[test]
+fn a_rearm_keeps_the_gains_until_the_new_estimate() {
+    use runtime::models::lab_arm::f64 as m;
+    let mut ctl = m::adaptive();
+    // Identify on the model's own single-mass arm: a ramp-like motion.
+    let mut sim = simulator::Simulation::new(
+        &simulator::PlantConfig::new(
+            flexid::reproduce::load("lab_arm").unwrap().plant_beam(),
+            0.1,
+            simulator::PlantKind::Single,
+        ),
+        0.002,
+    )
+    .unwrap();
+    let mut first = None;
+    for k in 0..2000 {
+        let s = sim.sample();
+        let out = ctl.update(1.0, s.theta_m, s.gamma_c);
+        if first.is_none()
+            && let GainSource::Identified { reason, .. } = out.source
+        {
+            assert_eq!(reason, Identification::Initial);
+            first = Some(out.gains);
+        }
+        sim.advance(out.theta_m_ref, out.theta_m_ref);
+        let _ = k;
+    }
+    let before = first.expect("identified");
+    let (g0, src0) = ctl.gains();
+    assert_eq!(g0, before);
+    ctl.rearm();
+    // At rest nothing converges: the gains and their source are kept.
+    let s = sim.sample();
+    let out = ctl.update(1.0, s.theta_m, s.gamma_c);
+    assert_eq!(out.step.rearm, Some(Identification::Rearmed));
+    assert_eq!(out.gains, g0);
+    assert_eq!(out.source, src0);
+    assert!(matches!(out.step.status, runtime::Status::Running));
+}
+
+/// A schedule file with a defect names the line and what is wrong.
+#[test]
+fn bad_schedules_are_refused_with_the_line() {
+    let ok = parse_schedule("t,theta_t_ref,payload_kg\n0,1,0.1\n2,0,\n", "s.csv").unwrap();
+    assert_eq!(ok.len(), 2);
+    assert_eq!(ok[1].payload_kg, None);
+    for (text, want) in [
+        ("t,theta,payload\n0,1,0.1\n", "s.csv:1: expected the header"),
+        (
+            "t,theta_t_ref,payload_kg\n0,1\n",
+            "s.csv:2: expected 3 fields",
+        ),
+        ("t,theta_t_ref,payload_kg\n0,1,x\n", "`payload_kg` = `x`"),
+        ("t,theta_t_ref,payload_kg\n0,1,-0.1\n", "must be positive"),
+        (
+            "t,theta_t_ref,payload_kg\n0,1,0.1\n0,0,0.1\n",
+            "times must ascend",
+        ),
+        (
+            "t,theta_t_ref,payload_kg\n0,1,\n",
+            "the first row must give `payload_kg`",
+        ),
+        ("t,theta_t_ref,payload_kg\n", "no schedule rows"),
+        (
+            "t,theta_t_ref,payload_kg\n0,inf,0.1\n",
+            "`theta_t_ref` = `inf`",
+        ),
+    ] {
+        let e = parse_schedule(text, "s.csv").unwrap_err();
+        assert!(e.contains(want), "{text:?}: {e}");
+    }
+}
