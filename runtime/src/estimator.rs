@@ -241,6 +241,9 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     faults: u32,
     status: Status<T>,
     last_good: Option<(T, T)>,
+    /// The trend of Γc per sample (smoothed change between accepted
+    /// readings): the spike test extrapolates the last good reading by it.
+    slope: T,
     candidate: Option<T>,
     blank: u32,
     /// Why the current identification runs.
@@ -301,6 +304,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             faults: 0,
             status: Status::Running,
             last_good: None,
+            slope: T::ZERO,
             candidate: None,
             blank: 0,
             cause: Identification::Initial,
@@ -350,6 +354,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.faults = 0;
         self.status = Status::Running;
         self.last_good = None;
+        self.slope = T::ZERO;
         self.candidate = None;
         self.blank = 0;
         self.theta_zero = None;
@@ -371,7 +376,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// put at rest at the last motor angle ([`crate::bank::rest`]), so that
     /// vibration the predictors still carry from earlier moves (their modes
     /// are the model's, undamped or lightly damped; the loop damps the arm's)
-    /// does not bias the new identification.
+    /// does not bias the new identification. (Continuing every hypothesis
+    /// from the best-fitting predictor instead was measured worse on the
+    /// distributed beam, median |error| 5.5 % against 0.7 %: the best
+    /// predictor carries the same undamped ringing.)
     pub fn rearm(&mut self) {
         if let Some((theta, _)) = self.last_good {
             self.filters.bank_rest(theta);
@@ -479,25 +487,55 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         // beam can make in one period. The filters keep their time base on
         // the last good sample (a missing reading is held), and the window
         // and sums restart, so no fault-tainted estimate can be accepted.
+        //
+        // A jump is measured from the trend, not from the last reading: the
+        // last good Γc extrapolated by its smoothed per-sample change. A
+        // fast move makes Γc slew by more than `gamma_step_limit` per
+        // sample for tens of samples (measured on the distributed beam at a
+        // 1 rad step: 0.06 N m per sample against the default limit of
+        // 0.032), but its change from one sample to the next is smooth; a
+        // spike is not.
         let limit = self.config.config().gamma_step_limit;
+        let two = T::ONE + T::ONE;
         let jump = match self.last_good {
-            Some((_, g)) => limit > T::ZERO && (gamma_c - g).abs() > limit,
+            Some((_, g)) => {
+                // One sample held (a candidate) puts the trend two periods on.
+                let steps = if self.candidate.is_some() {
+                    two
+                } else {
+                    T::ONE
+                };
+                limit > T::ZERO && (gamma_c - (g + self.slope * steps)).abs() > limit
+            }
             None => false,
         };
-        // A jump confirmed by the next sample is a new level (e.g. the end of
-        // a dropout), not a spike: accept it, but restart the window.
-        let confirmed = jump && self.candidate.is_some_and(|c| (gamma_c - c).abs() <= limit);
+        // A jump confirmed by the next sample is real, not a spike: a new
+        // level (e.g. the end of a dropout: the next reading stays at the
+        // candidate), accepted with the window restarted and blanked; or a
+        // slew (it continues the line through the last good reading and the
+        // candidate), accepted as it is.
+        let (level, slew) = match (jump, self.candidate, self.last_good) {
+            (true, Some(c), Some((_, g))) => (
+                (gamma_c - c).abs() <= limit,
+                (gamma_c - (c + (c - g))).abs() <= limit,
+            ),
+            _ => (false, false),
+        };
+        let confirmed = level || slew;
+        let previous = self.candidate;
         self.candidate = if jump && !confirmed {
             Some(gamma_c)
         } else {
             None
         };
-        if confirmed {
+        // A new level is a fault (counted, the window blanked); a slew is not.
+        let new_level = level && !slew;
+        if new_level {
             self.faults = self.faults.saturating_add(1);
             self.blank = self.config.config().fault_blanking;
         }
         let spike = jump && !confirmed;
-        let mut accepted = !confirmed;
+        let mut accepted = !new_level;
         let missing = !theta_m.is_finite() || !gamma_c.is_finite();
         if missing {
             // Held samples make the filters' input inconsistent with the
@@ -520,6 +558,18 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
                 None => return self.step(T::NAN, T::NAN, T::NAN, false),
             }
         } else {
+            // The trend: a confirmed reading continues from the candidate
+            // (the last good reading is older by a held sample).
+            let from = match (confirmed, previous, self.last_good) {
+                (true, Some(c), _) => Some(c),
+                (_, _, Some((_, g))) => Some(g),
+                _ => None,
+            };
+            if let Some(f) = from {
+                let d = gamma_c - f;
+                let s = (self.slope + d) / two;
+                self.slope = if s.is_finite() { s } else { T::ZERO };
+            }
             self.last_good = Some((theta_m, gamma_c));
             (theta_m, gamma_c)
         };
