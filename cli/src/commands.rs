@@ -61,6 +61,109 @@ pub fn simulate(m: &Model, r: &Request, out: &Outputs) -> Result<(), String> {
     Ok(())
 }
 
+/// `flexid simulate --schedule`: one line per move (or the JSON report with
+/// its `moves` array), the CSV and the plot of the run.
+pub fn simulate_schedule(
+    m: &Model,
+    r: &flexid::pickplace::ScheduleRequest,
+    out: &Outputs,
+) -> Result<(), String> {
+    let (rep, o) = flexid::pickplace::simulate(m, r)?;
+    if let Some(p) = &out.csv {
+        o.write_csv(p)?;
+    }
+    if let Some(p) = &out.plot {
+        let t: Vec<f64> = o.rows.iter().map(|x| x.t).collect();
+        let fig = Figure {
+            title: format!(
+                "{} — schedule {} ({} rearms)",
+                m.name, rep.schedule, rep.rearm_mode
+            ),
+            panels: vec![
+                Panel {
+                    title: "tip angle θt".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "rad".into(),
+                    series: vec![
+                        Series::new(
+                            "θt_ref",
+                            t.clone(),
+                            o.rows.iter().map(|x| x.theta_t_ref).collect(),
+                        ),
+                        Series::new("θt", t.clone(), o.rows.iter().map(|x| x.theta_t).collect()),
+                    ],
+                    hlines: vec![],
+                    y_range: None,
+                    log_y: false,
+                },
+                Panel {
+                    title: "payload and the gains' estimate".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "kg".into(),
+                    series: vec![
+                        Series::new(
+                            "payload",
+                            t.clone(),
+                            o.rows.iter().map(|x| x.payload).collect(),
+                        ),
+                        Series::new(
+                            "estimate in use",
+                            t,
+                            o.rows.iter().map(|x| x.gains_payload).collect(),
+                        ),
+                    ],
+                    hlines: vec![],
+                    y_range: None,
+                    log_y: false,
+                },
+            ],
+            columns: 1,
+        };
+        render(&fig, p)?;
+    }
+    if out.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: schedule {} on {} ({} rearms, {} engine), {} moves",
+        rep.model,
+        rep.schedule,
+        rep.plant,
+        rep.rearm_mode,
+        rep.engine,
+        rep.moves.len()
+    );
+    let opt = |v: Option<f64>, d: usize| v.map_or("—".to_string(), |x| format!("{x:.d$}"));
+    println!(
+        "| start s | payload g | estimate g | error % | identified s | overshoot % | settling s | rearm |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for mv in &rep.moves {
+        println!(
+            "| {:.3} | {:.2} | {} | {} | {} | {:.2} | {} | {} |",
+            mv.start_s,
+            mv.payload_kg * 1e3,
+            opt(mv.estimate_kg.map(|x| x * 1e3), 2),
+            opt(mv.error_pct, 2),
+            opt(mv.identified_at_s, 3),
+            mv.overshoot_pct,
+            opt(mv.settling_s, 3),
+            mv.rearm.unwrap_or("—")
+        );
+    }
+    if let Some(f) = rep.fault_s {
+        println!("  the controller entered its fault state at {f:.3} s");
+    }
+    if !rep.detections_s.is_empty() {
+        println!("  changes detected at {:?} s", rep.detections_s);
+    }
+    Ok(())
+}
+
 /// Whether `r` runs the output-error bank (its per-sample N, D columns hold
 /// the cost and the information).
 fn rep_method_is_oe(m: &Model, r: &Request) -> bool {
@@ -190,9 +293,24 @@ pub fn reproduce(
     } else {
         vec![]
     };
+    let tpp = if tables.iter().any(|t| t == "pp") {
+        let cycles = seeds.min(flexid::tablepp::CYCLES);
+        eprintln!(
+            "table pp: {cycles} pick-and-place cycles x 3 runs ({} moves each, {} on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
+            flexid::tablepp::MOVES,
+            flexid::tablepp::MODEL,
+            flexid::tablepp::MODES,
+            flexid::tablepp::DAMPING,
+            flexid::tablepp::NOISE_VARIANCE,
+            flexid::tablepp::ENCODER_STEP
+        );
+        Some(flexid::tablepp::table(cycles, &progress("pp"))?)
+    } else {
+        None
+    };
     let total = tables
         .iter()
-        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d" && *t != "9r")
+        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d" && *t != "9r" && *t != "pp")
         .count()
         * 5;
     let mut done = 0usize;
@@ -390,6 +508,32 @@ pub fn reproduce(
             }),
         )?;
     }
+    if let Some(pp) = &tpp {
+        render(&flexid::tablepp::figure()?, &out.join("tablepp.svg"))?;
+        let v = serde_json::to_value(pp).map_err(|e| e.to_string())?;
+        let fields: Vec<(String, String)> = v
+            .as_object()
+            .map(|o| {
+                o.iter()
+                    .map(|(k, v)| {
+                        (
+                            k.clone(),
+                            if v.is_null() {
+                                String::new()
+                            } else {
+                                v.to_string()
+                            },
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        flexid::csvout::write_table_csv(
+            &out.join("tablepp.csv"),
+            &["quantity", "value"],
+            fields.into_iter().map(|(k, v)| vec![k, v]),
+        )?;
+    }
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
@@ -411,6 +555,9 @@ pub fn reproduce(
             if !t9r.is_empty() {
                 a.push(json!({"table": "9r", "title": "Table 9 on a simulated rig (adaptive loop, distributed beam, damping, noise, encoder steps, E 3 % off), per estimator configuration", "rows": t9r}));
             }
+            if let Some(pp) = &tpp {
+                a.push(json!({"table": "pp", "title": "pick and place on the arm: the payload redrawn at every move, caller rearming and detection only", "summary": pp}));
+            }
         }
         println!(
             "{}",
@@ -423,6 +570,9 @@ pub fn reproduce(
         print!("{}", flexid::table8d::format(&t8d));
         if !t9r.is_empty() {
             print!("{}", flexid::table9r::format(&t9r));
+        }
+        if let Some(pp) = &tpp {
+            print!("{}", flexid::tablepp::format(pp));
         }
         println!("\nCSVs and figures in {}", out.display());
     }

@@ -153,14 +153,15 @@ fn parse_disc(s: &str) -> Result<Discretization, String> {
 enum Command {
     /// Rerun the paper's tables — the open-loop identification (Tables 2–6,
     /// 6+), the PD gains and the closed loop (7, 8), the estimators against the
-    /// Cramér–Rao bound (8+), the adaptive loop on the arm (8d) and Table 9 on a
-    /// simulated rig (9r) — our numbers beside the paper's; CSVs and figures into --out.
+    /// Cramér–Rao bound (8+), the adaptive loop on the arm (8d), Table 9 on a
+    /// simulated rig (9r) and pick and place (pp: min(--seeds, 200) cycles) —
+    /// our numbers beside the paper's; CSVs and figures into --out.
     Reproduce {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
         /// Tables to run, e.g. 2,4,6+,8.
-        #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d,9r")]
+        #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d,9r,pp")]
         tables: String,
         /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
         #[arg(long, default_value_t = 2000, value_parser = at_least_one)]
@@ -184,8 +185,10 @@ enum Command {
     /// The runtime's adaptive controller behind a line protocol on
     /// stdin/stdout (for a rig's software or a co-simulation): writes the
     /// header `theta_m_ref,theta_t_hat,estimate_kg,status`, then one output
-    /// line per input line `theta_t_ref,theta_m,gamma_c` (blank and `#`
-    /// lines skipped), flushed each time; a summary on stderr at the end.
+    /// line per input line `theta_t_ref,theta_m,gamma_c[,rearm]` (blank and
+    /// `#` lines skipped; an optional fourth field `1` rearms the controller
+    /// at that sample: a grasp or a release), flushed each time; a summary
+    /// on stderr at the end.
     Control {
         /// The model file (TOML) or a shipped model's name; it needs a [controller] section.
         model: PathBuf,
@@ -213,15 +216,29 @@ enum Command {
         /// Plant: single | lumped:N | distributed:K (1 ≤ N, K ≤ 128).
         #[arg(long, default_value = "single", value_parser = parse_plant)]
         plant: PlantKind,
-        /// Tip mass, kg (> 0).
-        #[arg(long, value_parser = positive)]
-        payload: f64,
+        /// Tip mass, kg (> 0); with --schedule, the schedule's rows give it.
+        #[arg(long, value_parser = positive, required_unless_present = "schedule")]
+        payload: Option<f64>,
+        /// Pick and place: a CSV of rows `t,theta_t_ref,payload_kg` (header
+        /// line; an empty payload keeps it). From each row's time on, the tip
+        /// reference is theta_t_ref and the payload payload_kg (changed with
+        /// the arm's state continuous). Runs the adaptive loop; --json gives
+        /// a `moves` array.
+        #[arg(long, conflicts_with_all = ["payload", "reference", "fault", "horizon", "estimator"])]
+        schedule: Option<PathBuf>,
+        /// With --schedule: the controller is told at every payload change
+        /// (`rearm()`, what firmware does at a grasp); without it, only the
+        /// model's change detection (forced on) can find the change.
+        #[arg(long, requires = "schedule")]
+        rearm_on_change: bool,
         /// ramp:RATE (rad/s) or step:ANGLE (rad).
         #[arg(long, default_value = "ramp:1", value_parser = parse_reference)]
         reference: Reference,
-        /// Simulated time, s (> 0; at most 2,000,000 samples of the model's period).
-        #[arg(long, default_value_t = 2.0, value_parser = positive)]
-        duration: f64,
+        /// Simulated time, s (> 0; at most 2,000,000 samples of the model's
+        /// period; default 2, with --schedule the last row's time plus two
+        /// settling times).
+        #[arg(long, value_parser = positive)]
+        duration: Option<f64>,
         /// Variance of white noise on Γc per sample, (N m)² (≥ 0).
         #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
         noise_var: f64,
@@ -376,6 +393,8 @@ fn run() -> Result<(), Failure> {
             common,
             plant,
             payload,
+            schedule,
+            rearm_on_change,
             reference,
             duration,
             noise_var,
@@ -390,11 +409,41 @@ fn run() -> Result<(), Failure> {
             horizon,
         } => {
             let m = load(&model, &overrides(&common))?;
+            if let Some(path) = schedule {
+                if outer == Loop::Pd {
+                    return Err(usage(
+                        "--schedule runs the adaptive loop; --loop pd cannot be combined with it"
+                            .into(),
+                    ));
+                }
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                let source = path.display().to_string();
+                let rows = flexid::pickplace::parse_schedule(&text, &source)?;
+                let request = flexid::pickplace::ScheduleRequest {
+                    schedule: rows,
+                    source,
+                    plant,
+                    damping,
+                    noise_var,
+                    seed,
+                    encoder_step,
+                    duration,
+                    rearm_on_change,
+                    f32,
+                    record: outputs.csv.is_some() || outputs.plot.is_some(),
+                };
+                commands::simulate_schedule(&m, &request, &outputs)?;
+                return Ok(());
+            }
+            let Some(payload) = payload else {
+                return Err(usage("--payload is required without --schedule".into()));
+            };
             let request = flexid::simulate::Request {
                 plant,
                 payload,
                 reference,
-                duration,
+                duration: duration.unwrap_or(2.0),
                 noise_var,
                 seed,
                 encoder_step,
@@ -489,6 +538,14 @@ fn run() -> Result<(), Failure> {
                     .map_or("none".to_string(), |e| format!("{e} kg")),
                 s.fault_samples
             );
+            if s.rearms > 0 {
+                eprintln!(
+                    "flexid control: {} rearms, last estimate {}",
+                    s.rearms,
+                    s.last_estimate_kg
+                        .map_or("none".to_string(), |e| format!("{e} kg"))
+                );
+            }
         }
         Command::Models { name } => match name {
             None => {

@@ -3,7 +3,10 @@
 //!
 //! Protocol (one sample per line, samples T apart):
 //! - first the header `theta_m_ref,theta_t_hat,estimate_kg,status`, flushed;
-//! - each input line `theta_t_ref,theta_m,gamma_c` (decimal numbers); blank
+//! - each input line `theta_t_ref,theta_m,gamma_c[,rearm]` (decimal
+//!   numbers; the optional fourth field `1` rearms the controller at that
+//!   sample, before its update: a grasp or a release, the payload is about
+//!   to change; `0` or no field: nothing); blank
 //!   lines and lines starting with `#` are skipped without output; every
 //!   other line gives exactly one output line of the four fields, flushed
 //!   before the next line is read;
@@ -36,24 +39,37 @@ pub struct Summary {
     pub estimate_kg: Option<f64>,
     /// Samples processed in the fault state.
     pub fault_samples: u64,
+    /// Rearms asked for by the input's fourth field.
+    pub rearms: u64,
+    /// The last converged estimate, kg (after the last rearm).
+    pub last_estimate_kg: Option<f64>,
 }
 
-fn parse_line(line: &str, lineno: usize) -> Result<[f64; 3], String> {
+fn parse_line(line: &str, lineno: usize) -> Result<([f64; 3], bool), String> {
     const NAMES: [&str; 3] = ["theta_t_ref", "theta_m", "gamma_c"];
     let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-    if fields.len() != 3 {
+    if fields.len() != 3 && fields.len() != 4 {
         return Err(format!(
-            "line {lineno}: expected 3 fields `theta_t_ref,theta_m,gamma_c`, got {}",
+            "line {lineno}: expected 3 fields `theta_t_ref,theta_m,gamma_c` (and an optional fourth, `rearm`), got {}",
             fields.len()
         ));
     }
     let mut out = [0.0; 3];
-    for (i, f) in fields.iter().enumerate() {
+    for (i, f) in fields.iter().take(3).enumerate() {
         out[i] = f
             .parse::<f64>()
             .map_err(|_| format!("line {lineno}: field `{}`: not a number: `{f}`", NAMES[i]))?;
     }
-    Ok(out)
+    let rearm = match fields.get(3) {
+        None | Some(&"0") | Some(&"") => false,
+        Some(&"1") => true,
+        Some(f) => {
+            return Err(format!(
+                "line {lineno}: field `rearm`: expected 1 (rearm at this sample) or 0, got `{f}`"
+            ));
+        }
+    };
+    Ok((out, rearm))
 }
 
 /// Runs the protocol from `input` to `output`. `adapt = false` keeps the
@@ -82,6 +98,8 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
         converged_at: None,
         estimate_kg: None,
         fault_samples: 0,
+        rearms: 0,
+        last_estimate_kg: None,
     };
     for (i, line) in input.lines().enumerate() {
         let lineno = i + 1;
@@ -90,7 +108,11 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
         if trimmed.is_empty() || trimmed.starts_with('#') {
             continue;
         }
-        let [r, th, gc] = parse_line(trimmed, lineno)?;
+        let ([r, th, gc], rearm) = parse_line(trimmed, lineno)?;
+        if rearm {
+            ctl.rearm();
+            summary.rearms += 1;
+        }
         let out = ctl.update(T::from_f64(r), T::from_f64(th), T::from_f64(gc));
         summary.samples += 1;
         let (status, est) = match (out.source, out.step.status) {
@@ -101,6 +123,7 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
             (_, Status::Converged { sample, estimate }) => {
                 summary.converged_at.get_or_insert(sample);
                 summary.estimate_kg.get_or_insert(estimate.to_f64());
+                summary.last_estimate_kg = Some(estimate.to_f64());
                 ("converged", estimate.to_f64())
             }
             _ => ("identifying", out.step.estimate.to_f64()),

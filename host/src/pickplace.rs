@@ -152,6 +152,12 @@ pub struct PickRow {
     pub theta_m_ref: f64,
     /// rad (true)
     pub theta_t: f64,
+    /// θm as measured, rad
+    pub theta_m: f64,
+    /// Γc as measured, N m
+    pub gamma_c: f64,
+    /// whether the estimator accepted the sample
+    pub accepted: bool,
     /// kg, the true payload
     pub payload: f64,
     /// kg, the payload the gains use (NaN: nominal)
@@ -359,6 +365,9 @@ pub fn run<T: Real>(
                 theta_t_ref: reference,
                 theta_m_ref: u,
                 theta_t: s.theta_t,
+                theta_m,
+                gamma_c,
+                accepted: step.accepted,
                 payload,
                 gains_payload: match out.source {
                     GainSource::Identified { payload, .. } => payload.to_f64(),
@@ -387,4 +396,162 @@ pub fn run<T: Real>(
         rows: out_rows,
         engine,
     })
+}
+
+/// `flexid simulate --schedule`: what to run.
+#[derive(Clone, Debug)]
+pub struct ScheduleRequest {
+    /// The schedule's rows.
+    pub schedule: Vec<ScheduleRow>,
+    /// Where they came from (named in the report).
+    pub source: String,
+    /// The plant.
+    pub plant: simulator::PlantKind,
+    /// ζ of every plant mode; `None`: the model's `beam.damping`.
+    pub damping: Option<f64>,
+    /// Γc noise variance, (N m)².
+    pub noise_var: f64,
+    /// Noise seed.
+    pub seed: u64,
+    /// Encoder step, rad.
+    pub encoder_step: Option<f64>,
+    /// Simulated time, s; `None`: the last row's time plus two settling
+    /// times of the model's controller.
+    pub duration: Option<f64>,
+    /// The caller rearms at every payload change (`--rearm-on-change`);
+    /// otherwise only the change detection can find it (forced on).
+    pub rearm_on_change: bool,
+    /// f32 instead of f64.
+    pub f32: bool,
+    /// Keep every sample.
+    pub record: bool,
+}
+
+/// `flexid simulate --schedule --json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScheduleReport {
+    /// The model's name.
+    pub model: String,
+    /// The schedule file.
+    pub schedule: String,
+    /// "caller" (`--rearm-on-change`) or "detection".
+    pub rearm_mode: &'static str,
+    /// "generated" or "interpreted".
+    pub engine: &'static str,
+    /// The plant (`--plant` spelling).
+    pub plant: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Per move.
+    pub moves: Vec<Move>,
+    /// Every change the detection declared, s.
+    pub detections_s: Vec<f64>,
+    /// When the controller entered its fault state, s.
+    pub fault_s: Option<f64>,
+    /// Γc samples the estimator rejected.
+    pub rejected_samples: usize,
+    /// The largest θm_ref second difference away from switches and
+    /// reference steps, rad (what `switch_bump_rad` is judged against).
+    pub motion_second_difference_rad: f64,
+}
+
+/// Runs a schedule on the model's arm: the report and the outcome.
+pub fn simulate(
+    m: &model_derive::Model,
+    r: &ScheduleRequest,
+) -> Result<(ScheduleReport, PickOutcome), String> {
+    let ctl = m.controller.as_ref().ok_or_else(|| {
+        format!(
+            "{}: a schedule runs the adaptive loop, which needs the model's [controller] section",
+            m.file
+        )
+    })?;
+    let first = r
+        .schedule
+        .first()
+        .ok_or_else(|| format!("{}: no rows", r.source))?;
+    let mut plant = PlantConfig::new(m.plant_beam(), first.payload_kg.unwrap_or(0.0), r.plant);
+    match r.damping {
+        Some(z) => plant.modal_damping = z,
+        None => crate::simulate::apply_model_damping(&mut plant, m),
+    }
+    plant.motor_time_constant = ctl.motor_time_constant;
+    let last = r.schedule.last().map_or(0.0, |row| row.t);
+    let duration = r.duration.unwrap_or(last + 2.0 * ctl.settling_time);
+    let meas = Measurement {
+        noise_variance: r.noise_var,
+        seed: r.seed,
+        encoder_step: r.encoder_step,
+    };
+    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
+    let mode = if r.rearm_on_change {
+        Rearm::Caller
+    } else {
+        Rearm::Detection
+    };
+    let o = if r.f32 {
+        run::<f32>(&d, &plant, &r.schedule, duration, &meas, mode, r.record)?
+    } else {
+        run::<f64>(&d, &plant, &r.schedule, duration, &meas, mode, r.record)?
+    };
+    Ok((
+        ScheduleReport {
+            model: m.name.clone(),
+            schedule: r.source.clone(),
+            rearm_mode: if r.rearm_on_change {
+                "caller"
+            } else {
+                "detection"
+            },
+            engine: o.engine,
+            plant: crate::simulate::plant_spec(r.plant),
+            duration_s: duration,
+            moves: o.moves.clone(),
+            detections_s: o.detections_s.clone(),
+            fault_s: o.fault_s,
+            rejected_samples: o.rejected,
+            motion_second_difference_rad: o.motion_second_difference_rad,
+        },
+        o,
+    ))
+}
+
+/// The columns of a schedule run's CSV (`--csv`).
+pub const CSV_HEADER: [&str; 11] = [
+    "t",
+    "theta_t_ref",
+    "theta_m_ref",
+    "theta_m",
+    "theta_t",
+    "gamma_c",
+    "payload_kg",
+    "gains_payload_kg",
+    "estimate",
+    "change",
+    "change_delta",
+];
+
+impl PickOutcome {
+    /// Writes the recorded samples as CSV with [`CSV_HEADER`].
+    pub fn write_csv(&self, path: &std::path::Path) -> Result<(), String> {
+        crate::csvout::write_csv(
+            path,
+            &CSV_HEADER,
+            self.rows.iter().map(|r| {
+                vec![
+                    r.t,
+                    r.theta_t_ref,
+                    r.theta_m_ref,
+                    r.theta_m,
+                    r.theta_t,
+                    r.gamma_c,
+                    r.payload,
+                    r.gains_payload,
+                    r.estimate,
+                    r.change,
+                    r.change_delta,
+                ]
+            }),
+        )
+    }
 }

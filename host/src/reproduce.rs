@@ -113,7 +113,9 @@ const PAPER: [(&str, [(f64, f64); 5]); 5] = [
 
 /// Which tables to run.
 pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
-    let all = ["2", "3", "4", "5", "6", "6+", "7", "8", "8+", "8d", "9r"];
+    let all = [
+        "2", "3", "4", "5", "6", "6+", "7", "8", "8+", "8d", "9r", "pp",
+    ];
     let mut out = Vec::new();
     for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
         if !all.contains(&t) {

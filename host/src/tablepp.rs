@@ -16,6 +16,8 @@ use simulator::{Measurement, PlantConfig, PlantKind};
 
 /// The model.
 pub const MODEL: &str = "lab_arm";
+/// Cycles of the full table (`flexid reproduce --tables pp`).
+pub const CYCLES: usize = 200;
 /// Moves per cycle.
 pub const MOVES: usize = 12;
 /// One move and its dwell, s.
