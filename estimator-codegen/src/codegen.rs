@@ -245,13 +245,13 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
         fields: quote! {
             bank_state: [crate::bank::ModeState<#t>; #total],
             bank_sums: [crate::bank::BankSums<#t>; #rows_total],
-            bank_outputs: [crate::bank::BankOutput<#t>; #rows_total],
+            bank_shadow: [crate::bank::BankSums<#t>; #rows_total],
             bank_finite: bool,
         },
         new: quote! {
             bank_state: [[[#zero; 2]; 2]; #total],
             bank_sums: [[#zero; 3]; #rows_total],
-            bank_outputs: [[#zero; 2]; #rows_total],
+            bank_shadow: [[#zero; 3]; #rows_total],
             bank_finite: true,
         },
         finite: quote! {
@@ -262,8 +262,9 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
                 true
             }
             #[inline]
-            fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
-                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, &mut self.bank_outputs, theta_m, gamma_c, lambda);
+            fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+                let sh: &mut [crate::bank::BankSums<#t>] = if shadow { &mut self.bank_shadow } else { &mut [] };
+                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, sh, theta_m, gamma_c, lambda);
                 crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy)
             }
             fn bank_restart(&mut self) {
@@ -272,8 +273,14 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             fn bank_is_finite(&self) -> bool {
                 self.bank_finite
             }
-            fn bank_view(&self) -> Option<crate::bank::BankView<'_, #t>> {
-                Some(crate::bank::BankView { coords: &BANK_COORDINATES, dampings: &BANK_DAMPINGS, outputs: &self.bank_outputs })
+            fn bank_shadow_restart(&mut self) {
+                self.bank_shadow = [[#zero; 3]; #rows_total];
+            }
+            fn bank_shadow_estimate(&self, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_shadow, energy)
+            }
+            fn bank_adopt_shadow(&mut self) {
+                self.bank_sums = self.bank_shadow;
             }
             fn bank_rest(&mut self, theta_m: #t) {
                 crate::bank::rest(&BANK, &mut self.bank_state, theta_m);
@@ -350,8 +357,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let change_threshold = ft.lit(ft.round(cv.change_threshold));
     let change_forgetting = ft.lit(ft.round(cv.change_forgetting));
     let change_min = ft.lit(ft.round(cv.change_min));
-    let rest_angle = ft.lit(ft.round(cv.rest_angle));
-    let rest_samples = Literal::u32_unsuffixed(cv.rest_samples);
+    let change_samples = ft.lit(ft.round(cv.change_samples));
     let bank = bank_code(ft, d);
     let (bank_hyps, bank_coords, bank_rows, bank_zetas) = if bank.is_some() {
         (
@@ -516,8 +522,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 change_threshold: #change_threshold,
                 change_forgetting: #change_forgetting,
                 change_min: #change_min,
-                rest_angle: #rest_angle,
-                rest_samples: #rest_samples,
+                change_samples: #change_samples,
             };
 
             /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).
@@ -819,8 +824,8 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn has_bank(&self) -> bool {
                     match self { #(Self::#idents(f) => f.has_bank(),)* }
                 }
-                fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
-                    match self { #(Self::#idents(f) => f.bank_update(theta_m, gamma_c, lambda, energy),)* }
+                fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_update(theta_m, gamma_c, lambda, energy, shadow),)* }
                 }
                 fn bank_restart(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_restart(),)* }
@@ -828,8 +833,14 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn bank_is_finite(&self) -> bool {
                     match self { #(Self::#idents(f) => f.bank_is_finite(),)* }
                 }
-                fn bank_view(&self) -> Option<crate::bank::BankView<'_, #t>> {
-                    match self { #(Self::#idents(f) => f.bank_view(),)* }
+                fn bank_shadow_restart(&mut self) {
+                    match self { #(Self::#idents(f) => f.bank_shadow_restart(),)* }
+                }
+                fn bank_shadow_estimate(&self, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_shadow_estimate(energy),)* }
+                }
+                fn bank_adopt_shadow(&mut self) {
+                    match self { #(Self::#idents(f) => f.bank_adopt_shadow(),)* }
                 }
                 fn bank_rest(&mut self, theta_m: #t) {
                     match self { #(Self::#idents(f) => f.bank_rest(theta_m),)* }

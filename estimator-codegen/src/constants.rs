@@ -47,10 +47,8 @@ pub struct ConfigValues {
     pub change_forgetting: f64,
     /// `change_min`.
     pub change_min: f64,
-    /// `change_rest_angle`, rad.
-    pub rest_angle: f64,
-    /// `change_rest_time` in samples, ⌈τ/T⌉.
-    pub rest_samples: u32,
+    /// `change_window` / T.
+    pub change_samples: f64,
 }
 
 /// The estimator's constants of `d`.
@@ -78,8 +76,7 @@ pub fn config_values(d: &Discretized) -> ConfigValues {
         },
         change_forgetting: (-m.period / e.change_window).exp(),
         change_min: e.change_min,
-        rest_angle: e.change_rest_angle,
-        rest_samples: (e.change_rest_time / m.period).ceil().min(1e6) as u32,
+        change_samples: e.change_window / m.period,
     }
 }
 

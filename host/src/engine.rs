@@ -104,7 +104,7 @@ pub struct OwnedBank<T> {
     modes: Vec<runtime::bank::BankMode<T>>,
     state: Vec<runtime::bank::ModeState<T>>,
     sums: Vec<runtime::bank::BankSums<T>>,
-    outputs: Vec<runtime::bank::BankOutput<T>>,
+    shadow: Vec<runtime::bank::BankSums<T>>,
     dampings: Vec<T>,
     finite: bool,
 }
@@ -151,7 +151,7 @@ impl<T: Real> OwnedBank<T> {
             n: b.modes_per_hypothesis,
             state: vec![[[T::ZERO; 2]; 2]; modes.len()],
             sums: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
-            outputs: vec![[T::ZERO; 2]; b.hypotheses.len() * b.damping_rows()],
+            shadow: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
             dampings: b.dampings.iter().map(|&z| T::from_f64(z)).collect(),
             finite: true,
             modes,
@@ -198,8 +198,8 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             for s in b.sums.iter_mut() {
                 *s = [T::ZERO; 3];
             }
-            for o in b.outputs.iter_mut() {
-                *o = [T::ZERO; 2];
+            for s in b.shadow.iter_mut() {
+                *s = [T::ZERO; 3];
             }
             b.finite = true;
         }
@@ -216,6 +216,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
         gamma_c: T,
         lambda: T,
         energy: T,
+        shadow: bool,
     ) -> Option<runtime::bank::BankEstimate<T>> {
         let b = self.bank.as_mut()?;
         b.finite = runtime::bank::update(
@@ -223,7 +224,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             b.n,
             &mut b.state,
             &mut b.sums,
-            &mut b.outputs,
+            if shadow { &mut b.shadow } else { &mut [] },
             theta_m,
             gamma_c,
             lambda,
@@ -245,12 +246,21 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             runtime::bank::rest(&b.modes, &mut b.state, theta_m);
         }
     }
-    fn bank_view(&self) -> Option<runtime::bank::BankView<'_, T>> {
-        self.bank.as_ref().map(|b| runtime::bank::BankView {
-            coords: &b.coords,
-            dampings: &b.dampings,
-            outputs: &b.outputs,
-        })
+    fn bank_shadow_restart(&mut self) {
+        if let Some(b) = &mut self.bank {
+            for s in b.shadow.iter_mut() {
+                *s = [T::ZERO; 3];
+            }
+        }
+    }
+    fn bank_shadow_estimate(&self, energy: T) -> Option<runtime::bank::BankEstimate<T>> {
+        let b = self.bank.as_ref()?;
+        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.shadow, energy)
+    }
+    fn bank_adopt_shadow(&mut self) {
+        if let Some(b) = &mut self.bank {
+            b.sums.clone_from(&b.shadow);
+        }
     }
 }
 
@@ -300,8 +310,9 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
         gamma_c: T,
         lambda: T,
         energy: T,
+        shadow: bool,
     ) -> Option<runtime::bank::BankEstimate<T>> {
-        both!(self, f => f.bank_update(theta_m, gamma_c, lambda, energy))
+        both!(self, f => f.bank_update(theta_m, gamma_c, lambda, energy, shadow))
     }
     fn bank_restart(&mut self) {
         both!(self, f => f.bank_restart())
@@ -309,8 +320,14 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     fn bank_is_finite(&self) -> bool {
         both!(self, f => f.bank_is_finite())
     }
-    fn bank_view(&self) -> Option<runtime::bank::BankView<'_, T>> {
-        both!(self, f => f.bank_view())
+    fn bank_shadow_restart(&mut self) {
+        both!(self, f => f.bank_shadow_restart())
+    }
+    fn bank_shadow_estimate(&self, energy: T) -> Option<runtime::bank::BankEstimate<T>> {
+        both!(self, f => f.bank_shadow_estimate(energy))
+    }
+    fn bank_adopt_shadow(&mut self) {
+        both!(self, f => f.bank_adopt_shadow())
     }
     fn bank_rest(&mut self, theta_m: T) {
         both!(self, f => f.bank_rest(theta_m))
@@ -418,8 +435,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         change_threshold: T::from_f64(v.change_threshold),
         change_forgetting: T::from_f64(v.change_forgetting),
         change_min: T::from_f64(v.change_min),
-        rest_angle: T::from_f64(v.rest_angle),
-        rest_samples: v.rest_samples,
+        change_samples: T::from_f64(v.change_samples),
     }
 }
 

@@ -174,14 +174,8 @@ pub const DEFAULT_CHANGE_THRESHOLD: f64 = 20.0;
 /// The default `[estimator] change_window`, s.
 pub const DEFAULT_CHANGE_WINDOW: f64 = 0.1;
 
-/// The default `[estimator] change_min`: 8 % of the payload.
-pub const DEFAULT_CHANGE_MIN: f64 = 0.08;
-
-/// The default `[estimator] change_rest_angle`, rad.
-pub const DEFAULT_CHANGE_REST_ANGLE: f64 = 1e-3;
-
-/// The default `[estimator] change_rest_time`, s.
-pub const DEFAULT_CHANGE_REST_TIME: f64 = 0.2;
+/// The default `[estimator] change_min`: 5 % of the payload.
+pub const DEFAULT_CHANGE_MIN: f64 = 0.05;
 
 /// The largest number of per-mode damping ratios a file may list.
 pub const MAX_DAMPING_ENTRIES: usize = 16;
@@ -345,8 +339,6 @@ struct RawEstimator {
     change_threshold: Option<f64>,
     change_window: Option<f64>,
     change_min: Option<f64>,
-    change_rest_angle: Option<f64>,
-    change_rest_time: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -460,25 +452,21 @@ pub struct Estimator {
     /// `runtime::change`). Default false: one identification per run, as
     /// the paper.
     pub change_detection: bool,
-    /// The GLR level a change must reach (default
-    /// [`DEFAULT_CHANGE_THRESHOLD`]). Higher: fewer false alarms, later
-    /// detection; T ≈ χ²₁ without a change on white noise, and about the
-    /// number of informative samples in the window with one.
+    /// The level T = Δ̂²/σ̂² a change must reach (default
+    /// [`DEFAULT_CHANGE_THRESHOLD`]; χ²₁ without a change on white noise).
+    /// Higher: fewer false alarms, later detection (measured on the arm,
+    /// README "Pick and place": 20 → 3 false alarms in 360 moves, 95 % of
+    /// changes detected within 0.28 s; 200 → none, 0.50 s).
     pub change_threshold: f64,
-    /// τ_c, s: the detector's forgetting time constant (default
-    /// [`DEFAULT_CHANGE_WINDOW`]). Shorter: a faster reaction and a noisier
-    /// statistic.
+    /// s (default [`DEFAULT_CHANGE_WINDOW`]). oe: no decision before this
+    /// much of a move has been seen (the first samples of a step are the
+    /// model's error at its largest); ratio/lsq/iv: the GLR's forgetting
+    /// time constant. Shorter: a faster reaction, more false alarms.
     pub change_window: f64,
     /// The smallest relative change |Δ̂|/m̂ declared (default
     /// [`DEFAULT_CHANGE_MIN`]): below it the model's own error on the arm
-    /// would rearm it; a change that small leaves the old gains' row.
+    /// would rearm it; a smaller change stays undetected (its error stays).
     pub change_min: f64,
-    /// oe with change detection: the arm is at rest when θm stays within
-    /// this of where it was (rad, default [`DEFAULT_CHANGE_REST_ANGLE`]) …
-    pub change_rest_angle: f64,
-    /// … for this long (s, default [`DEFAULT_CHANGE_REST_TIME`]); at rest
-    /// the bank's predictors are held at rest (`runtime::bank::rest`).
-    pub change_rest_time: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).
     pub hypotheses: usize,
@@ -1493,28 +1481,7 @@ fn estimator_section(
             format!("must lie in [0, 1) (a fraction of the payload), got {change_min}"),
         ));
     }
-    let change_rest_angle = ck.positive(
-        "estimator.change_rest_angle",
-        e.and_then(|e| e.change_rest_angle)
-            .unwrap_or(DEFAULT_CHANGE_REST_ANGLE),
-    )?;
-    let change_rest_time = ck.positive(
-        "estimator.change_rest_time",
-        e.and_then(|e| e.change_rest_time)
-            .unwrap_or(DEFAULT_CHANGE_REST_TIME),
-    )?;
-    if change_rest_time < period || change_rest_time > 1e6 * period {
-        return Err(ck.err(
-            "estimator.change_rest_time",
-            format!(
-                "{change_rest_time} s is outside 1 … 10⁶ sampling periods ({period} … {} s)",
-                1e6 * period
-            ),
-        ));
-    }
     Ok(Estimator {
-        change_rest_angle,
-        change_rest_time,
         change_detection,
         change_threshold,
         change_window,

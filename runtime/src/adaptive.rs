@@ -7,6 +7,13 @@
 //! constant from the model's `[controller].bumpless_time`), so θm_ref is
 //! continuous.
 //!
+//! Pick and place: [`AdaptiveController::rearm`] (at a grasp or a release)
+//! starts a new identification and keeps the gains until it converges;
+//! with the model's `change_detection` the estimator finds the change by
+//! itself (each change of the tip reference starts a move,
+//! `Estimator::move_started`). Every convergence switches the gains again,
+//! bumplessly; [`GainSource::Identified`] says why it ran.
+//!
 //! Two structures ([`Structure`]) apply the PD law
 //! `θm_ref = θt_ref + Kp(θt_ref − θ̂t) − Kv·dθ̂t/dt`:
 //!
@@ -147,6 +154,9 @@ pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
     /// An identification is running whose convergence switches the gains
     /// (from start, [`AdaptiveController::rearm`] or a detected change).
     pending: bool,
+    /// The last tip reference: a change starts a move
+    /// ([`Estimator::move_started`]).
+    last_ref: T,
 }
 
 impl<
@@ -189,6 +199,7 @@ impl<
             rejects: 0,
             k: 0,
             pending: true,
+            last_ref: T::ZERO,
         }
     }
 
@@ -227,6 +238,7 @@ impl<
         self.rejects = 0;
         self.k = 0;
         self.pending = true;
+        self.last_ref = T::ZERO;
     }
 
     /// Starts a new identification now (a grasp or a release: the payload
@@ -257,6 +269,10 @@ impl<
 
     /// One sample: the tip reference θt_ref and the measurements θm, Γc.
     pub fn update(&mut self, theta_t_ref: T, theta_m: T, gamma_c: T) -> Control<T> {
+        if self.started && theta_t_ref != self.last_ref {
+            self.estimator.move_started();
+        }
+        self.last_ref = theta_t_ref;
         let step = self.estimator.update(theta_m, gamma_c);
         if step.rearm == Some(Identification::ChangeDetected) {
             // The estimator found the payload changed and rearmed itself.

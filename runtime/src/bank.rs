@@ -63,11 +63,6 @@ pub type ModeState<T> = [[T; 2]; 2];
 /// Per hypothesis: [J, G, H] = [Σr², Σrŝ, Σŝ²].
 pub type BankSums<T> = [T; 3];
 
-/// Per hypothesis, the latest sample's prediction and sensitivity
-/// [Γ̂c_j, ŝ_j]: what the change detection ([`crate::change`]) reads at the
-/// identified payload after convergence ([`Probe`]).
-pub type BankOutput<T> = [T; 2];
-
 /// The bank's reading after one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BankEstimate<T> {
@@ -89,9 +84,15 @@ pub struct BankEstimate<T> {
 }
 
 /// One sample through every hypothesis: `modes` holds K·n entries
-/// (hypothesis-major), `state` as many, `sums` and `outputs` K. θm relative
-/// to the rest position (the caller's job). A non-finite Γc (a rejected
-/// reading) runs the predictors on θm but leaves the sums alone.
+/// (hypothesis-major), `state` as many, `sums` K. θm relative to the rest
+/// position (the caller's job). A non-finite Γc (a rejected reading) runs
+/// the predictors on θm but leaves the sums alone.
+///
+/// `shadow` (K entries, or empty: off) gets the same sums as `sums`: the
+/// change detection keeps them from the arm's last rest on (restarted
+/// there), so that a payload that changed during the rest is identified
+/// from the move's start, its data compared with the payload in use
+/// (`Estimator`, change detection).
 ///
 /// Returns whether the bank is still finite, in O(1): Σ_j (J_j + H_j) is
 /// finite exactly when every J and H is, and then every G too
@@ -106,7 +107,7 @@ pub fn update<T: Real>(
     n: usize,
     state: &mut [ModeState<T>],
     sums: &mut [BankSums<T>],
-    outputs: &mut [BankOutput<T>],
+    shadow: &mut [BankSums<T>],
     theta_m: T,
     gamma_c: T,
     lambda: T,
@@ -115,11 +116,11 @@ pub fn update<T: Real>(
         return true;
     }
     let mut total = T::ZERO;
-    for (((hyp, st), sum), out) in modes
+    for (j, ((hyp, st), sum)) in modes
         .chunks(n)
         .zip(state.chunks_mut(n))
         .zip(sums.iter_mut())
-        .zip(outputs.iter_mut())
+        .enumerate()
     {
         let mut pred = T::ZERO;
         let mut sens = T::ZERO;
@@ -139,124 +140,23 @@ pub fn update<T: Real>(
             pred = pred + y;
             sens = sens + m.gain_ratio * y - w;
         }
-        *out = [pred, sens];
         if !gamma_c.is_finite() {
             continue;
         }
         let r = gamma_c - pred;
-        sum[0] = lambda * sum[0] + r * r;
-        sum[1] = lambda * sum[1] + r * sens;
-        sum[2] = lambda * sum[2] + sens * sens;
+        let (rr, rs, ss) = (r * r, r * sens, sens * sens);
+        sum[0] = lambda * sum[0] + rr;
+        sum[1] = lambda * sum[1] + rs;
+        sum[2] = lambda * sum[2] + ss;
         total = total + sum[0] + sum[2];
+        if let Some(sh) = shadow.get_mut(j) {
+            sh[0] = lambda * sh[0] + rr;
+            sh[1] = lambda * sh[1] + rs;
+            sh[2] = lambda * sh[2] + ss;
+            total = total + sh[0] + sh[2];
+        }
     }
     total.is_finite()
-}
-
-/// A bank's tables and latest outputs, for reading the prediction at a
-/// payload between the hypotheses ([`Probe`]).
-#[derive(Clone, Copy, Debug)]
-pub struct BankView<'a, T> {
-    /// The payload hypotheses' coordinates (K, ascending in m).
-    pub coords: &'a [Coordinate<T>],
-    /// The damping hypotheses (Z; empty when the file gives ζ).
-    pub dampings: &'a [T],
-    /// [`BankOutput`] of every (damping, payload) hypothesis, damping-major.
-    pub outputs: &'a [BankOutput<T>],
-}
-
-/// Where the identified payload m̂ (and ζ̂) sits in the bank: the damping
-/// row nearest ζ̂, the two payload hypotheses around m̂ and the cubic
-/// Hermite weights in u = ω₁ (the coordinate [`estimate`] interpolates the
-/// cost in). Found once, at convergence ([`Probe::locate`]); each later
-/// sample reads Γ̂c(m̂) and ŝ(m̂) from the bank's outputs in a few
-/// multiplications ([`Probe::read`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Probe<T> {
-    /// Index of the lighter hypothesis of the pair in `outputs` (row included).
-    index: usize,
-    /// Hermite weights: on Γ̂ of the heavier, on its slope in u, on Γ̂ of the
-    /// lighter, on its slope.
-    weights: [T; 4],
-    /// dm/du·h of the heavier and the lighter (the slopes' scale).
-    scale: [T; 2],
-    /// Linear weight of the lighter hypothesis for ŝ.
-    t: T,
-}
-
-impl<T: Real> Probe<T> {
-    /// The probe at payload `m` and damping `zeta` (NaN: the first row);
-    /// `None` outside the hypotheses or on non-finite input.
-    pub fn locate(view: &BankView<'_, T>, m: T, zeta: T) -> Option<Probe<T>> {
-        let c = view.coords;
-        let k = c.len();
-        if k < 2 || !m.is_finite() {
-            return None;
-        }
-        let mut row = 0usize;
-        let mut best = T::NAN;
-        for (i, z) in view.dampings.iter().enumerate() {
-            let d = (*z - zeta).abs();
-            if i == 0 || d < best {
-                best = d;
-                row = i;
-            }
-        }
-        // The pair (j, j + 1) with m_j ≤ m ≤ m_{j+1}.
-        let (j, pair) = c
-            .windows(2)
-            .enumerate()
-            .find(|(_, w)| w[0].m <= m && m <= w[1].m)?;
-        let (a, b) = (pair.first()?, pair.get(1)?);
-        let h = a.u - b.u;
-        let two = T::ONE + T::ONE;
-        let three = two + T::ONE;
-        let mass = |t: T| {
-            let (t2, t3) = (t * t, t * t * t);
-            (two * t3 - three * t2 + T::ONE) * b.m
-                + (t3 - two * t2 + t) * b.dm_du * h
-                + (three * t2 - two * t3) * a.m
-                + (t3 - t2) * a.dm_du * h
-        };
-        // m(t) runs from m_{j+1} (t = 0) down to m_j (t = 1); bisection
-        // (once per convergence, a fixed 40 steps).
-        let (mut lo, mut hi) = (T::ZERO, T::ONE);
-        for _ in 0..40 {
-            let mid = (lo + hi) / two;
-            if mass(mid) > m {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let t = (lo + hi) / two;
-        let (t2, t3) = (t * t, t * t * t);
-        let index = row.checked_mul(k)?.checked_add(j)?;
-        if index + 1 >= view.outputs.len() {
-            return None;
-        }
-        Some(Probe {
-            index,
-            weights: [
-                two * t3 - three * t2 + T::ONE,
-                t3 - two * t2 + t,
-                three * t2 - two * t3,
-                t3 - t2,
-            ],
-            scale: [b.dm_du * h, a.dm_du * h],
-            t,
-        })
-    }
-
-    /// Γ̂c(m̂) and ŝ(m̂) from the bank's latest outputs: Γ̂ by the cubic
-    /// Hermite interpolant in u (its slopes dΓ̂/du = ŝ·dm/du), ŝ linearly.
-    pub fn read(&self, outputs: &[BankOutput<T>]) -> Option<(T, T)> {
-        let a = outputs.get(self.index)?;
-        let b = outputs.get(self.index + 1)?;
-        let [w0, w1, w2, w3] = self.weights;
-        let pred = w0 * b[0] + w1 * b[1] * self.scale[0] + w2 * a[0] + w3 * a[1] * self.scale[1];
-        let sens = b[1] + self.t * (a[1] - b[1]);
-        Some((pred, sens))
-    }
 }
 
 /// Puts every predictor at rest at the motor angle `theta_m` (relative to

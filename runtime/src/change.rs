@@ -1,12 +1,16 @@
 //! Payload change detection after convergence (pick and place: a payload
 //! that changes between moves).
 //!
-//! Once the stopping rule has fired at m̂, every later sample gives the
-//! residual of the identified model and its payload sensitivity:
+//! This module is the detector of the equation-error methods (ratio, lsq,
+//! iv); `oe` compares the bank's estimate from the data since the move's
+//! start with the payload in use (`Estimator::move_started`), which
+//! measured far better on the distributed beam (README, "Pick and place":
+//! this GLR on the oe prediction error detected 9 of 33 changes there, the
+//! comparison 318 of 330). For ratio, lsq and iv it is unmeasured on the arm.
 //!
-//! - `oe`: r = Γc − Γ̂c(m̂), ŝ = ∂Γ̂c/∂m at m̂, read from the bank's
-//!   predictors ([`crate::bank::Probe`]);
-//! - ratio, lsq, iv: the equation error r = Ñ − m̂·D̃ of Eq. 5 and ŝ = D̃.
+//! Once the stopping rule has fired at m̂, every later sample gives the
+//! residual of the identified model and its payload sensitivity: the
+//! equation error r = Ñ − m̂·D̃ of Eq. 5 and ŝ = D̃.
 //!
 //! If the payload has become m̂ + Δ, r ≈ Δ·ŝ + noise. The detector is the
 //! generalised likelihood ratio for an unknown Δ in that direction over an
@@ -24,11 +28,10 @@
 //! error on the arm (which projects onto ŝ as a small apparent Δ) and
 //! changes the estimator cannot resolve from rearming it.
 //!
-//! Why this and not a CUSUM on the normalised residual r²/σ̂²: the CUSUM
+//! Why not a CUSUM on the normalised residual r²/σ̂² (not measured): it
 //! reacts to every misfit, the model's error on a richer arm included, and
 //! needs σ̂; the GLR looks only along the payload's direction and needs no
-//! noise model (measured: `flexid reproduce --tables pp`, README
-//! "Pick and place").
+//! noise model.
 //!
 //! At rest ŝ ≈ 0 and nothing accumulates: a payload exchanged during a
 //! dwell is found once the next move excites the arm.

@@ -19,7 +19,6 @@
 //! division, and two passes over the `W`-sample window (the two-pass mean and
 //! variance is exact where running sums would drift in f32).
 
-use crate::bank::Probe;
 use crate::change::ChangeDetector;
 use crate::filters::EstimatorFilters;
 use crate::real::Real;
@@ -105,11 +104,9 @@ pub struct Config<T> {
     pub change_forgetting: T,
     /// The smallest relative change |Δ̂|/|m̂| declared (`change_min`).
     pub change_min: T,
-    /// oe with change detection: θm within this of where it was for
-    /// `rest_samples` is the arm at rest (`change_rest_angle`, rad).
-    pub rest_angle: T,
-    /// … for this many samples (`change_rest_time` / T).
-    pub rest_samples: u32,
+    /// oe: the data a decision needs, in samples since the move's start
+    /// (`change_window` / T).
+    pub change_samples: T,
 }
 
 /// Where the estimator stands.
@@ -253,12 +250,10 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     /// The change detection's sums, and whether it watches (converged).
     detector: ChangeDetector<T>,
     watching: bool,
-    /// oe: where the identified payload sits in the bank.
-    probe: Option<Probe<T>>,
-    /// oe with change detection: θm at the start of the current quiet
-    /// stretch, and its length in samples.
-    rest_ref: T,
-    rest_count: u32,
+    /// oe with change detection: ΣλᵏΓc² and Σλᵏ of the bank's shadow sums
+    /// (since the current move's start).
+    shadow_energy: T,
+    shadow_weight: T,
 }
 
 /// Where an [`Estimator`] reads its settings from.
@@ -311,9 +306,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             event: None,
             detector: ChangeDetector::new(),
             watching: false,
-            probe: None,
-            rest_ref: T::ZERO,
-            rest_count: 0,
+            shadow_energy: T::ZERO,
+            shadow_weight: T::ZERO,
             config,
         }
     }
@@ -362,7 +356,8 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.cause = Identification::Initial;
         self.event = None;
         self.watching = false;
-        self.probe = None;
+        self.shadow_energy = T::ZERO;
+        self.shadow_weight = T::ZERO;
     }
 
     /// Starts a new identification now, keeping everything that tracks the
@@ -389,11 +384,48 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
 
     fn rearm_for(&mut self, why: Identification) {
         self.restart_window();
+        self.restart_shadow();
         self.status = Status::Running;
         self.cause = why;
         self.event = Some(why);
         self.watching = false;
-        self.probe = None;
+    }
+
+    /// A detected change (oe): the new identification keeps the bank's
+    /// data since the move's start (the shadow sums), so it is as far on as
+    /// if the caller had rearmed at the grasp.
+    fn rearm_adopting_shadow(&mut self) {
+        self.restart_window();
+        self.filters.bank_adopt_shadow();
+        self.c_nn = self.shadow_energy;
+        self.status = Status::Running;
+        self.cause = Identification::ChangeDetected;
+        self.event = Some(Identification::ChangeDetected);
+        self.watching = false;
+    }
+
+    fn restart_shadow(&mut self) {
+        self.filters.bank_shadow_restart();
+        self.shadow_energy = T::ZERO;
+        self.shadow_weight = T::ZERO;
+    }
+
+    /// A new move starts now (the adaptive controller calls this when the
+    /// tip reference changes). With change detection on, `oe` watches each
+    /// move from its start: the bank's predictors are put at rest at the
+    /// last motor angle (as [`Estimator::rearm`] does) and its shadow sums
+    /// restart, so that the data of this move alone are compared with the
+    /// payload in use. Otherwise nothing.
+    pub fn move_started(&mut self) {
+        if self.config.config().change_threshold <= T::ZERO
+            || self.config.config().method != Method::Oe
+        {
+            return;
+        }
+        if let Some((theta, _)) = self.last_good {
+            self.filters.bank_rest(theta);
+        }
+        self.restart_shadow();
     }
 
     /// Why the identification in progress (or the last one) was started.
@@ -687,10 +719,6 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             // Converged on this sample: the detector starts from here.
             self.watching = true;
             self.detector.reset();
-            self.probe = self
-                .filters
-                .bank_view()
-                .and_then(|v| Probe::locate(&v, estimate + cfg.correction, step.damping));
             return;
         }
         let Some((r, s)) = residual else {
@@ -711,27 +739,23 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// `Step::d` the information Σŝ² there.
     fn update_bank(&mut self, k: u32, theta_m: T, gamma_c: T, accepted: bool) -> Step<T> {
         let lam = self.config.config().bank_forgetting;
-        if self.config.config().change_threshold > T::ZERO {
-            // At rest, the predictors are held at rest at θm: vibration
-            // they carry from earlier moves (the model's modes are not
-            // the arm's, nor damped as the arm is) would otherwise be read
-            // as a change on the next move. A payload exchanged during the
-            // rest then meets predictors that start with the arm.
-            if (theta_m - self.rest_ref).abs() <= self.config.config().rest_angle {
-                self.rest_count = self.rest_count.saturating_add(1);
-            } else {
-                self.rest_ref = theta_m;
-                self.rest_count = 0;
-            }
-            if self.rest_count >= self.config.config().rest_samples {
-                self.filters.bank_rest(theta_m);
-            }
-        }
+        let detecting = self.config.config().change_threshold > T::ZERO;
         if gamma_c.is_finite() {
             let en = lam * self.c_nn + gamma_c * gamma_c;
             self.c_nn = if en.is_finite() { en } else { T::ZERO };
+            if detecting {
+                let se = lam * self.shadow_energy + gamma_c * gamma_c;
+                let sw = lam * self.shadow_weight + T::ONE;
+                (self.shadow_energy, self.shadow_weight) = if se.is_finite() && sw.is_finite() {
+                    (se, sw)
+                } else {
+                    (T::ZERO, T::ZERO)
+                };
+            }
         }
-        let b = self.filters.bank_update(theta_m, gamma_c, lam, self.c_nn);
+        let b = self
+            .filters
+            .bank_update(theta_m, gamma_c, lam, self.c_nn, detecting);
         if !self.filters.bank_is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
@@ -756,19 +780,55 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             step.damping = b.damping;
             step.damping_information = b.damping_information;
         }
-        if self.config.config().change_threshold <= T::ZERO {
-            return step;
+        if detecting {
+            self.watch_bank(&mut step);
         }
-        // The prediction error at the identified payload, read from the
-        // bank's predictors (a rejected Γc gives none).
-        let residual = match (self.probe, self.filters.bank_view()) {
-            (Some(p), Some(v)) if gamma_c.is_finite() && accepted => {
-                p.read(v.outputs).map(|(pred, sens)| (gamma_c - pred, sens))
-            }
-            _ => None,
-        };
-        self.watch(&mut step, residual);
         step
+    }
+
+    /// The change detection of `oe`: the bank's estimate from its shadow
+    /// sums (the data since the move's start, [`Estimator::move_started`])
+    /// against the payload in use. Both are the same estimator on the same kind of motion, so the
+    /// model's own error on the arm (its bias) is common to both and
+    /// cancels; the shadow's own variance σ² = (J/N_eff)/Σŝ² makes
+    /// T = Δ̂²/σ² a χ²₁ statistic without a change. A change is declared
+    /// when T ≥ `change_threshold`, |Δ̂| ≥ `change_min`·m̂ and the shadow's
+    /// fit R² passes `min_correlation` (no decision on data without the
+    /// payload in them); the new identification then adopts the shadow.
+    fn watch_bank(&mut self, step: &mut Step<T>) {
+        let cfg = *self.config.config();
+        let Status::Converged { estimate, .. } = self.status else {
+            return;
+        };
+        if !self.watching {
+            self.watching = true;
+            return;
+        }
+        let Some(e) = self.filters.bank_shadow_estimate(self.shadow_energy) else {
+            return;
+        };
+        let fit = T::ONE - e.cost / e.energy;
+        // No decision on the first `change_window` seconds of a move: the
+        // shadow's estimate from a few samples of the reference step is
+        // the model's error at its largest, not the payload (measured: every
+        // false alarm on the distributed beam fell 40–70 ms into a move).
+        // NaN-aware: a NaN fit or weight decides nothing.
+        let enough = fit >= cfg.min_correlation && self.shadow_weight >= cfg.change_samples;
+        if !enough {
+            return;
+        }
+        let var = (e.cost / self.shadow_weight) / e.information;
+        let delta = e.estimate - (estimate + cfg.correction);
+        let t = (delta / var) * delta;
+        if !(t.is_finite() && delta.is_finite()) {
+            return;
+        }
+        step.change = t;
+        step.change_delta = delta;
+        if t >= cfg.change_threshold && delta.abs() >= cfg.change_min * estimate.abs() {
+            self.rearm_adopting_shadow();
+            step.status = self.status;
+        }
     }
 
     /// The window, the stopping rule and the step, common to every method.

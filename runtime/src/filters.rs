@@ -22,12 +22,14 @@ pub trait EstimatorFilters<T> {
     /// One sample through the bank (θm relative to rest, forgetting λ,
     /// `energy` = the caller's ΣλᵏΓc²) and its estimate; `None` without a
     /// bank or before the cost has a minimum inside the hypotheses.
+    /// `shadow`: also accumulate the shadow sums (change detection).
     fn bank_update(
         &mut self,
         _theta_m: T,
         _gamma_c: T,
         _lambda: T,
         _energy: T,
+        _shadow: bool,
     ) -> Option<crate::bank::BankEstimate<T>> {
         None
     }
@@ -38,11 +40,15 @@ pub trait EstimatorFilters<T> {
     fn bank_is_finite(&self) -> bool {
         self.is_finite()
     }
-    /// The bank's tables and latest outputs (the change detection reads the
-    /// prediction at the identified payload); `None` without a bank.
-    fn bank_view(&self) -> Option<crate::bank::BankView<'_, T>> {
+    /// Zeroes the shadow sums (the change detection, at the arm's rest).
+    fn bank_shadow_restart(&mut self) {}
+    /// The estimate from the shadow sums (`energy` = their ΣλᵏΓc²).
+    fn bank_shadow_estimate(&self, _energy: T) -> Option<crate::bank::BankEstimate<T>> {
         None
     }
+    /// The shadow sums become the sums (a detected change: the new
+    /// identification keeps the data since the last rest).
+    fn bank_adopt_shadow(&mut self) {}
     /// Every predictor of the bank at rest at `theta_m` ([`crate::bank::rest`]).
     fn bank_rest(&mut self, _theta_m: T) {}
 }
@@ -69,8 +75,9 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
         gamma_c: T,
         lambda: T,
         energy: T,
+        shadow: bool,
     ) -> Option<crate::bank::BankEstimate<T>> {
-        (**self).bank_update(theta_m, gamma_c, lambda, energy)
+        (**self).bank_update(theta_m, gamma_c, lambda, energy, shadow)
     }
     fn bank_restart(&mut self) {
         (**self).bank_restart()
@@ -78,8 +85,14 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     fn bank_is_finite(&self) -> bool {
         (**self).bank_is_finite()
     }
-    fn bank_view(&self) -> Option<crate::bank::BankView<'_, T>> {
-        (**self).bank_view()
+    fn bank_shadow_restart(&mut self) {
+        (**self).bank_shadow_restart()
+    }
+    fn bank_shadow_estimate(&self, energy: T) -> Option<crate::bank::BankEstimate<T>> {
+        (**self).bank_shadow_estimate(energy)
+    }
+    fn bank_adopt_shadow(&mut self) {
+        (**self).bank_adopt_shadow()
     }
     fn bank_rest(&mut self, theta_m: T) {
         (**self).bank_rest(theta_m)

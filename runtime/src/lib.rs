@@ -7,6 +7,9 @@
 //!   difference equations, f32 and f64);
 //! - [`estimator`]: the on-line estimate and the stopping rule of §4.1 around
 //!   the generated filters;
+//! - [`bank`]: the output-error bank's kernel; [`adaptive`] and [`gains`]:
+//!   the outer loop and its table; [`change`]: payload change detection of
+//!   the equation-error methods;
 //! - [`sos`]: the same second-order sections interpreted from arrays (for
 //!   model files not compiled in, and as the reference the generated code is
 //!   tested against);
