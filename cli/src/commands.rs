@@ -73,50 +73,12 @@ pub fn simulate_schedule(
         o.write_csv(p)?;
     }
     if let Some(p) = &out.plot {
-        let t: Vec<f64> = o.rows.iter().map(|x| x.t).collect();
         let fig = Figure {
             title: format!(
                 "{} — schedule {} ({} rearms)",
                 m.name, rep.schedule, rep.rearm_mode
             ),
-            panels: vec![
-                Panel {
-                    title: "tip angle θt".into(),
-                    x_label: "t (s)".into(),
-                    y_label: "rad".into(),
-                    series: vec![
-                        Series::new(
-                            "θt_ref",
-                            t.clone(),
-                            o.rows.iter().map(|x| x.theta_t_ref).collect(),
-                        ),
-                        Series::new("θt", t.clone(), o.rows.iter().map(|x| x.theta_t).collect()),
-                    ],
-                    hlines: vec![],
-                    y_range: None,
-                    log_y: false,
-                },
-                Panel {
-                    title: "payload and the gains' estimate".into(),
-                    x_label: "t (s)".into(),
-                    y_label: "kg".into(),
-                    series: vec![
-                        Series::new(
-                            "payload",
-                            t.clone(),
-                            o.rows.iter().map(|x| x.payload).collect(),
-                        ),
-                        Series::new(
-                            "estimate in use",
-                            t,
-                            o.rows.iter().map(|x| x.gains_payload).collect(),
-                        ),
-                    ],
-                    hlines: vec![],
-                    y_range: None,
-                    log_y: false,
-                },
-            ],
+            panels: o.panels(&m.name),
             columns: 1,
         };
         render(&fig, p)?;

@@ -532,6 +532,41 @@ pub const CSV_HEADER: [&str; 11] = [
 ];
 
 impl PickOutcome {
+    /// Two panels of a recorded run, titled with `name`: the tip angle
+    /// beside its reference, and the payload beside the estimate the gains
+    /// use.
+    pub fn panels(&self, name: &str) -> Vec<crate::figure::Panel> {
+        use crate::figure::{Panel, Series};
+        let t: Vec<f64> = self.rows.iter().map(|r| r.t).collect();
+        let col = |f: fn(&PickRow) -> f64| self.rows.iter().map(f).collect::<Vec<f64>>();
+        vec![
+            Panel {
+                title: format!("{name}: tip angle θt"),
+                x_label: "t (s)".into(),
+                y_label: "rad".into(),
+                series: vec![
+                    Series::new("θt_ref", t.clone(), col(|r| r.theta_t_ref)),
+                    Series::new("θt", t.clone(), col(|r| r.theta_t)),
+                ],
+                hlines: vec![],
+                y_range: None,
+                log_y: false,
+            },
+            Panel {
+                title: format!("{name}: payload and the gains' estimate"),
+                x_label: "t (s)".into(),
+                y_label: "kg".into(),
+                series: vec![
+                    Series::new("payload", t.clone(), col(|r| r.payload)),
+                    Series::new("estimate in use", t, col(|r| r.gains_payload)),
+                ],
+                hlines: vec![],
+                y_range: None,
+                log_y: false,
+            },
+        ]
+    }
+
     /// Writes the recorded samples as CSV with [`CSV_HEADER`].
     pub fn write_csv(&self, path: &std::path::Path) -> Result<(), String> {
         crate::csvout::write_csv(

@@ -8,7 +8,7 @@
 //! rearming at every change, detection only, and detection only with the
 //! payload held constant (every detection there is a false alarm).
 
-use crate::figure::{Figure, Panel, Series};
+use crate::figure::Figure;
 use crate::pickplace::{Move, PickOutcome, Rearm, ScheduleRow, run};
 use crate::reproduce::load;
 use rayon::prelude::*;
@@ -376,43 +376,7 @@ pub fn figure() -> Result<Figure, String> {
         (Rearm::Detection, "detection only"),
     ] {
         let o = run_cycle(&d, 1, rearm, false, true)?;
-        let t: Vec<f64> = o.rows.iter().map(|r| r.t).collect();
-        panels.push(Panel {
-            title: format!("{name}: tip angle θt"),
-            x_label: "t (s)".into(),
-            y_label: "rad".into(),
-            series: vec![
-                Series::new(
-                    "θt_ref",
-                    t.clone(),
-                    o.rows.iter().map(|r| r.theta_t_ref).collect(),
-                ),
-                Series::new("θt", t.clone(), o.rows.iter().map(|r| r.theta_t).collect()),
-            ],
-            hlines: vec![],
-            y_range: None,
-            log_y: false,
-        });
-        panels.push(Panel {
-            title: format!("{name}: payload and the gains' estimate"),
-            x_label: "t (s)".into(),
-            y_label: "kg".into(),
-            series: vec![
-                Series::new(
-                    "payload",
-                    t.clone(),
-                    o.rows.iter().map(|r| r.payload).collect(),
-                ),
-                Series::new(
-                    "estimate in use",
-                    t,
-                    o.rows.iter().map(|r| r.gains_payload).collect(),
-                ),
-            ],
-            hlines: vec![],
-            y_range: Some((0.0, 0.25)),
-            log_y: false,
-        });
+        panels.extend(o.panels(name));
     }
     Ok(Figure {
         title: format!(
