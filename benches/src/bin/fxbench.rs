@@ -124,6 +124,7 @@ trait Generated: Real {
         runtime_config: bool,
     );
     fn run_generated_oe(model: &str, input: &[(Self, Self)], iters: usize);
+    fn run_generated_oe_detect(model: &str, input: &[(Self, Self)], iters: usize);
 }
 
 macro_rules! generated_impl {
@@ -198,6 +199,43 @@ macro_rules! generated_impl {
                 with_models!(arm);
                 panic!("unknown model {model}");
             }
+            fn run_generated_oe_detect(model: &str, input: &[($t, $t)], iters: usize) {
+                macro_rules! arm {
+                    ($name:ident) => {
+                        if model == stringify!($name) {
+                            // The file's settings with `change_detection = true`
+                            // (its defaults), as constants: what the generated
+                            // module of such a file is. The open-loop ramp
+                            // never starts a new move, so after convergence
+                            // every sample runs the shadow's estimate too (the
+                            // detection's worst case).
+                            use runtime::models::$name::$t as m;
+                            const DET: runtime::Config<$t> = runtime::Config {
+                                change_threshold: 20.0,
+                                ..m::CONFIG
+                            };
+                            #[derive(Clone, Copy)]
+                            struct DetSettings;
+                            impl runtime::estimator::Settings<$t> for DetSettings {
+                                #[inline(always)]
+                                fn config(&self) -> &runtime::Config<$t> {
+                                    &DET
+                                }
+                            }
+                            let mut e = runtime::Estimator::new(
+                                m::Filters::new(),
+                                [DET.initial; runtime::models::$name::WINDOW],
+                                DetSettings,
+                            );
+                            drive(input, iters, |a, b| step_est(&mut e, a, b));
+                            black_box(&e);
+                            return;
+                        }
+                    };
+                }
+                with_models!(arm);
+                panic!("unknown model {model}");
+            }
         }
     };
 }
@@ -221,6 +259,7 @@ fn icount<T: Generated + benches::hand::SingleMass>(variant: &str, model: &str, 
         "generated" => T::run_generated(model, &input, iters, false, false),
         "generated-ram" => T::run_generated(model, &input, iters, false, true),
         "generated-oe" => T::run_generated_oe(model, &input, iters),
+        "generated-oe-detect" => T::run_generated_oe_detect(model, &input, iters),
         "paper" => {
             let mut m = flexid::reproduce::load(model).expect("shipped model");
             m.controller = None;
@@ -325,9 +364,9 @@ fn callgrind(quick: bool) {
     }
     // BENCHMARKS.md §7.1: the output-error bank against the paper's estimator.
     println!(
-        "| model | type | oe (generated, default) | iv (generated) | paper's estimator (interpreted: its form is not generated) | oe / paper | oe / iv |"
+        "| model | type | oe (generated, default) | oe with change detection | iv (generated) | paper's estimator (interpreted: its form is not generated) | oe / paper | oe / iv |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     for ty in types {
         let base = per_sample(&exe, "empty", "lab_arm", ty);
         for m in &models {
@@ -338,16 +377,17 @@ fn callgrind(quick: bool) {
                 .method;
             if method != model_derive::Method::Oe {
                 println!(
-                    "| {m} | {ty} | — (the file's method is {}) | | | | |",
+                    "| {m} | {ty} | — (the file's method is {}) | | | | | |",
                     method.as_str()
                 );
                 continue;
             }
             let oe = v("generated-oe");
+            let det = v("generated-oe-detect");
             let iv = v("generated");
             let paper = v("paper");
             println!(
-                "| {m} | {ty} | {oe:.1} | {iv:.1} | {paper:.1} | {:.2}× | {:.2}× |",
+                "| {m} | {ty} | {oe:.1} | {det:.1} | {iv:.1} | {paper:.1} | {:.2}× | {:.2}× |",
                 oe / paper,
                 oe / iv
             );
