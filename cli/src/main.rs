@@ -39,6 +39,11 @@ struct Common {
     /// Override the model's [filter].discretization: paper | tustin | zoh.
     #[arg(long, value_parser = parse_disc)]
     discretization: Option<Discretization>,
+    /// Set the model's [estimator].change_detection = true: after each
+    /// identification, rearm by itself when the payload changes (pick and
+    /// place without a grasp signal).
+    #[arg(long)]
+    change_detection: bool,
 }
 
 /// Where a run's results go besides the text report (`simulate`, `estimate`).
@@ -351,6 +356,7 @@ fn overrides(c: &Common) -> Overrides {
     Overrides {
         form: c.form,
         discretization: c.discretization,
+        change_detection: c.change_detection,
     }
 }
 

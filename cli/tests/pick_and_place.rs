@@ -191,5 +191,37 @@ fn control_rearms_on_the_fourth_field() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("1 rearms"), "{err}");
+    // No fourth field, `--change-detection`: the detection finds it.
+    let plain: String = input
+        .lines()
+        .map(|l| format!("{}\n", l.trim_end_matches(",1")))
+        .collect();
+    let mut child = flexid()
+        .args(["control", "lab_arm", "--change-detection"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(plain.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let f: Vec<&str> = stdout.lines().last().unwrap().split(',').collect();
+    assert_eq!(f[3], "converged");
+    let est: f64 = f[2].parse().unwrap();
+    assert!(
+        (est - 0.15).abs() <= 0.02 * 0.15,
+        "detected and re-identified {est} kg, payload 0.15 kg"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -10,6 +10,8 @@ pub struct Overrides {
     pub form: Option<Form>,
     /// `--discretization`.
     pub discretization: Option<Discretization>,
+    /// `--change-detection`: `[estimator] change_detection = true`.
+    pub change_detection: bool,
 }
 
 /// Reads, validates and applies the overrides (the order is re-checked for
@@ -27,6 +29,9 @@ pub fn load(path: &Path, o: &Overrides) -> Result<Model, String> {
     }
     if let Some(d) = o.discretization {
         m.filter.discretization = d;
+    }
+    if o.change_detection {
+        m.estimator.change_detection = true;
     }
     m.check_order(m.estimator.form).map_err(|e| e.to_string())?;
     Ok(m)
