@@ -41,10 +41,7 @@ pub fn run(m: &Model, a: &CalibrateArgs) -> Result<(), String> {
     }
     if a.json {
         let v = CalibrationReport::new(m, &label, a.payload, &c, a.out.as_deref());
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-        );
+        crate::commands::print_json(&v)?;
     } else {
         println!(
             "{}: {} samples of {label}, payload {} kg",

@@ -28,10 +28,7 @@ pub fn simulate(m: &Model, r: &Request, out: &Outputs) -> Result<(), String> {
         render(&fig, p)?;
     }
     if out.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
-        );
+        print_json(&rep)?;
     } else {
         println!(
             "{}: payload {:.4} kg, estimate {:.6} kg ({:+.4} %), {} ({} engine)",
@@ -84,10 +81,7 @@ pub fn simulate_schedule(
         render(&fig, p)?;
     }
     if out.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
-        );
+        print_json(&rep)?;
         return Ok(());
     }
     println!(
@@ -123,6 +117,15 @@ pub fn simulate_schedule(
     if !rep.detections_s.is_empty() {
         println!("  changes detected at {:?} s", rep.detections_s);
     }
+    Ok(())
+}
+
+/// Prints `v` as pretty JSON on stdout (every command's `--json`).
+pub(crate) fn print_json(v: &impl serde::Serialize) -> Result<(), String> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).map_err(|e| e.to_string())?
+    );
     Ok(())
 }
 
@@ -521,10 +524,7 @@ pub fn reproduce(
                 a.push(json!({"table": "pp", "title": "pick and place on the arm: the payload redrawn at every move, caller rearming and detection only", "summary": pp}));
             }
         }
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({ "tables": all })).map_err(|e| e.to_string())?
-        );
+        print_json(&json!({ "tables": all }))?;
     } else {
         print!("{}", format_tables(&tabs));
         print!("{}", flexid::reproduce::format_closed_loop(&t7, &t8));
@@ -733,10 +733,7 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
     };
     if json_out {
         let v = flexid::derive_report::gains_json(m, &d)?;
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-        );
+        print_json(&v)?;
     } else {
         println!(
             "{}: PD gains for no overshoot, t_s = {} s (alpha = {} s, c = {} N m/rad); nominal at {} kg: Kp = {:.6}, Kv = {:.6}",

@@ -59,10 +59,7 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
         render(&figure(m, &label, &o, a.request.reference_payload), p)?;
     }
     if a.outputs.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?
-        );
+        crate::commands::print_json(&rep)?;
     } else {
         print!(
             "{}",

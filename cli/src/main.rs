@@ -579,10 +579,7 @@ fn run() -> Result<(), Failure> {
             let d = &disc.derivation;
             if json {
                 let v = flexid::derive_report::derive_json(d, &disc);
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-                );
+                crate::commands::print_json(&v)?;
             } else {
                 print!("{}", model_derive::report::summary(d));
                 println!("\ndiscrete ({}, T = {} s):", disc.method.as_str(), m.period);

@@ -131,6 +131,40 @@ fn a_bad_schedule_is_refused() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `flexid control MODEL ARGS…` fed `input` on stdin, to the end.
+fn control(args: &[&str], input: &str) -> std::process::Output {
+    let mut child = flexid()
+        .arg("control")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// The last output line's estimate, which must be a converged one.
+fn converged_estimate(out: &std::process::Output) -> f64 {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().unwrap();
+    let f: Vec<&str> = last.split(',').collect();
+    assert_eq!(f[3], "converged", "{last}");
+    f[2].parse().unwrap()
+}
+
 /// `flexid control` with the fourth field: a recorded schedule run fed
 /// back with `1` on the sample of the payload change re-identifies the
 /// second payload; three-field lines are unchanged.
@@ -161,30 +195,8 @@ fn control_rearms_on_the_fourth_field() {
         let rearm = if (f[0] - 2.0).abs() < 1e-9 { ",1" } else { "" };
         input.push_str(&format!("{},{},{}{rearm}\n", f[1], f[3], f[5]));
     }
-    let mut child = flexid()
-        .args(["control", "lab_arm"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let last = stdout.lines().last().unwrap();
-    let f: Vec<&str> = last.split(',').collect();
-    assert_eq!(f[3], "converged", "{last}");
-    let est: f64 = f[2].parse().unwrap();
+    let out = control(&["lab_arm"], &input);
+    let est = converged_estimate(&out);
     assert!(
         (est - 0.15).abs() <= 0.02 * 0.15,
         "re-identified {est} kg, payload 0.15 kg"
@@ -196,29 +208,7 @@ fn control_rearms_on_the_fourth_field() {
         .lines()
         .map(|l| format!("{}\n", l.trim_end_matches(",1")))
         .collect();
-    let mut child = flexid()
-        .args(["control", "lab_arm", "--change-detection"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(plain.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let f: Vec<&str> = stdout.lines().last().unwrap().split(',').collect();
-    assert_eq!(f[3], "converged");
-    let est: f64 = f[2].parse().unwrap();
+    let est = converged_estimate(&control(&["lab_arm", "--change-detection"], &plain));
     assert!(
         (est - 0.15).abs() <= 0.02 * 0.15,
         "detected and re-identified {est} kg, payload 0.15 kg"
