@@ -178,6 +178,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Export the model's estimator (every method it can generate), its
+    /// stopping rule and fault handling, and its adaptive controller as a
+    /// self-contained C99 library for firmware (no malloc, no recursion),
+    /// bit for bit the Rust runtime. DIR is written whole or not at all.
+    #[command(name = "export-c")]
+    ExportC {
+        /// The model file (TOML), or a shipped model's name (`flexid models`).
+        model: PathBuf,
+        #[command(flatten)]
+        common: Common,
+        /// The directory to write (created; replaced only if empty or an earlier export).
+        #[arg(long)]
+        out: PathBuf,
+        /// The sample type: f32 (float, the firmware's) or f64 (double).
+        #[arg(long, default_value = "f32", value_parser = ["f32", "f64"])]
+        float: String,
+        /// Also write the filter sections in CMSIS-DSP's
+        /// arm_biquad_cascade_df2T_f32/_f64 layout (its sign convention for a1, a2).
+        #[arg(long)]
+        cmsis: bool,
+        /// JSON on stdout instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the PD gain table of a model's [controller] section with each
     /// row's overshoot and settling time on the exact closed loop.
     Gains {
@@ -389,6 +413,36 @@ fn run() -> Result<(), Failure> {
         } => {
             let tables = flexid::reproduce::parse_tables(&tables).map_err(usage)?;
             commands::reproduce(&out, &tables, duration, seeds, json)?;
+        }
+        Command::ExportC {
+            model,
+            common,
+            out,
+            float,
+            cmsis,
+            json,
+        } => {
+            let m = load(&model, &overrides(&common))?;
+            let float = estimator_codegen::export_c::CFloat::parse(&float)
+                .ok_or_else(|| usage(format!("--float: expected f32 or f64, got `{float}`")))?;
+            let rep = flexid::export::run(&m, &out, float, cmsis)?;
+            if json {
+                commands::print_json(&rep)?;
+            } else {
+                println!(
+                    "{}: exported to {} ({}, methods {}{}): {}",
+                    rep.model,
+                    rep.dir,
+                    rep.float,
+                    rep.methods.join(", "),
+                    if rep.controller {
+                        ", adaptive controller"
+                    } else {
+                        ""
+                    },
+                    rep.files.join(", ")
+                );
+            }
         }
         Command::Gains { model, json } => {
             let m = load(&model, &Overrides::default())?;

@@ -27,6 +27,7 @@ pub mod codegen;
 pub mod constants;
 pub mod controller;
 pub mod discretize;
+pub mod export_c;
 pub mod review;
 pub mod sos;
 pub mod switching;

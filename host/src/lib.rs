@@ -22,6 +22,7 @@ pub mod csvout;
 pub mod derive_report;
 pub mod engine;
 pub mod estimate;
+pub mod export;
 pub mod figure;
 pub mod load;
 pub mod models;

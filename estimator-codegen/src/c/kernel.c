@@ -1,0 +1,1106 @@
+/* No contraction of a*b + c into a fused multiply-add: the Rust runtime
+ * rounds every product and sum, and so must this file (C99 mode of GCC
+ * already does; this also covers GNU mode, and Clang). */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
+#include "flexid_MODEL.h"
+
+#include <math.h>
+
+typedef flexid_MODEL_real fx_real;
+
+#define FX_ZERO ((fx_real)0)
+#define FX_ONE ((fx_real)1)
+#define FX_NAN ((fx_real)NAN)
+
+/* isfinite is a classification macro (no libm call). */
+static bool fx_finite(fx_real x) { return isfinite(x) != 0; }
+static fx_real fx_abs(fx_real x) { return @FABS@(x); }
+static fx_real fx_sqrt(fx_real x) { return @SQRT@(x); }
+static uint32_t fx_sat_add(uint32_t a, uint32_t b) { return a > UINT32_MAX - b ? UINT32_MAX : a + b; }
+
+/* ---- Settings (the Rust runtime's `Config`) ---- */
+typedef struct {
+    flexid_MODEL_method method;
+    fx_real sigma_limit, relative_limit, initial, correction, forgetting, bank_forgetting;
+    fx_real min_excitation, min_correlation, gamma_step_limit;
+    uint32_t fault_blanking;
+    fx_real gamma_c_scale, change_threshold, change_forgetting, change_min, change_samples;
+} fx_config;
+
+/* ---- The output-error bank's types (runtime::bank) ---- */
+typedef struct {
+    fx_real gain, a1, a2, gain_ratio, d_a1, d_a2;
+} fx_bank_mode;
+typedef struct {
+    fx_real u, dm_du, m;
+} fx_coordinate;
+typedef struct {
+    fx_real estimate, cost, information, energy, damping, damping_information;
+} fx_bank_estimate;
+
+/* ---- The PD gain table's types (runtime::gains) ---- */
+typedef struct {
+    fx_real phi[6][6];
+    fx_real gamma[6];
+    fx_real gain[6][2];
+} fx_observer;
+typedef struct {
+    fx_real payload, kp, kv;
+    fx_observer observer;
+} fx_gain_row;
+typedef struct {
+    fx_real stiffness, inv_period, derivative_gain, offset_decay;
+    bool observer_structure;
+    fx_real prefilter_phi[2][2];
+    fx_real prefilter_gamma[2];
+    uint32_t fault_samples;
+} fx_loop;
+
+/* @CONSTANTS@ */
+
+/* ======================================================================
+ * The output-error bank's kernel (runtime::bank), operation for operation.
+ * ====================================================================== */
+#if FLEXID_MODEL_HAS_BANK
+/* One sample through every hypothesis; `shadow` NULL: off. Returns whether
+ * the bank is still finite (O(1), see runtime::bank::update). */
+static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (*shadow)[3],
+                           fx_real theta_m, fx_real gamma_c, fx_real lambda) {
+    const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
+    fx_real total = FX_ZERO;
+    uint32_t j, i;
+    if (n == 0) return true;
+    for (j = 0; j < FX_BANK_ROWS; j++) {
+        fx_real pred = FX_ZERO, sens = FX_ZERO, r, rr, rs, ss;
+        for (i = 0; i < n; i++) {
+            const fx_bank_mode *m = &FX_BANK[j * n + i];
+            fx_real (*s)[2] = state[j * n + i];
+            fx_real gx = m->gain * theta_m;
+            fx_real y = gx + s[0][0];
+            fx_real w;
+            s[0][0] = s[0][1] - (gx + gx) - m->a1 * y;
+            s[0][1] = gx - m->a2 * y;
+            w = s[1][0];
+            s[1][0] = s[1][1] + m->d_a1 * y - m->a1 * w;
+            s[1][1] = m->d_a2 * y - m->a2 * w;
+            pred = pred + y;
+            sens = sens + m->gain_ratio * y - w;
+        }
+        if (!fx_finite(gamma_c)) continue;
+        r = gamma_c - pred;
+        rr = r * r;
+        rs = r * sens;
+        ss = sens * sens;
+        sums[j][0] = lambda * sums[j][0] + rr;
+        sums[j][1] = lambda * sums[j][1] + rs;
+        sums[j][2] = lambda * sums[j][2] + ss;
+        total = total + sums[j][0] + sums[j][2];
+        if (shadow != 0) {
+            shadow[j][0] = lambda * shadow[j][0] + rr;
+            shadow[j][1] = lambda * shadow[j][1] + rs;
+            shadow[j][2] = lambda * shadow[j][2] + ss;
+            total = total + shadow[j][0] + shadow[j][2];
+        }
+    }
+    return fx_finite(total);
+}
+
+/* Every predictor at rest at θm (runtime::bank::rest). */
+static void fx_bank_rest(fx_real (*state)[2][2], fx_real theta_m) {
+    uint32_t i;
+    for (i = 0; i < FX_BANK_MODES; i++) {
+        fx_real gx = FX_BANK[i].gain * theta_m;
+        state[i][0][0] = FX_ZERO - gx;
+        state[i][0][1] = gx;
+        state[i][1][0] = FX_ZERO;
+        state[i][1][1] = FX_ZERO;
+    }
+}
+
+static fx_real fx_clamp01(fx_real t) {
+    if (!fx_finite(t)) return FX_NAN;
+    if (t < FX_ZERO) return FX_ZERO;
+    if (t > FX_ONE) return FX_ONE;
+    return t;
+}
+
+/* The rising root in [0, 1] of qa t² + qb t + qc; NaN if none. */
+static fx_real fx_hermite_root(fx_real qa, fx_real qb, fx_real qc) {
+    const fx_real two = FX_ONE + FX_ONE;
+    const fx_real four = two + two;
+    const fx_real eps = (fx_real)1e-12;
+    fx_real scale = fx_abs(qa) + fx_abs(qb) + fx_abs(qc);
+    fx_real disc, sq, t;
+    if (!fx_finite(scale) || scale <= FX_ZERO) return FX_NAN;
+    if (fx_abs(qa) <= eps * scale) {
+        return qb > FX_ZERO ? fx_clamp01(-qc / qb) : FX_NAN;
+    }
+    disc = qb * qb - four * qa * qc;
+    if (!fx_finite(disc) || disc < FX_ZERO) return FX_NAN;
+    sq = fx_sqrt(disc);
+    if (qb >= FX_ZERO) {
+        fx_real den = sq + qb;
+        t = den > FX_ZERO ? -two * qc / den : FX_ZERO;
+    } else {
+        t = (-qb + sq) / (two * qa);
+    }
+    return fx_clamp01(t);
+}
+
+/* The minimum of the cubic Hermite interpolant of J (runtime::bank::estimate). */
+static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real energy,
+                            fx_bank_estimate *out) {
+    const fx_real two = FX_ONE + FX_ONE;
+    const fx_real three = two + FX_ONE;
+    const fx_real six = three + three;
+    const fx_real four = two + two;
+    const fx_coordinate *coords = FX_COORDINATES;
+    bool have = false;
+    fx_bank_estimate best;
+    uint32_t len = FX_BANK_K < nsums ? FX_BANK_K : nsums;
+    uint32_t low = 0, j, first, last;
+    fx_real low_cost;
+    if (len < 2) return false;
+    low_cost = sums[0][0];
+    for (j = 1; j < len; j++) {
+        if (sums[j][0] < low_cost) {
+            low = j;
+            low_cost = sums[j][0];
+        }
+    }
+    first = low > 0 ? low - 1 : 0;
+    last = low + 1 < len - 1 ? low + 1 : len - 1;
+    for (j = first; j < last; j++) {
+        fx_real ja = sums[j][0], jb = sums[j + 1][0];
+        fx_real ua = coords[j].u, ub = coords[j + 1].u;
+        fx_real da = -two * sums[j][1] * coords[j].dm_du;
+        fx_real db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
+        fx_real tmp, h, qa, qb, qc, t, t2, t3, cost, m, mb, ma, sb, sa;
+        const fx_real *near;
+        tmp = ja; ja = jb; jb = tmp;
+        tmp = da; da = db; db = tmp;
+        if (!(da <= FX_ZERO && db >= FX_ZERO) || (da == FX_ZERO && db == FX_ZERO)) continue;
+        h = ua - ub;
+        qa = six * ja + three * h * da - six * jb + three * h * db;
+        qb = -six * ja - four * h * da + six * jb - two * h * db;
+        qc = h * da;
+        t = fx_hermite_root(qa, qb, qc);
+        if (!fx_finite(t)) continue;
+        t2 = t * t;
+        t3 = t2 * t;
+        cost = (two * t3 - three * t2 + FX_ONE) * ja + (t3 - two * t2 + t) * h * da +
+               (three * t2 - two * t3) * jb + (t3 - t2) * h * db;
+        near = t < FX_ONE / two ? sums[j + 1] : sums[j];
+        mb = coords[j + 1].m;
+        ma = coords[j].m;
+        sb = coords[j + 1].dm_du * h;
+        sa = coords[j].dm_du * h;
+        m = (two * t3 - three * t2 + FX_ONE) * mb + (t3 - two * t2 + t) * sb +
+            (three * t2 - two * t3) * ma + (t3 - t2) * sa;
+        if (fx_finite(m) && fx_finite(cost) && (!have || cost < best.cost)) {
+            best.estimate = m;
+            best.cost = cost;
+            best.information = near[2];
+            best.energy = energy;
+            best.damping = FX_NAN;
+            best.damping_information = FX_ZERO;
+            have = true;
+        }
+    }
+    if (!have && low > 0 && low + 1 < len) {
+        fx_real jj = sums[low][0], g = sums[low][1], hh = sums[low][2];
+        if (hh > FX_ZERO && fx_finite(jj) && fx_finite(g)) {
+            fx_real m = coords[low].m + g / hh;
+            fx_real lo = coords[low - 1].m, hi = coords[low + 1].m;
+            if (m < lo) {
+                m = lo;
+            } else if (m > hi) {
+                m = hi;
+            }
+            if (fx_finite(m)) {
+                best.estimate = m;
+                best.cost = jj - g * g / hh;
+                best.information = hh;
+                best.energy = energy;
+                best.damping = FX_NAN;
+                best.damping_information = FX_ZERO;
+                have = true;
+            }
+        }
+    }
+    if (have) *out = best;
+    return have;
+}
+
+/* The three-point quadratic through (x_i, f_i): value, slope, curvature at x. */
+static void fx_quad(const fx_real x3[3], fx_real f0, fx_real f1, fx_real f2, fx_real x,
+                    fx_real *value, fx_real *slope, fx_real *curv) {
+    const fx_real two = FX_ONE + FX_ONE;
+    fx_real x0 = x3[0], x1 = x3[1], x2 = x3[2];
+    fx_real d01 = x0 - x1, d02 = x0 - x2, d12 = x1 - x2;
+    fx_real c0 = f0 / (d01 * d02), c1 = -f1 / (d01 * d12), c2 = f2 / (d02 * d12);
+    *value = c0 * (x - x1) * (x - x2) + c1 * (x - x0) * (x - x2) + c2 * (x - x0) * (x - x1);
+    *slope = c0 * (two * x - x1 - x2) + c1 * (two * x - x0 - x2) + c2 * (two * x - x0 - x1);
+    *curv = two * (c0 + c1 + c2);
+}
+
+/* Payload and damping over the Z × K grid (runtime::bank::estimate_grid). */
+static bool fx_estimate_grid(const fx_real (*sums)[3], fx_real energy, fx_bank_estimate *out) {
+    const uint32_t k = FX_BANK_K;
+    const uint32_t nz = FLEXID_MODEL_BANK_DAMPINGS;
+    fx_bank_estimate rows[16];
+    bool have_row[16];
+    uint32_t z, i, b = 0, first;
+    bool have_best = false;
+    fx_real best_cost = FX_ZERO;
+    fx_bank_estimate fallback, e0, e1, e2, res;
+    fx_real s1, curv, x, cost, m, dm, h, half, information, unused_v, unused_c;
+    fx_real xs[3];
+    const fx_real two = FX_ONE + FX_ONE;
+    if (nz <= 1 || k == 0) return fx_estimate_row(sums, FX_BANK_ROWS, energy, out);
+    z = nz < 16 ? nz : 16;
+    if (FX_BANK_ROWS / k < z) z = FX_BANK_ROWS / k;
+    for (i = 0; i < z; i++) {
+        have_row[i] = fx_estimate_row(sums + i * k, k, energy, &rows[i]);
+        if (have_row[i] && (!have_best || rows[i].cost < best_cost)) {
+            b = i;
+            best_cost = rows[i].cost;
+            have_best = true;
+        }
+    }
+    if (!have_best) return false;
+    fallback = rows[b];
+    fallback.damping = FX_DAMPINGS[b];
+    if (z < 3) {
+        *out = fallback;
+        return true;
+    }
+    first = b > 0 ? b - 1 : 0;
+    if (first > z - 3) first = z - 3;
+    if (!(have_row[first] && have_row[first + 1] && have_row[first + 2])) {
+        *out = fallback;
+        return true;
+    }
+    e0 = rows[first];
+    e1 = rows[first + 1];
+    e2 = rows[first + 2];
+    xs[0] = FX_DAMPINGS[first];
+    xs[1] = FX_DAMPINGS[first + 1];
+    xs[2] = FX_DAMPINGS[first + 2];
+    fx_quad(xs, e0.cost, e1.cost, e2.cost, xs[1], &unused_v, &s1, &curv);
+    if (!fx_finite(curv) || curv <= FX_ZERO || !fx_finite(s1)) {
+        *out = fallback;
+        return true;
+    }
+    x = xs[1] - s1 / curv;
+    if (x < xs[0]) x = xs[0];
+    if (x > xs[2]) x = xs[2];
+    fx_quad(xs, e0.cost, e1.cost, e2.cost, x, &cost, &unused_v, &unused_c);
+    fx_quad(xs, e0.estimate, e1.estimate, e2.estimate, x, &m, &dm, &unused_c);
+    h = rows[b].information;
+    half = curv / two;
+    information = FX_ONE / (FX_ONE / h + dm * dm / half);
+    res.estimate = m;
+    res.cost = cost;
+    res.information = information;
+    res.energy = energy;
+    res.damping = x;
+    res.damping_information = half;
+    if (fx_finite(res.estimate) && fx_finite(res.cost) && fx_finite(res.information)) {
+        *out = res;
+    } else {
+        *out = fallback;
+    }
+    return true;
+}
+#endif /* FLEXID_MODEL_HAS_BANK */
+
+/* ======================================================================
+ * The filters: the four paths (generated above) and the bank's storage.
+ * ====================================================================== */
+static void fx_filters_reset(flexid_MODEL_estimator *e) {
+    uint32_t i;
+    for (i = 0; i < FLEXID_MODEL_SECTION_STORAGE; i++) {
+        e->sections[i][0] = FX_ZERO;
+        e->sections[i][1] = FX_ZERO;
+    }
+#if FLEXID_MODEL_HAS_BANK
+    for (i = 0; i < FLEXID_MODEL_BANK_SECTION_STORAGE; i++) {
+        e->bank_state[i][0][0] = FX_ZERO;
+        e->bank_state[i][0][1] = FX_ZERO;
+        e->bank_state[i][1][0] = FX_ZERO;
+        e->bank_state[i][1][1] = FX_ZERO;
+    }
+    for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
+        e->bank_sums[i][0] = e->bank_sums[i][1] = e->bank_sums[i][2] = FX_ZERO;
+        e->bank_shadow[i][0] = e->bank_shadow[i][1] = e->bank_shadow[i][2] = FX_ZERO;
+    }
+    e->bank_finite = true;
+#endif
+}
+
+static void fx_bank_restart(flexid_MODEL_estimator *e) {
+#if FLEXID_MODEL_HAS_BANK
+    uint32_t i;
+    for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
+        e->bank_sums[i][0] = e->bank_sums[i][1] = e->bank_sums[i][2] = FX_ZERO;
+    }
+#else
+    (void)e;
+#endif
+}
+
+static void fx_bank_shadow_restart(flexid_MODEL_estimator *e) {
+#if FLEXID_MODEL_HAS_BANK
+    uint32_t i;
+    for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
+        e->bank_shadow[i][0] = e->bank_shadow[i][1] = e->bank_shadow[i][2] = FX_ZERO;
+    }
+#else
+    (void)e;
+#endif
+}
+
+static void fx_bank_adopt_shadow(flexid_MODEL_estimator *e) {
+#if FLEXID_MODEL_HAS_BANK
+    uint32_t i;
+    for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
+        e->bank_sums[i][0] = e->bank_shadow[i][0];
+        e->bank_sums[i][1] = e->bank_shadow[i][1];
+        e->bank_sums[i][2] = e->bank_shadow[i][2];
+    }
+#else
+    (void)e;
+#endif
+}
+
+static void fx_bank_rest_at(flexid_MODEL_estimator *e, fx_real theta_m) {
+#if FLEXID_MODEL_HAS_BANK
+    fx_bank_rest(e->bank_state, theta_m);
+#else
+    (void)e;
+    (void)theta_m;
+#endif
+}
+
+/* ======================================================================
+ * The estimator (runtime::estimator), operation for operation.
+ * ====================================================================== */
+static void fx_restart_window(flexid_MODEL_estimator *e) {
+    uint32_t i;
+    for (i = 0; i < FLEXID_MODEL_WINDOW; i++) e->window[i] = FX_CONFIG.initial;
+    e->head = 0;
+    e->filled = 0;
+    e->s_nd = FX_ZERO;
+    e->s_dd = FX_ZERO;
+    e->excitation = FX_ZERO;
+    e->c_nn = FX_ZERO;
+    e->c_dd = FX_ZERO;
+    e->c_nd = FX_ZERO;
+    fx_bank_restart(e);
+    e->detector_g = FX_ZERO;
+    e->detector_h = FX_ZERO;
+    e->detector_v = FX_ZERO;
+}
+
+static void fx_restart_shadow(flexid_MODEL_estimator *e) {
+    fx_bank_shadow_restart(e);
+    e->shadow_energy = FX_ZERO;
+    e->shadow_weight = FX_ZERO;
+}
+
+static void fx_rearm_for(flexid_MODEL_estimator *e, flexid_MODEL_identification why) {
+    fx_restart_window(e);
+    fx_restart_shadow(e);
+    e->status = FLEXID_MODEL_RUNNING;
+    e->cause = why;
+    e->event = why;
+    e->watching = false;
+}
+
+static void fx_rearm_adopting_shadow(flexid_MODEL_estimator *e) {
+    fx_restart_window(e);
+    fx_bank_adopt_shadow(e);
+    e->c_nn = e->shadow_energy;
+    e->status = FLEXID_MODEL_RUNNING;
+    e->cause = FLEXID_MODEL_CHANGE_DETECTED;
+    e->event = FLEXID_MODEL_CHANGE_DETECTED;
+    e->watching = false;
+}
+
+static void fx_stats(const flexid_MODEL_estimator *e, fx_real *mean, fx_real *std) {
+    const uint32_t len = FLEXID_MODEL_WINDOW;
+    fx_real sum = FX_ZERO, n, ss = FX_ZERO, dof;
+    uint32_t i;
+    for (i = 0; i < len; i++) sum = sum + e->window[i];
+    n = (fx_real)len;
+    *mean = sum / n;
+    for (i = 0; i < len; i++) {
+        fx_real d = e->window[i] - *mean;
+        ss = ss + d * d;
+    }
+    dof = len > 1 ? (fx_real)(len - 1) : FX_ONE;
+    *std = fx_sqrt(ss / dof);
+}
+
+static void fx_set_status(flexid_MODEL_step *s, const flexid_MODEL_estimator *e) {
+    s->status = e->status;
+    s->converged_sample = e->status == FLEXID_MODEL_CONVERGED ? e->converged_sample : 0;
+    s->converged_estimate = e->status == FLEXID_MODEL_CONVERGED ? e->converged_estimate : FX_NAN;
+}
+
+static flexid_MODEL_step fx_step(const flexid_MODEL_estimator *e, fx_real n, fx_real d,
+                                 fx_real inst, bool accepted) {
+    flexid_MODEL_step s;
+    fx_real mean, std;
+    fx_stats(e, &mean, &std);
+    mean = mean - FX_CONFIG.correction;
+    s.n = n;
+    s.d = d;
+    s.instantaneous = inst;
+    s.mean = mean;
+    s.estimate = e->status == FLEXID_MODEL_CONVERGED ? e->converged_estimate : mean;
+    s.std = std;
+    s.accepted = accepted;
+    fx_set_status(&s, e);
+    s.damping = FX_NAN;
+    s.damping_information = FX_ZERO;
+    s.change = FX_ZERO;
+    s.change_delta = FX_ZERO;
+    s.rearm = FLEXID_MODEL_NO_REARM;
+    return s;
+}
+
+/* The window, the stopping rule and the step, common to every method. */
+static flexid_MODEL_step fx_finish(flexid_MODEL_estimator *e, uint32_t k, fx_real n, fx_real d,
+                                   fx_real inst, bool correlated, bool accepted) {
+    const uint32_t len = FLEXID_MODEL_WINDOW;
+    flexid_MODEL_step s;
+    fx_real mean, std, est;
+    if (fx_finite(inst) && len > 0) {
+        uint32_t h = e->head % len;
+        e->window[h] = inst;
+        e->head = (h + 1) % len;
+        e->filled = fx_sat_add(e->filled, 1);
+        if (e->filled > len) e->filled = len;
+    }
+    fx_stats(e, &mean, &std);
+    est = (e->method == FLEXID_MODEL_RATIO ? mean : inst) - FX_CONFIG.correction;
+    if (e->status == FLEXID_MODEL_RUNNING && e->filled >= len && len > 0 &&
+        std < FX_CONFIG.sigma_limit &&
+        (FX_CONFIG.relative_limit <= FX_ZERO || std < FX_CONFIG.relative_limit * fx_abs(est)) &&
+        e->excitation >= FX_CONFIG.min_excitation && correlated && fx_finite(est)) {
+        e->status = FLEXID_MODEL_CONVERGED;
+        e->converged_sample = k;
+        e->converged_estimate = est;
+    }
+    s.n = n;
+    s.d = d;
+    s.instantaneous = inst;
+    s.mean = mean - FX_CONFIG.correction;
+    s.estimate = est;
+    s.std = std;
+    s.accepted = accepted;
+    fx_set_status(&s, e);
+    s.damping = FX_NAN;
+    s.damping_information = FX_ZERO;
+    s.change = FX_ZERO;
+    s.change_delta = FX_ZERO;
+    s.rearm = FLEXID_MODEL_NO_REARM;
+    return s;
+}
+
+/* The equation-error methods' change detection (runtime::change). */
+static void fx_watch(flexid_MODEL_estimator *e, flexid_MODEL_step *step, bool has_residual,
+                     fx_real r, fx_real sens) {
+    fx_real estimate, lambda, rs, g, h, v, statistic, delta;
+    if (FX_CONFIG.change_threshold <= FX_ZERO) return;
+    if (e->status != FLEXID_MODEL_CONVERGED) return;
+    estimate = e->converged_estimate;
+    if (!e->watching) {
+        e->watching = true;
+        e->detector_g = e->detector_h = e->detector_v = FX_ZERO;
+        return;
+    }
+    if (!has_residual) return;
+    lambda = FX_CONFIG.change_forgetting;
+    rs = r * sens;
+    g = lambda * e->detector_g + rs;
+    h = lambda * e->detector_h + sens * sens;
+    v = lambda * e->detector_v + rs * rs;
+    if (!(fx_finite(g) && fx_finite(h) && fx_finite(v))) {
+        e->detector_g = e->detector_h = e->detector_v = FX_ZERO;
+        statistic = FX_ZERO;
+        delta = FX_ZERO;
+    } else {
+        e->detector_g = g;
+        e->detector_h = h;
+        e->detector_v = v;
+        statistic = v > FX_ZERO ? (g / v) * g : FX_ZERO;
+        delta = h > FX_ZERO ? g / h : FX_ZERO;
+        if (!fx_finite(statistic)) statistic = FX_ZERO;
+        if (!fx_finite(delta)) delta = FX_ZERO;
+    }
+    step->change = statistic;
+    step->change_delta = delta;
+    if (statistic >= FX_CONFIG.change_threshold &&
+        fx_abs(delta) >= FX_CONFIG.change_min * fx_abs(estimate)) {
+        fx_rearm_for(e, FLEXID_MODEL_CHANGE_DETECTED);
+        fx_set_status(step, e);
+    }
+}
+
+#if FLEXID_MODEL_HAS_BANK
+/* oe's change detection: the shadow's estimate against the payload in use. */
+static void fx_watch_bank(flexid_MODEL_estimator *e, flexid_MODEL_step *step) {
+    fx_bank_estimate b;
+    fx_real estimate, fit, var, delta, t;
+    bool enough;
+    if (e->status != FLEXID_MODEL_CONVERGED) return;
+    estimate = e->converged_estimate;
+    if (!e->watching) {
+        e->watching = true;
+        return;
+    }
+    if (!fx_estimate_grid((const fx_real(*)[3])e->bank_shadow, e->shadow_energy, &b)) return;
+    fit = FX_ONE - b.cost / b.energy;
+    enough = fit >= FX_CONFIG.min_correlation && e->shadow_weight >= FX_CONFIG.change_samples;
+    if (!enough) return;
+    var = (b.cost / e->shadow_weight) / b.information;
+    delta = b.estimate - (estimate + FX_CONFIG.correction);
+    t = (delta / var) * delta;
+    if (!(fx_finite(t) && fx_finite(delta))) return;
+    step->change = t;
+    step->change_delta = delta;
+    if (t >= FX_CONFIG.change_threshold && fx_abs(delta) >= FX_CONFIG.change_min * fx_abs(estimate)) {
+        fx_rearm_adopting_shadow(e);
+        fx_set_status(step, e);
+    }
+}
+
+/* The output-error path (runtime::estimator, update_bank). */
+static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, fx_real theta_m,
+                                        fx_real gamma_c, bool accepted) {
+    const fx_real lam = FX_CONFIG.bank_forgetting;
+    const bool detecting = FX_CONFIG.change_threshold > FX_ZERO;
+    fx_bank_estimate b;
+    bool have, correlated;
+    fx_real n, d, inst, fit;
+    flexid_MODEL_step step;
+    if (fx_finite(gamma_c)) {
+        fx_real en = lam * e->c_nn + gamma_c * gamma_c;
+        e->c_nn = fx_finite(en) ? en : FX_ZERO;
+        if (detecting) {
+            fx_real se = lam * e->shadow_energy + gamma_c * gamma_c;
+            fx_real sw = lam * e->shadow_weight + FX_ONE;
+            if (fx_finite(se) && fx_finite(sw)) {
+                e->shadow_energy = se;
+                e->shadow_weight = sw;
+            } else {
+                e->shadow_energy = FX_ZERO;
+                e->shadow_weight = FX_ZERO;
+            }
+        }
+    }
+    e->bank_finite = fx_bank_update(e->bank_state, e->bank_sums, detecting ? e->bank_shadow : 0,
+                                    theta_m, gamma_c, lam);
+    have = fx_estimate_grid((const fx_real(*)[3])e->bank_sums, e->c_nn, &b);
+    if (!e->bank_finite) {
+        e->faults = fx_sat_add(e->faults, 1);
+        fx_filters_reset(e);
+        fx_restart_window(e);
+        return fx_step(e, FX_NAN, FX_NAN, FX_NAN, false);
+    }
+    if (have) {
+        n = b.cost;
+        d = b.information;
+        inst = b.estimate;
+        fit = FX_ONE - b.cost / b.energy;
+    } else {
+        n = d = inst = fit = FX_NAN;
+    }
+    e->excitation = fx_finite(d) ? d : FX_ZERO;
+    correlated = !e->bank_broken &&
+                 (FX_CONFIG.min_correlation <= FX_ZERO || fit >= FX_CONFIG.min_correlation);
+    step = fx_finish(e, k, n, d, inst, correlated, accepted);
+    if (have) {
+        step.damping = b.damping;
+        step.damping_information = b.damping_information;
+    }
+    if (detecting) fx_watch_bank(e, &step);
+    return step;
+}
+#endif /* FLEXID_MODEL_HAS_BANK */
+
+static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real theta_m,
+                                         fx_real gamma_c) {
+    const fx_real limit = FX_CONFIG.gamma_step_limit;
+    const fx_real two = FX_ONE + FX_ONE;
+    uint32_t k;
+    fx_real raw_theta, n, d, z, inst, lam;
+    bool jump = false, level = false, slew = false, confirmed, prev_has, new_level, spike;
+    bool accepted, missing, correlated;
+    fx_real prev;
+    flexid_MODEL_step step;
+    gamma_c = gamma_c * FX_CONFIG.gamma_c_scale;
+    k = e->samples;
+    e->samples = fx_sat_add(e->samples, 1);
+    if (!e->has_theta_zero && fx_finite(theta_m) && fx_finite(gamma_c)) {
+        e->has_theta_zero = true;
+        e->theta_zero = theta_m;
+    }
+    if (e->has_theta_zero) theta_m = theta_m - e->theta_zero;
+    raw_theta = theta_m;
+    /* Sensor faults: the spike test follows Γc's trend (runtime::estimator). */
+    if (e->has_last_good) {
+        fx_real steps = e->has_candidate ? two : FX_ONE;
+        jump = limit > FX_ZERO && fx_abs(gamma_c - (e->last_gamma + e->slope * steps)) > limit;
+    }
+    if (jump && e->has_candidate && e->has_last_good) {
+        fx_real c = e->candidate, g = e->last_gamma;
+        level = fx_abs(gamma_c - c) <= limit;
+        slew = fx_abs(gamma_c - (c + (c - g))) <= limit;
+    }
+    confirmed = level || slew;
+    prev_has = e->has_candidate;
+    prev = e->candidate;
+    if (jump && !confirmed) {
+        e->has_candidate = true;
+        e->candidate = gamma_c;
+    } else {
+        e->has_candidate = false;
+    }
+    new_level = level && !slew;
+    if (new_level) {
+        e->faults = fx_sat_add(e->faults, 1);
+        e->blank = FX_CONFIG.fault_blanking;
+    }
+    spike = jump && !confirmed;
+    accepted = !new_level;
+    missing = !fx_finite(theta_m) || !fx_finite(gamma_c);
+    if (missing) e->blank = FX_CONFIG.fault_blanking;
+    if (e->blank > 0) {
+        e->blank -= 1;
+        fx_restart_window(e);
+    }
+    if (missing || spike) {
+        e->faults = fx_sat_add(e->faults, 1);
+        fx_restart_window(e);
+        accepted = false;
+        if (!e->has_last_good) return fx_step(e, FX_NAN, FX_NAN, FX_NAN, false);
+        theta_m = e->last_theta;
+        gamma_c = e->last_gamma;
+    } else {
+        bool has_from = false;
+        fx_real from = FX_ZERO;
+        if (confirmed && prev_has) {
+            has_from = true;
+            from = prev;
+        } else if (e->has_last_good) {
+            has_from = true;
+            from = e->last_gamma;
+        }
+        if (has_from) {
+            fx_real dd = gamma_c - from;
+            fx_real s = (e->slope + dd) / two;
+            e->slope = fx_finite(s) ? s : FX_ZERO;
+        }
+        e->has_last_good = true;
+        e->last_theta = theta_m;
+        e->last_gamma = gamma_c;
+    }
+    if (e->method == FLEXID_MODEL_OE) {
+#if FLEXID_MODEL_HAS_BANK
+        fx_real th = fx_finite(raw_theta) ? raw_theta : theta_m;
+        fx_real g = (missing || spike) ? FX_NAN : gamma_c;
+        if (!fx_finite(raw_theta)) e->bank_broken = true;
+        return fx_update_bank(e, k, th, g, accepted);
+#else
+        return fx_step(e, FX_NAN, FX_NAN, FX_NAN, false);
+#endif
+    }
+    if (e->method == FLEXID_MODEL_IV) {
+        fx_real p[4];
+        fx_paths(e->sections, theta_m, gamma_c, p);
+        n = p[0] + p[1];
+        d = p[2] + p[3];
+        z = p[2];
+    } else {
+        fx_filters(e->sections, theta_m, gamma_c, &n, &d);
+        z = d;
+    }
+    if (!fx_finite(n) || !fx_finite(d)) {
+        e->faults = fx_sat_add(e->faults, 1);
+        fx_filters_reset(e);
+        fx_restart_window(e);
+        return fx_step(e, n, d, FX_NAN, false);
+    }
+    if (e->method == FLEXID_MODEL_RATIO) {
+        inst = n / d;
+    } else {
+        lam = FX_CONFIG.forgetting;
+        e->s_nd = lam * e->s_nd + n * z;
+        e->s_dd = lam * e->s_dd + d * z;
+        if (!fx_finite(e->s_nd) || !fx_finite(e->s_dd)) {
+            e->s_nd = FX_ZERO;
+            e->s_dd = FX_ZERO;
+            inst = FX_NAN;
+        } else {
+            inst = e->s_nd / e->s_dd;
+        }
+    }
+    if (FX_CONFIG.min_excitation > FX_ZERO) {
+        const uint32_t len = FLEXID_MODEL_WINDOW;
+        fx_real a = len > 0 ? FX_ONE / (fx_real)len : FX_ONE;
+        fx_real ex = e->excitation + a * (d * d - e->excitation);
+        e->excitation = fx_finite(ex) ? ex : FX_ZERO;
+    }
+    lam = FX_CONFIG.forgetting;
+    e->c_nn = lam * e->c_nn + n * n;
+    e->c_dd = lam * e->c_dd + d * d;
+    e->c_nd = lam * e->c_nd + n * d;
+    if (!(fx_finite(e->c_nn) && fx_finite(e->c_dd) && fx_finite(e->c_nd))) {
+        e->c_nn = FX_ZERO;
+        e->c_dd = FX_ZERO;
+        e->c_nd = FX_ZERO;
+    }
+    correlated = FX_CONFIG.min_correlation <= FX_ZERO ||
+                 (e->c_nd / e->c_nn) * (e->c_nd / e->c_dd) >= FX_CONFIG.min_correlation;
+    step = fx_finish(e, k, n, d, inst, correlated, accepted);
+    if (FX_CONFIG.change_threshold <= FX_ZERO) return step;
+    if (e->status == FLEXID_MODEL_CONVERGED && accepted) {
+        fx_real m = e->converged_estimate + FX_CONFIG.correction;
+        fx_watch(e, &step, true, n - m * d, d);
+    } else {
+        fx_watch(e, &step, false, FX_ZERO, FX_ZERO);
+    }
+    return step;
+}
+
+/* ---- The public estimator API ---- */
+bool flexid_MODEL_init_method(flexid_MODEL_estimator *e, flexid_MODEL_method method) {
+    if (method != FLEXID_MODEL_RATIO && method != FLEXID_MODEL_LSQ && method != FLEXID_MODEL_IV &&
+        method != FLEXID_MODEL_OE)
+        return false;
+    if (method == FLEXID_MODEL_OE && !FLEXID_MODEL_HAS_BANK) return false;
+    e->method = method;
+    flexid_MODEL_reset(e);
+    return true;
+}
+
+void flexid_MODEL_init(flexid_MODEL_estimator *e) { (void)flexid_MODEL_init_method(e, FX_CONFIG.method); }
+
+void flexid_MODEL_reset(flexid_MODEL_estimator *e) {
+    fx_filters_reset(e);
+    fx_restart_window(e);
+    e->samples = 0;
+    e->faults = 0;
+    e->status = FLEXID_MODEL_RUNNING;
+    e->converged_sample = 0;
+    e->converged_estimate = FX_NAN;
+    e->has_last_good = false;
+    e->last_theta = FX_ZERO;
+    e->last_gamma = FX_ZERO;
+    e->slope = FX_ZERO;
+    e->has_candidate = false;
+    e->candidate = FX_ZERO;
+    e->blank = 0;
+    e->has_theta_zero = false;
+    e->theta_zero = FX_ZERO;
+    e->bank_broken = false;
+    e->cause = FLEXID_MODEL_INITIAL;
+    e->event = FLEXID_MODEL_NO_REARM;
+    e->watching = false;
+    e->shadow_energy = FX_ZERO;
+    e->shadow_weight = FX_ZERO;
+}
+
+void flexid_MODEL_rearm(flexid_MODEL_estimator *e) {
+    if (e->has_last_good) fx_bank_rest_at(e, e->last_theta);
+    fx_rearm_for(e, FLEXID_MODEL_REARMED);
+}
+
+void flexid_MODEL_move_started(flexid_MODEL_estimator *e) {
+    if (FX_CONFIG.change_threshold <= FX_ZERO || e->method != FLEXID_MODEL_OE) return;
+    if (e->has_last_good) fx_bank_rest_at(e, e->last_theta);
+    fx_restart_shadow(e);
+}
+
+flexid_MODEL_step flexid_MODEL_update(flexid_MODEL_estimator *e, fx_real theta_m, fx_real gamma_c) {
+    flexid_MODEL_step s = fx_update_inner(e, theta_m, gamma_c);
+    if (e->event != FLEXID_MODEL_NO_REARM) {
+        s.rearm = e->event;
+        e->event = FLEXID_MODEL_NO_REARM;
+    }
+    return s;
+}
+
+bool flexid_MODEL_estimate(const flexid_MODEL_estimator *e, fx_real *payload_kg) {
+    if (e->status != FLEXID_MODEL_CONVERGED) return false;
+    if (payload_kg != 0) *payload_kg = e->converged_estimate;
+    return true;
+}
+
+flexid_MODEL_method flexid_MODEL_method_in_use(const flexid_MODEL_estimator *e) { return e->method; }
+
+const char *flexid_MODEL_method_name(flexid_MODEL_method method) {
+    switch (method) {
+    case FLEXID_MODEL_RATIO:
+        return "ratio";
+    case FLEXID_MODEL_LSQ:
+        return "lsq";
+    case FLEXID_MODEL_IV:
+        return "iv";
+    case FLEXID_MODEL_OE:
+        return "oe";
+    }
+    return "?";
+}
+
+#if FLEXID_MODEL_HAS_CONTROLLER
+/* ======================================================================
+ * The adaptive controller (runtime::adaptive, runtime::gains).
+ * ====================================================================== */
+static int32_t fx_nearest(fx_real payload) {
+    int32_t best = -1;
+    fx_real best_ratio = FX_ZERO;
+    uint32_t i;
+    if (!fx_finite(payload) || payload <= FX_ZERO) return -1;
+    for (i = 0; i < FLEXID_MODEL_GAIN_ROWS; i++) {
+        fx_real p = FX_GAINS[i].payload, ratio;
+        if (!fx_finite(p) || p <= FX_ZERO) continue;
+        ratio = p > payload ? p / payload : payload / p;
+        if (best < 0 || ratio < best_ratio) {
+            best = (int32_t)i;
+            best_ratio = ratio;
+        }
+    }
+    return best;
+}
+
+static bool fx_interpolate(fx_real payload, fx_real *kp, fx_real *kv) {
+    const uint32_t nrows = FLEXID_MODEL_GAIN_ROWS;
+    uint32_t i;
+    if (!fx_finite(payload) || nrows == 0) return false;
+    if (payload <= FX_GAINS[0].payload) {
+        *kp = FX_GAINS[0].kp;
+        *kv = FX_GAINS[0].kv;
+        return true;
+    }
+    if (payload >= FX_GAINS[nrows - 1].payload) {
+        *kp = FX_GAINS[nrows - 1].kp;
+        *kv = FX_GAINS[nrows - 1].kv;
+        return true;
+    }
+    for (i = 0; i + 1 < nrows; i++) {
+        const fx_gain_row *a = &FX_GAINS[i], *b = &FX_GAINS[i + 1];
+        if (payload >= a->payload && payload <= b->payload) {
+            fx_real span = b->payload - a->payload;
+            fx_real f = span > FX_ZERO ? (payload - a->payload) / span : FX_ZERO;
+            *kp = a->kp + f * (b->kp - a->kp);
+            *kv = a->kv + f * (b->kv - a->kv);
+            return true;
+        }
+    }
+    *kp = FX_GAINS[nrows - 1].kp;
+    *kv = FX_GAINS[nrows - 1].kv;
+    return true;
+}
+
+static const fx_gain_row *fx_row(const flexid_MODEL_controller *c) {
+    if (c->row >= 0 && (uint32_t)c->row < FLEXID_MODEL_GAIN_ROWS) return &FX_GAINS[c->row];
+    return &FX_NOMINAL;
+}
+
+static fx_real fx_law(fx_real kp, fx_real kv, fx_real theta_t_ref, fx_real theta_hat, fx_real rate) {
+    return theta_t_ref + kp * (theta_t_ref - theta_hat) - kv * rate;
+}
+
+static void fx_controller_clear(flexid_MODEL_controller *c) {
+    uint32_t i;
+    c->kp = FX_NOMINAL.kp;
+    c->kv = FX_NOMINAL.kv;
+    c->source = FLEXID_MODEL_GAINS_NOMINAL;
+    c->source_payload = FX_ZERO;
+    c->source_sample = 0;
+    c->source_reason = FLEXID_MODEL_INITIAL;
+    c->fault_sample = 0;
+    c->row = -1;
+    c->prev_theta = FX_ZERO;
+    c->dtheta = FX_ZERO;
+    c->started = false;
+    c->offset = FX_ZERO;
+    for (i = 0; i < 6; i++) c->xhat[i] = FX_ZERO;
+    c->xf[0] = FX_ZERO;
+    c->xf[1] = FX_ZERO;
+    c->gamma_held = FX_ZERO;
+    c->last_u = FX_ZERO;
+    c->rejects = 0;
+    c->k = 0;
+    c->pending = true;
+    c->last_ref = FX_ZERO;
+}
+
+bool flexid_MODEL_controller_init_method(flexid_MODEL_controller *c, bool adapt,
+                                         flexid_MODEL_method method) {
+    if (!flexid_MODEL_init_method(&c->estimator, method)) return false;
+    c->adapt = adapt;
+    fx_controller_clear(c);
+    return true;
+}
+
+void flexid_MODEL_controller_init(flexid_MODEL_controller *c, bool adapt) {
+    (void)flexid_MODEL_controller_init_method(c, adapt, FX_CONFIG.method);
+}
+
+void flexid_MODEL_controller_reset(flexid_MODEL_controller *c) {
+    flexid_MODEL_reset(&c->estimator);
+    fx_controller_clear(c);
+}
+
+void flexid_MODEL_controller_rearm(flexid_MODEL_controller *c) {
+    if (c->source == FLEXID_MODEL_GAINS_FAULT) return;
+    flexid_MODEL_rearm(&c->estimator);
+    c->pending = true;
+}
+
+flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, fx_real theta_t_ref,
+                                                    fx_real theta_m, fx_real gamma_c) {
+    const fx_real cs = FX_LOOP.stiffness;
+    flexid_MODEL_control out;
+    flexid_MODEL_step step;
+    bool accepted, theta_ok;
+    uint32_t k, i, j;
+    fx_real gamma_in, theta_hat, rate, u;
+    fx_real xc[6];
+    if (c->started && theta_t_ref != c->last_ref) flexid_MODEL_move_started(&c->estimator);
+    c->last_ref = theta_t_ref;
+    step = flexid_MODEL_update(&c->estimator, theta_m, gamma_c);
+    if (step.rearm == FLEXID_MODEL_CHANGE_DETECTED) c->pending = true;
+    gamma_c = gamma_c * FX_CONFIG.gamma_c_scale;
+    accepted = step.accepted && fx_finite(gamma_c);
+    theta_ok = fx_finite(theta_m);
+    k = c->k;
+    c->k = fx_sat_add(c->k, 1);
+    if (accepted) {
+        c->rejects = c->rejects > 0 ? c->rejects - 1 : 0;
+    } else {
+        c->rejects = fx_sat_add(c->rejects, 4);
+    }
+    if (c->source != FLEXID_MODEL_GAINS_FAULT &&
+        c->rejects >= (FX_LOOP.fault_samples > UINT32_MAX / 4 ? UINT32_MAX : FX_LOOP.fault_samples * 4)) {
+        c->source = FLEXID_MODEL_GAINS_FAULT;
+        c->fault_sample = k;
+    }
+    gamma_in = accepted ? gamma_c : c->gamma_held;
+    c->gamma_held = gamma_in;
+    if (!c->started) {
+        fx_real th = theta_ok ? theta_m : FX_ZERO;
+        c->xhat[0] = th;
+        c->xhat[1] = FX_ZERO;
+        c->xhat[2] = FX_ZERO - gamma_in / cs;
+        c->xhat[3] = FX_ZERO;
+        c->xhat[4] = gamma_in;
+        c->xhat[5] = gamma_in;
+        c->xf[0] = gamma_in;
+        c->xf[1] = gamma_in;
+        c->last_u = th;
+    }
+    for (i = 0; i < 6; i++) xc[i] = c->xhat[i];
+    if (FX_LOOP.observer_structure) {
+        const fx_observer *o = &fx_row(c)->observer;
+        fx_real e1 = theta_ok ? theta_m - c->xhat[0] : FX_ZERO;
+        fx_real e2 = c->xf[1] - c->xhat[5];
+        for (i = 0; i < 6; i++) xc[i] = xc[i] + o->gain[i][0] * e1 + o->gain[i][1] * e2;
+        theta_hat = xc[0] + xc[2];
+        rate = xc[1] + xc[3];
+    } else {
+        theta_hat = theta_m - gamma_c / cs;
+        if (!fx_finite(theta_hat) || !accepted) theta_hat = c->prev_theta;
+        if (c->started) {
+            fx_real raw = (theta_hat - c->prev_theta) * FX_LOOP.inv_period;
+            fx_real dd = c->dtheta + FX_LOOP.derivative_gain * (raw - c->dtheta);
+            c->dtheta = fx_finite(dd) ? dd : FX_ZERO;
+        }
+        c->prev_theta = theta_hat;
+        rate = c->dtheta;
+    }
+    c->started = true;
+    if (c->adapt && c->pending && c->source != FLEXID_MODEL_GAINS_FAULT &&
+        step.status == FLEXID_MODEL_CONVERGED) {
+        fx_real estimate = step.converged_estimate, kp = FX_ZERO, kv = FX_ZERO;
+        int32_t row = -1;
+        bool chosen;
+        c->pending = false;
+        if (FX_LOOP.observer_structure) {
+            row = fx_nearest(estimate);
+            chosen = row >= 0;
+            if (chosen) {
+                kp = FX_GAINS[row].kp;
+                kv = FX_GAINS[row].kv;
+            }
+        } else {
+            chosen = fx_interpolate(estimate, &kp, &kv);
+        }
+        if (chosen) {
+            fx_real before = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate);
+            fx_real after = fx_law(kp, kv, theta_t_ref, theta_hat, rate);
+            fx_real jump = before - after;
+            if (fx_finite(jump)) c->offset = c->offset + jump;
+            c->kp = kp;
+            c->kv = kv;
+            c->row = row;
+            c->source = FLEXID_MODEL_GAINS_IDENTIFIED;
+            c->source_payload = estimate;
+            c->source_sample = step.converged_sample;
+            c->source_reason = c->estimator.cause;
+        }
+    }
+    if (c->source == FLEXID_MODEL_GAINS_FAULT) {
+        u = c->last_u;
+    } else {
+        u = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate) + c->offset;
+    }
+    c->offset = c->offset * FX_LOOP.offset_decay;
+    if (!fx_finite(u)) u = fx_finite(c->last_u) ? c->last_u : theta_t_ref;
+    c->last_u = u;
+    if (FX_LOOP.observer_structure) {
+        const fx_observer *o = &fx_row(c)->observer;
+        fx_real next[6], f0, f1;
+        bool finite = true;
+        for (i = 0; i < 6; i++) {
+            fx_real acc = o->gamma[i] * u;
+            for (j = 0; j < 6; j++) acc = acc + o->phi[i][j] * xc[j];
+            next[i] = acc;
+            finite = finite && fx_finite(acc);
+        }
+        if (finite) {
+            for (i = 0; i < 6; i++) c->xhat[i] = next[i];
+        }
+        f0 = FX_LOOP.prefilter_phi[0][0] * c->xf[0] + FX_LOOP.prefilter_phi[0][1] * c->xf[1] +
+             FX_LOOP.prefilter_gamma[0] * gamma_in;
+        f1 = FX_LOOP.prefilter_phi[1][0] * c->xf[0] + FX_LOOP.prefilter_phi[1][1] * c->xf[1] +
+             FX_LOOP.prefilter_gamma[1] * gamma_in;
+        if (fx_finite(f0) && fx_finite(f1)) {
+            c->xf[0] = f0;
+            c->xf[1] = f1;
+        }
+    }
+    out.theta_m_ref = u;
+    out.kp = c->kp;
+    out.kv = c->kv;
+    out.source = c->source;
+    out.payload = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_payload : FX_NAN;
+    out.sample = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_sample : 0;
+    out.reason = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_reason : FLEXID_MODEL_NO_REARM;
+    out.fault_sample = c->source == FLEXID_MODEL_GAINS_FAULT ? c->fault_sample : 0;
+    out.theta_t_hat = theta_hat;
+    out.step = step;
+    return out;
+}
+#endif /* FLEXID_MODEL_HAS_CONTROLLER */
