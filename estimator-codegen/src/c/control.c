@@ -5,6 +5,7 @@
  *           blank lines and lines starting with # are skipped;
  *   stdout: the header theta_m_ref,theta_t_hat,estimate_kg,status, then one
  *           line per sample (status identifying | converged | fault).
+ * An optional argument names another method of the export.
  * Build (DIR: the export directory): */
 // cc -std=c99 DIR/*.c DIR/examples/control.c -IDIR -lm -o control
 #include <stdio.h>
@@ -23,12 +24,35 @@ static int field(char **p, double *out) {
     return 1;
 }
 
-int main(void) {
+int main(int argc, char **argv) {
     static char line[1024];
     static flexid_MODEL_controller ctl;
     const char *names[4] = {"theta_t_ref", "theta_m", "gamma_c", "rearm"};
     int lineno = 0;
-    flexid_MODEL_controller_init(&ctl, true);
+    if (argc > 2) {
+        fprintf(stderr, "usage: %s [ratio|lsq|iv|oe] < samples\n", argv[0]);
+        return 2;
+    }
+    if (argc == 2) {
+        const flexid_MODEL_method methods[4] = {FLEXID_MODEL_RATIO, FLEXID_MODEL_LSQ, FLEXID_MODEL_IV,
+                                                FLEXID_MODEL_OE};
+        bool known = false;
+        for (int i = 0; i < 4; i++) {
+            if (strcmp(argv[1], flexid_MODEL_method_name(methods[i])) == 0) {
+                known = true;
+                if (!flexid_MODEL_controller_init_method(&ctl, true, methods[i])) {
+                    fprintf(stderr, "method `%s` is not in this export\n", argv[1]);
+                    return 2;
+                }
+            }
+        }
+        if (!known) {
+            fprintf(stderr, "unknown method `%s` (expected ratio, lsq, iv or oe)\n", argv[1]);
+            return 2;
+        }
+    } else {
+        flexid_MODEL_controller_init(&ctl, true);
+    }
     printf("theta_m_ref,theta_t_hat,estimate_kg,status\n");
     while (fgets(line, sizeof line, stdin) != NULL) {
         double v[4] = {0, 0, 0, 0};
