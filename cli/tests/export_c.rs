@@ -192,6 +192,7 @@ fn replay_equals_flexid_estimate_on_every_shipped_model() {
             let rep = export(&model, &out, float, &[]);
             let exe = dir.join(format!("replay-{model}-{float}"));
             compile(&out, "replay.c", &exe);
+            check_sizes(&out, &model, &rep);
             let methods: Vec<String> = rep["methods"]
                 .as_array()
                 .unwrap()
@@ -231,6 +232,51 @@ fn replay_equals_flexid_estimate_on_every_shipped_model() {
         "{converged}/{compared}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The state sizes the export reports (and its README states) are the
+/// compiler's `sizeof`.
+fn check_sizes(dir: &Path, model: &str, rep: &serde_json::Value) {
+    let prog = dir.join("sizes.c");
+    let controller = rep["controller"].as_bool().unwrap();
+    std::fs::write(
+        &prog,
+        format!(
+            "#include <stdio.h>\n#include \"flexid_{model}.h\"\nint main(void) {{\n    printf(\"%lu %lu\\n\", (unsigned long)sizeof(flexid_{model}_estimator), {});\n    return 0;\n}}\n",
+            if controller {
+                format!("(unsigned long)sizeof(flexid_{model}_controller)")
+            } else {
+                "0ul".to_string()
+            }
+        ),
+    )
+    .unwrap();
+    let exe = dir.join("sizes");
+    run_ok(
+        Command::new("cc")
+            .args(["-std=c99", "-Wall", "-Werror"])
+            .arg(&prog)
+            .arg(format!("-I{}", dir.display()))
+            .arg("-o")
+            .arg(&exe),
+        "cc sizes.c",
+    );
+    let out = String::from_utf8(run_ok(&mut Command::new(&exe), "sizes").stdout).unwrap();
+    let want = format!(
+        "{} {}",
+        rep["estimator_bytes"].as_u64().unwrap(),
+        rep["controller_bytes"].as_u64().unwrap()
+    );
+    assert_eq!(
+        out.trim(),
+        want,
+        "{model}: sizeof against the export's report"
+    );
+    let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    assert!(
+        readme.contains(&format!("{} bytes", rep["estimator_bytes"])),
+        "{model}: README sizes"
+    );
 }
 
 fn parse_control(s: &str) -> Vec<(u64, u64, u64, String)> {
@@ -509,6 +555,38 @@ fn export_is_atomic_and_refuses_bad_input() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("bad.toml") && err.contains("length"), "{err}");
+    assert!(!out.exists());
+    // f32 coefficients that fail the pole check (ω_f·T = 2e-4): refused
+    // with the reason, nothing written.
+    let tight = dir.join("tight.toml");
+    let t = text
+        .lines()
+        .take_while(|l| !l.starts_with("[controller]"))
+        .map(|l| {
+            if l.starts_with("period =") {
+                "period = 0.0002".to_string()
+            } else if l.starts_with("cutoff =") {
+                "cutoff = 1.0".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&tight, t).unwrap();
+    let o = flexid()
+        .args(["export-c"])
+        .arg(&tight)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("tight.toml") && err.contains("after rounding the coefficients to f32"),
+        "{err}"
+    );
     assert!(!out.exists());
     // Not an export: refused, untouched.
     let mine = dir.join("mine");

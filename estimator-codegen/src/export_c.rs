@@ -82,9 +82,63 @@ pub struct CFile {
     pub contents: String,
 }
 
+/// `sizeof` of the exported state structs on a C ABI with 1-byte `bool`
+/// and natural alignment (the Arm EABI, x86-64 System V; the state keeps
+/// its enums as bytes, so the ABI's enum size does not matter): the fields
+/// in the header's order. `firmware/c-m4f/run.sh` and
+/// `cli/tests/export_c.rs` check it against the compilers' `sizeof`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StateSizes {
+    /// `flexid_<model>_estimator`, bytes.
+    pub estimator: usize,
+    /// `flexid_<model>_controller` (0 without a controller), bytes.
+    pub controller: usize,
+}
+
+fn layout(fields: &[(usize, usize)]) -> usize {
+    let mut off = 0usize;
+    let mut align = 1usize;
+    for &(size, a) in fields {
+        off = off.div_ceil(a) * a + size;
+        align = align.max(a);
+    }
+    off.div_ceil(align) * align
+}
+
+fn state_sizes(d: &Discretized, ft: CFloat, has_controller: bool) -> StateSizes {
+    let r = match ft {
+        CFloat::F32 => 4,
+        CFloat::F64 => 8,
+    };
+    let total: usize = d.sections.iter().map(Vec::len).sum();
+    let mut est = vec![(total.max(1) * 2 * r, r)];
+    if let Some(b) = &d.bank {
+        let rows = (b.hypotheses.len() * b.damping_rows()).max(1);
+        est.push((b.sections.len().max(1) * 4 * r, r));
+        est.push((rows * 3 * r, r));
+        est.push((rows * 3 * r, r));
+    }
+    est.push((d.model.estimator.window * r, r));
+    est.push((17 * r, r)); // the sums, the fault state, the detector, the shadow
+    est.push((6 * 4, 4)); // counters
+    est.push((4 + 6, 1)); // the enums as bytes, the flags
+    let estimator = layout(&est);
+    let controller = if has_controller {
+        layout(&[(estimator, r.max(4)), (17 * r, r), (5 * 4, 4), (2 + 3, 1)])
+    } else {
+        0
+    };
+    StateSizes {
+        estimator,
+        controller,
+    }
+}
+
 /// Sizes and contents of an export.
 #[derive(Clone, Debug)]
 pub struct CExport {
+    /// The state structs' sizes.
+    pub sizes: StateSizes,
     /// The model's name (the C prefix is `flexid_<name>_`).
     pub name: String,
     /// Every file.
@@ -569,6 +623,7 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
             d.source_label
         )));
     }
+    let sizes = state_sizes(d, ft, has_controller);
     let (sqrt, fabs) = match ft {
         CFloat::F32 => ("sqrtf", "fabsf"),
         CFloat::F64 => ("sqrt", "fabs"),
@@ -635,6 +690,15 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
                 "no (the model has no [controller] section)"
             },
         )
+        .replace("@STATE_BYTES@", &sizes.estimator.to_string())
+        .replace(
+            "@CONTROLLER_BYTES@",
+            &if has_controller {
+                format!("{} bytes", sizes.controller)
+            } else {
+                "—".into()
+            },
+        )
         .replace("@F32FLAG@", if ft == CFloat::F32 { "--f32" } else { "" })
         .replace("@NAME@", &name);
     let mut files = vec![
@@ -665,6 +729,7 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
         files.extend(cmsis_files(ft, d, &prefix, &upper));
     }
     Ok(CExport {
+        sizes,
         name,
         files,
         has_bank: b.is_some(),

@@ -365,7 +365,7 @@ pub fn discretize_model(
                 file: file.clone(),
                 path: p.name.into(),
                 reason: format!(
-                    "after rounding the coefficients to f32 a pole moves by {:.3e} ({:.1} % of its distance to the unit circle, tolerance {:.0} %) and reaches |z| = {:.9}; raise filter.cutoff or shorten sampling.period",
+                    "after rounding the coefficients to f32 a pole moves by {:.3e} ({:.1} % of its distance to the unit circle, tolerance {:.0} %) and reaches |z| = {:.9}; raise filter.cutoff or lengthen sampling.period (ω_f·T too small puts the poles within f32 rounding of z = 1)",
                     chk.max_shift,
                     100.0 * chk.max_relative_shift,
                     100.0 * sos::F32_RELATIVE_POLE_TOLERANCE,

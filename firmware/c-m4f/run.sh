@@ -21,7 +21,7 @@ trap 'rm -rf "$work"' EXIT
 trace="$here/../qemu-m4f/trace/lab_arm_table8_99g_seed1.csv"
 model=lab_arm
 x="$work/export"
-"$flexid" export-c "$model" --out "$x" --float f32
+"$flexid" export-c "$model" --out "$x" --float f32 --json >"$work/export.json"
 strict=(-std=c99 -Wall -Wextra -Werror -pedantic)
 cp "$trace" "$work/trace.csv"
 # The control protocol's input: theta_t_ref,theta_m,gamma_c.
@@ -166,6 +166,16 @@ for opt in -Os -O2; do
   instr=$(cat "$work/count.txt")
   [ "$got" = "$want" ] || { echo "MISMATCH ($opt): digest $got, the Rust firmware's $want"; exit 1; }
   echo "$opt: digest $got = the Rust firmware's (firmware/qemu-m4f/expected.txt)"
+  python3 - "$work/export.json" "$work/bench.txt" <<'PY'
+import json, re, sys
+rep = json.load(open(sys.argv[1]))
+got = open(sys.argv[2]).read()
+e = int(re.search(r"state_bytes=(\d+)", got).group(1))
+c = int(re.search(r"controller_bytes=(\d+)", got).group(1))
+if (e, c) != (rep["estimator_bytes"], rep["controller_bytes"]):
+    sys.exit(f"MISMATCH: sizeof on the Cortex-M4F {e}, {c}; the export reports {rep['estimator_bytes']}, {rep['controller_bytes']}")
+print(f"sizeof on the Cortex-M4F = the export's report: estimator {e} B, controller {c} B")
+PY
   echo "$opt: instructions in the replay: $instr for $samples samples, $((instr / samples)) per sample (with the digest)"
 done
 

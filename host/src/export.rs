@@ -25,6 +25,10 @@ pub struct Report {
     pub controller: bool,
     /// Whether the CMSIS-DSP layout was written.
     pub cmsis: bool,
+    /// `sizeof(flexid_<model>_estimator)`, bytes (1-byte bool, natural alignment).
+    pub estimator_bytes: usize,
+    /// `sizeof(flexid_<model>_controller)`, bytes (0: no controller).
+    pub controller_bytes: usize,
 }
 
 /// The first line of an export's README: how an export directory is told
@@ -114,5 +118,7 @@ pub fn run(m: &Model, out: &Path, float: CFloat, cmsis: bool) -> Result<Report, 
         methods,
         controller: x.has_controller,
         cmsis,
+        estimator_bytes: x.sizes.estimator,
+        controller_bytes: x.sizes.controller,
     })
 }

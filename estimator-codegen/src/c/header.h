@@ -117,35 +117,26 @@ typedef struct {
 } flexid_MODEL_step;
 
 /** The estimator's state. Every field is private: use the functions below.
- *  Its size is fixed at export time (sizeof), nothing is allocated. */
+ *  Its size is fixed at export time (sizeof; README.md gives it), nothing
+ *  is allocated. */
 typedef struct {
     flexid_MODEL_real sections[FLEXID_MODEL_SECTION_STORAGE][2];
 #if FLEXID_MODEL_HAS_BANK
     flexid_MODEL_real bank_state[FLEXID_MODEL_BANK_SECTION_STORAGE][2][2];
     flexid_MODEL_real bank_sums[FLEXID_MODEL_BANK_ROW_STORAGE][3];
     flexid_MODEL_real bank_shadow[FLEXID_MODEL_BANK_ROW_STORAGE][3];
-    bool bank_finite;
 #endif
     flexid_MODEL_real window[FLEXID_MODEL_WINDOW];
-    flexid_MODEL_method method;
-    uint32_t head, filled;
     flexid_MODEL_real s_nd, s_dd, excitation, c_nn, c_dd, c_nd;
-    bool has_theta_zero;
-    flexid_MODEL_real theta_zero;
-    bool bank_broken;
-    uint32_t samples, faults;
-    flexid_MODEL_status status;
-    uint32_t converged_sample;
-    flexid_MODEL_real converged_estimate;
-    bool has_last_good;
-    flexid_MODEL_real last_theta, last_gamma, slope;
-    bool has_candidate;
-    flexid_MODEL_real candidate;
-    uint32_t blank;
-    flexid_MODEL_identification cause, event;
+    flexid_MODEL_real theta_zero, converged_estimate;
+    flexid_MODEL_real last_theta, last_gamma, slope, candidate;
     flexid_MODEL_real detector_g, detector_h, detector_v;
-    bool watching;
     flexid_MODEL_real shadow_energy, shadow_weight;
+    uint32_t head, filled, samples, faults, converged_sample, blank;
+    /* flexid_MODEL_method, _status, _identification ×2 as bytes: the
+     * struct's size does not depend on the ABI's enum size. */
+    uint8_t method, status, cause, event;
+    bool has_theta_zero, bank_broken, has_last_good, has_candidate, watching, bank_finite;
 } flexid_MODEL_estimator;
 
 /** A fresh estimator with the model file's method. */
@@ -207,23 +198,15 @@ typedef struct {
 /** The adaptive controller's state (private fields; fixed size). */
 typedef struct {
     flexid_MODEL_estimator estimator;
-    bool adapt;
-    flexid_MODEL_real kp, kv;
-    flexid_MODEL_gain_source source;
-    flexid_MODEL_real source_payload;
-    uint32_t source_sample;
-    flexid_MODEL_identification source_reason;
-    uint32_t fault_sample;
-    int32_t row;
-    flexid_MODEL_real prev_theta, dtheta;
-    bool started;
-    flexid_MODEL_real offset;
+    flexid_MODEL_real kp, kv, source_payload, prev_theta, dtheta, offset;
     flexid_MODEL_real xhat[6];
     flexid_MODEL_real xf[2];
-    flexid_MODEL_real gamma_held, last_u;
-    uint32_t rejects, k;
-    bool pending;
-    flexid_MODEL_real last_ref;
+    flexid_MODEL_real gamma_held, last_u, last_ref;
+    uint32_t source_sample, fault_sample, rejects, k;
+    int32_t row;
+    /* flexid_MODEL_gain_source, flexid_MODEL_identification as bytes. */
+    uint8_t source, source_reason;
+    bool adapt, started, pending;
 } flexid_MODEL_controller;
 
 /** The adaptive loop of Fig. 10 (`adapt` true) or the fixed nominal PD loop

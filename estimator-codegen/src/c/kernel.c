@@ -418,8 +418,8 @@ static void fx_rearm_for(flexid_MODEL_estimator *e, flexid_MODEL_identification 
     fx_restart_window(e);
     fx_restart_shadow(e);
     e->status = FLEXID_MODEL_RUNNING;
-    e->cause = why;
-    e->event = why;
+    e->cause = (uint8_t)why;
+    e->event = (uint8_t)why;
     e->watching = false;
 }
 
@@ -449,7 +449,7 @@ static void fx_stats(const flexid_MODEL_estimator *e, fx_real *mean, fx_real *st
 }
 
 static void fx_set_status(flexid_MODEL_step *s, const flexid_MODEL_estimator *e) {
-    s->status = e->status;
+    s->status = (flexid_MODEL_status)e->status;
     s->converged_sample = e->status == FLEXID_MODEL_CONVERGED ? e->converged_sample : 0;
     s->converged_estimate = e->status == FLEXID_MODEL_CONVERGED ? e->converged_estimate : FX_NAN;
 }
@@ -788,7 +788,7 @@ bool flexid_MODEL_init_method(flexid_MODEL_estimator *e, flexid_MODEL_method met
         method != FLEXID_MODEL_OE)
         return false;
     if (method == FLEXID_MODEL_OE && !FLEXID_MODEL_HAS_BANK) return false;
-    e->method = method;
+    e->method = (uint8_t)method;
     flexid_MODEL_reset(e);
     return true;
 }
@@ -834,7 +834,7 @@ void flexid_MODEL_move_started(flexid_MODEL_estimator *e) {
 flexid_MODEL_step flexid_MODEL_update(flexid_MODEL_estimator *e, fx_real theta_m, fx_real gamma_c) {
     flexid_MODEL_step s = fx_update_inner(e, theta_m, gamma_c);
     if (e->event != FLEXID_MODEL_NO_REARM) {
-        s.rearm = e->event;
+        s.rearm = (flexid_MODEL_identification)e->event;
         e->event = FLEXID_MODEL_NO_REARM;
     }
     return s;
@@ -846,7 +846,9 @@ bool flexid_MODEL_estimate(const flexid_MODEL_estimator *e, fx_real *payload_kg)
     return true;
 }
 
-flexid_MODEL_method flexid_MODEL_method_in_use(const flexid_MODEL_estimator *e) { return e->method; }
+flexid_MODEL_method flexid_MODEL_method_in_use(const flexid_MODEL_estimator *e) {
+    return (flexid_MODEL_method)e->method;
+}
 
 const char *flexid_MODEL_method_name(flexid_MODEL_method method) {
     switch (method) {
@@ -1094,10 +1096,11 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
     out.theta_m_ref = u;
     out.kp = c->kp;
     out.kv = c->kv;
-    out.source = c->source;
+    out.source = (flexid_MODEL_gain_source)c->source;
     out.payload = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_payload : FX_NAN;
     out.sample = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_sample : 0;
-    out.reason = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? c->source_reason : FLEXID_MODEL_NO_REARM;
+    out.reason = c->source == FLEXID_MODEL_GAINS_IDENTIFIED ? (flexid_MODEL_identification)c->source_reason
+                                                             : FLEXID_MODEL_NO_REARM;
     out.fault_sample = c->source == FLEXID_MODEL_GAINS_FAULT ? c->fault_sample : 0;
     out.theta_t_hat = theta_hat;
     out.step = step;
