@@ -2,11 +2,10 @@
 
 use crate::Outputs;
 use flexid::plot::{Figure, Panel, Series, render};
-use flexid::reproduce::{Recorded, format_tables, run_tables};
+use flexid::reproduce::{Recorded, format_tables};
 use flexid::scenario::{Loop, Outcome, run};
 use flexid::simulate::Request;
 use model_derive::model::Model;
-use serde_json::json;
 use simulator::{PlantKind, Reference};
 use std::path::Path;
 
@@ -192,16 +191,6 @@ pub(crate) fn estimate_std_panels(
     ]
 }
 
-/// Prints Monte Carlo progress of `table` to stderr.
-fn progress(table: &'static str) -> impl Fn(usize, usize) + Sync {
-    move |k, n| {
-        eprintln!(
-            "  table {table}: {k}/{n} runs ({:.0} %)",
-            100.0 * k as f64 / n as f64
-        )
-    }
-}
-
 /// Runs `flexid reproduce`.
 pub fn reproduce(
     out: &Path,
@@ -212,77 +201,18 @@ pub fn reproduce(
 ) -> Result<(), String> {
     std::fs::create_dir_all(out)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
-    let t7 = if tables.iter().any(|t| t == "7") {
-        flexid::reproduce::table7()?
-    } else {
-        vec![]
-    };
-    let t8 = if tables.iter().any(|t| t == "8") {
-        eprintln!("table 8: {seeds} seeds x 5 payloads x 3 methods (closed loop, noise 1e-5)");
-        flexid::reproduce::table8(seeds, &progress("8"))?
-    } else {
-        vec![]
-    };
-    let t8p = if tables.iter().any(|t| t == "8+") {
-        eprintln!(
-            "table 8+: {seeds} seeds x 5 payloads x 2 scenarios x 5 methods, with the Cramér–Rao bound"
-        );
-        flexid::table8plus::table8plus(seeds, &progress("8+"))?
-    } else {
-        vec![]
-    };
-    let t8d = if tables.iter().any(|t| t == "8d") {
-        eprintln!(
-            "table 8d: {seeds} seeds x 5 payloads x {} models (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
-            flexid::table8d::MODELS.len(),
-            flexid::table8d::MODES,
-            flexid::table8d::DAMPING,
-            flexid::table8d::NOISE_VARIANCE,
-            flexid::table8d::ENCODER_STEP
-        );
-        flexid::table8d::table8d(seeds, &progress("8d"))?
-    } else {
-        vec![]
-    };
-    let t9r = if tables.iter().any(|t| t == "9r") {
-        eprintln!(
-            "table 9r: {seeds} seeds x 5 payloads x {} configurations (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad, E {:+.0} % off)",
-            flexid::table9r::CONFIGS.len(),
-            flexid::table9r::MODES,
-            flexid::table9r::DAMPING,
-            flexid::table9r::NOISE_VARIANCE,
-            flexid::table9r::ENCODER_STEP,
-            100.0 * (flexid::table9r::E_RIG - 1.0)
-        );
-        flexid::table9r::table9r(seeds, &progress("9r"))?
-    } else {
-        vec![]
-    };
-    let tpp = if tables.iter().any(|t| t == "pp") {
-        let cycles = seeds.min(flexid::tablepp::CYCLES);
-        eprintln!(
-            "table pp: {cycles} pick-and-place cycles x 3 runs ({} moves each, {} on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
-            flexid::tablepp::MOVES,
-            flexid::tablepp::MODEL,
-            flexid::tablepp::MODES,
-            flexid::tablepp::DAMPING,
-            flexid::tablepp::NOISE_VARIANCE,
-            flexid::tablepp::ENCODER_STEP
-        );
-        Some(flexid::tablepp::table(cycles, &progress("pp"))?)
-    } else {
-        None
-    };
-    let total = tables
-        .iter()
-        .filter(|t| *t != "7" && *t != "8" && *t != "8+" && *t != "8d" && *t != "9r" && *t != "pp")
-        .count()
-        * 5;
-    let mut done = 0usize;
-    let (tabs, recorded) = run_tables(tables, duration, |msg| {
-        done += 1;
-        eprintln!("[{done:>2}/{total}] {msg}");
-    })?;
+    let r = flexid::reproduce::reproduce_all(tables, duration, seeds, &|msg| eprintln!("{msg}"))?;
+    let json = json_out.then(|| r.json());
+    let flexid::reproduce::Reproduction {
+        tables: tabs,
+        recorded,
+        t7,
+        t8,
+        t8p,
+        t8d,
+        t9r,
+        tpp,
+    } = r;
     // Per-table CSV and per-run CSVs and figures.
     for t in &tabs {
         let rows = t.rows.iter().map(|r| {
@@ -502,29 +432,8 @@ pub fn reproduce(
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
-    if json_out {
-        let mut all = serde_json::to_value(&tabs).map_err(|e| e.to_string())?;
-        if let Some(a) = all.as_array_mut() {
-            if !t7.is_empty() {
-                a.push(json!({"table": "7", "title": "PD gains", "rows": t7}));
-            }
-            if !t8.is_empty() {
-                a.push(json!({"table": "8", "title": "closed-loop identification with noise, Monte Carlo", "rows": t8}));
-            }
-            if !t8p.is_empty() {
-                a.push(json!({"table": "8+", "title": "estimators against the Cramér–Rao bound", "rows": t8p}));
-            }
-            if !t8d.is_empty() {
-                a.push(json!({"table": "8d", "title": "the adaptive loop on the arm (distributed beam, damping, noise, encoder steps), Monte Carlo", "rows": t8d}));
-            }
-            if !t9r.is_empty() {
-                a.push(json!({"table": "9r", "title": "Table 9 on a simulated rig (adaptive loop, distributed beam, damping, noise, encoder steps, E 3 % off), per estimator configuration", "rows": t9r}));
-            }
-            if let Some(pp) = &tpp {
-                a.push(json!({"table": "pp", "title": "pick and place on the arm: the payload redrawn at every move, caller rearming and detection only", "summary": pp}));
-            }
-        }
-        print_json(&json!({ "tables": all }))?;
+    if let Some(json) = &json {
+        print_json(json)?;
     } else {
         print!("{}", format_tables(&tabs));
         print!("{}", flexid::reproduce::format_closed_loop(&t7, &t8));

@@ -573,3 +573,159 @@ pub fn format_closed_loop(t7: &[GainRowOut], t8: &[McRow]) -> String {
     }
     s
 }
+
+/// Everything `flexid reproduce` computes for a list of tables (the CLI
+/// writes its files, figures and text from it; the Python package returns
+/// [`Reproduction::json`]).
+pub struct Reproduction {
+    /// Tables 2–6 and 6+ (open loop), with the runs they recorded.
+    pub tables: Vec<Table>,
+    /// The recorded runs of those tables.
+    pub recorded: Vec<Recorded>,
+    /// Table 7 (empty unless asked for).
+    pub t7: Vec<GainRowOut>,
+    /// Table 8.
+    pub t8: Vec<McRow>,
+    /// Table 8+.
+    pub t8p: Vec<crate::table8plus::Row>,
+    /// Table 8d.
+    pub t8d: Vec<crate::table8d::Row>,
+    /// Table 9r.
+    pub t9r: Vec<crate::table9r::Row>,
+    /// Table pp.
+    pub tpp: Option<crate::tablepp::Summary>,
+}
+
+/// Computes `tables` (the spellings of [`parse_tables`]) with `seeds`
+/// Monte Carlo seeds (`min(seeds, tablepp::CYCLES)` pick-and-place
+/// cycles); `log` receives the announcements and the progress lines the
+/// CLI prints on stderr.
+pub fn reproduce_all(
+    tables: &[String],
+    duration: f64,
+    seeds: usize,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<Reproduction, String> {
+    let want = |t: &str| tables.iter().any(|x| x == t);
+    let progress = |table: &'static str| {
+        move |k: usize, n: usize| {
+            log(&format!(
+                "  table {table}: {k}/{n} runs ({:.0} %)",
+                100.0 * k as f64 / n as f64
+            ))
+        }
+    };
+    let t7 = if want("7") { table7()? } else { vec![] };
+    let t8 = if want("8") {
+        log(&format!(
+            "table 8: {seeds} seeds x 5 payloads x 3 methods (closed loop, noise 1e-5)"
+        ));
+        table8(seeds, &progress("8"))?
+    } else {
+        vec![]
+    };
+    let t8p = if want("8+") {
+        log(&format!(
+            "table 8+: {seeds} seeds x 5 payloads x 2 scenarios x 5 methods, with the Cramér–Rao bound"
+        ));
+        crate::table8plus::table8plus(seeds, &progress("8+"))?
+    } else {
+        vec![]
+    };
+    let t8d = if want("8d") {
+        use crate::table8d as d;
+        log(&format!(
+            "table 8d: {seeds} seeds x 5 payloads x {} models (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
+            d::MODELS.len(),
+            d::MODES,
+            d::DAMPING,
+            d::NOISE_VARIANCE,
+            d::ENCODER_STEP
+        ));
+        d::table8d(seeds, &progress("8d"))?
+    } else {
+        vec![]
+    };
+    let t9r = if want("9r") {
+        use crate::table9r as r;
+        log(&format!(
+            "table 9r: {seeds} seeds x 5 payloads x {} configurations (adaptive loop on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad, E {:+.0} % off)",
+            r::CONFIGS.len(),
+            r::MODES,
+            r::DAMPING,
+            r::NOISE_VARIANCE,
+            r::ENCODER_STEP,
+            100.0 * (r::E_RIG - 1.0)
+        ));
+        r::table9r(seeds, &progress("9r"))?
+    } else {
+        vec![]
+    };
+    let tpp = if want("pp") {
+        use crate::tablepp as p;
+        let cycles = seeds.min(p::CYCLES);
+        log(&format!(
+            "table pp: {cycles} pick-and-place cycles x 3 runs ({} moves each, {} on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
+            p::MOVES,
+            p::MODEL,
+            p::MODES,
+            p::DAMPING,
+            p::NOISE_VARIANCE,
+            p::ENCODER_STEP
+        ));
+        Some(p::table(cycles, &progress("pp"))?)
+    } else {
+        None
+    };
+    let total = tables
+        .iter()
+        .filter(|t| !["7", "8", "8+", "8d", "9r", "pp"].contains(&t.as_str()))
+        .count()
+        * 5;
+    let mut done = 0usize;
+    let (tabs, recorded) = run_tables(tables, duration, |msg| {
+        done += 1;
+        log(&format!("[{done:>2}/{total}] {msg}"));
+    })?;
+    Ok(Reproduction {
+        tables: tabs,
+        recorded,
+        t7,
+        t8,
+        t8p,
+        t8d,
+        t9r,
+        tpp,
+    })
+}
+
+impl Reproduction {
+    /// `flexid reproduce --json`: `{"tables": [{table, title, rows}…]}`
+    /// (table pp: `summary` instead of `rows`). The field names are a
+    /// contract.
+    pub fn json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let mut all = serde_json::to_value(&self.tables).unwrap_or_else(|_| json!([]));
+        if let Some(a) = all.as_array_mut() {
+            if !self.t7.is_empty() {
+                a.push(json!({"table": "7", "title": "PD gains", "rows": self.t7}));
+            }
+            if !self.t8.is_empty() {
+                a.push(json!({"table": "8", "title": "closed-loop identification with noise, Monte Carlo", "rows": self.t8}));
+            }
+            if !self.t8p.is_empty() {
+                a.push(json!({"table": "8+", "title": "estimators against the Cramér–Rao bound", "rows": self.t8p}));
+            }
+            if !self.t8d.is_empty() {
+                a.push(json!({"table": "8d", "title": "the adaptive loop on the arm (distributed beam, damping, noise, encoder steps), Monte Carlo", "rows": self.t8d}));
+            }
+            if !self.t9r.is_empty() {
+                a.push(json!({"table": "9r", "title": "Table 9 on a simulated rig (adaptive loop, distributed beam, damping, noise, encoder steps, E 3 % off), per estimator configuration", "rows": self.t9r}));
+            }
+            if let Some(pp) = &self.tpp {
+                a.push(json!({"table": "pp", "title": "pick and place on the arm: the payload redrawn at every move, caller rearming and detection only", "summary": pp}));
+            }
+        }
+        json!({ "tables": all })
+    }
+}
