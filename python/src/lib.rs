@@ -466,7 +466,7 @@ fn simulate<'py>(
     duration: f64,
     noise_var: f64,
     seed: u64,
-    damping: f64,
+    damping: Option<f64>,
     estimator: Option<&str>,
     float: &str,
     encoder_step: Option<f64>,
@@ -484,7 +484,7 @@ fn simulate<'py>(
     r.duration = duration;
     r.noise_var = noise_var;
     r.seed = seed;
-    r.damping = Some(damping);
+    r.damping = damping;
     r.method = parse_method(estimator)?;
     r.f32 = parse_float(float)?;
     r.encoder_step = encoder_step;

@@ -185,7 +185,7 @@ def simulate(
     duration: float = 2.0,
     noise_var: float = 0.0,
     seed: int = 0,
-    damping: float = 0.0,
+    damping: Optional[float] = 0.0,
     estimator: Optional[str] = None,
     float: str = "f64",
     encoder_step: Optional[float] = None,
@@ -194,7 +194,8 @@ def simulate(
     loop, as ``flexid simulate``: ``plant`` single | lumped:N |
     distributed:K; ``loop`` open | pd | adaptive; ``reference`` ramp:RATE |
     step:ANGLE; white noise of variance ``noise_var`` on Γc; ``damping`` ζ
-    of every plant mode; ``encoder_step`` the encoder's quantum, rad."""
+    of every plant mode (None: the model's ``beam.damping``, as the CLI
+    without ``--damping``); ``encoder_step`` the encoder's quantum, rad."""
     report, signals = _flexid.simulate(
         model._native,
         payload,

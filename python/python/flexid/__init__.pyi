@@ -81,7 +81,7 @@ def simulate(
     duration: float = ...,
     noise_var: float = ...,
     seed: int = ...,
-    damping: float = ...,
+    damping: Optional[float] = ...,
     estimator: Optional[str] = ...,
     float: str = ...,
     encoder_step: Optional[float] = ...,
