@@ -247,12 +247,16 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             bank_sums: [crate::bank::BankSums<#t>; #rows_total],
             bank_shadow: [crate::bank::BankSums<#t>; #rows_total],
             bank_finite: bool,
+            bank_observer: [crate::bank::ObserverState<#t>; #n],
+            bank_observer_row: u32,
         },
         new: quote! {
             bank_state: [[[#zero; 2]; 2]; #total],
             bank_sums: [[#zero; 3]; #rows_total],
             bank_shadow: [[#zero; 3]; #rows_total],
             bank_finite: true,
+            bank_observer: [[#zero; 2]; #n],
+            bank_observer_row: crate::bank::NO_ROW,
         },
         finite: quote! {
             && self.bank_finite
@@ -282,8 +286,15 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             fn bank_adopt_shadow(&mut self) {
                 self.bank_sums = self.bank_shadow;
             }
-            fn bank_rest(&mut self, theta_m: #t) {
-                crate::bank::rest(&BANK, &mut self.bank_state, theta_m);
+            fn bank_rest(&mut self, theta_m: [#t; 2]) {
+                crate::bank::rest(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, self.bank_observer_row, &self.bank_observer, theta_m);
+            }
+            fn bank_observe(&mut self, theta_m: #t, gamma_c: #t, decay: #t) {
+                crate::bank::observe(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_observer_row, &mut self.bank_observer, theta_m, gamma_c, decay);
+            }
+            fn bank_observer_select(&mut self, payload: #t, damping: #t, theta_m: [#t; 2]) {
+                let row = crate::bank::nearest_row(&BANK_COORDINATES, &BANK_DAMPINGS, payload, damping);
+                crate::bank::observer_select(&BANK, BANK_MODES_PER_HYPOTHESIS, &self.bank_state, &mut self.bank_observer_row, &mut self.bank_observer, row, theta_m);
             }
         },
     })
@@ -358,6 +369,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let change_forgetting = ft.lit(ft.round(cv.change_forgetting));
     let change_min = ft.lit(ft.round(cv.change_min));
     let change_samples = ft.lit(ft.round(cv.change_samples));
+    let bank_observer = ft.lit(ft.round(cv.bank_observer));
     let bank = bank_code(ft, d);
     let (bank_hyps, bank_coords, bank_rows, bank_zetas) = if bank.is_some() {
         (
@@ -523,6 +535,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 change_forgetting: #change_forgetting,
                 change_min: #change_min,
                 change_samples: #change_samples,
+                bank_observer: #bank_observer,
             };
 
             /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).
@@ -842,8 +855,14 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn bank_adopt_shadow(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_adopt_shadow(),)* }
                 }
-                fn bank_rest(&mut self, theta_m: #t) {
+                fn bank_rest(&mut self, theta_m: [#t; 2]) {
                     match self { #(Self::#idents(f) => f.bank_rest(theta_m),)* }
+                }
+                fn bank_observe(&mut self, theta_m: #t, gamma_c: #t, decay: #t) {
+                    match self { #(Self::#idents(f) => f.bank_observe(theta_m, gamma_c, decay),)* }
+                }
+                fn bank_observer_select(&mut self, payload: #t, damping: #t, theta_m: [#t; 2]) {
+                    match self { #(Self::#idents(f) => f.bank_observer_select(payload, damping, theta_m),)* }
                 }
             }
         });

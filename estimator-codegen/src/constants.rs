@@ -49,6 +49,8 @@ pub struct ConfigValues {
     pub change_min: f64,
     /// `change_window` / T.
     pub change_samples: f64,
+    /// The bank observer's pole scaling ρ = e^(−T/`observer_time`), 0 off.
+    pub bank_observer: f64,
 }
 
 /// The estimator's constants of `d`.
@@ -77,6 +79,11 @@ pub fn config_values(d: &Discretized) -> ConfigValues {
         change_forgetting: (-m.period / e.change_window).exp(),
         change_min: e.change_min,
         change_samples: e.change_window / m.period,
+        bank_observer: if e.observer_time > 0.0 {
+            (-m.period / e.observer_time).exp()
+        } else {
+            0.0
+        },
     }
 }
 

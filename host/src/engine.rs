@@ -107,6 +107,8 @@ pub struct OwnedBank<T> {
     shadow: Vec<runtime::bank::BankSums<T>>,
     dampings: Vec<T>,
     finite: bool,
+    observer: Vec<runtime::bank::ObserverState<T>>,
+    observer_row: u32,
 }
 
 impl<T: Real> OwnedBank<T> {
@@ -154,6 +156,8 @@ impl<T: Real> OwnedBank<T> {
             shadow: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
             dampings: b.dampings.iter().map(|&z| T::from_f64(z)).collect(),
             finite: true,
+            observer: vec![[T::ZERO; 2]; b.modes_per_hypothesis],
+            observer_row: runtime::bank::NO_ROW,
             modes,
         }
     }
@@ -202,6 +206,10 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
                 *s = [T::ZERO; 3];
             }
             b.finite = true;
+            b.observer_row = runtime::bank::NO_ROW;
+            for s in b.observer.iter_mut() {
+                *s = [T::ZERO; 2];
+            }
         }
     }
     fn is_finite(&self) -> bool {
@@ -241,9 +249,43 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     fn bank_is_finite(&self) -> bool {
         self.bank.as_ref().is_none_or(|b| b.finite)
     }
-    fn bank_rest(&mut self, theta_m: T) {
+    fn bank_rest(&mut self, theta_m: [T; 2]) {
         if let Some(b) = &mut self.bank {
-            runtime::bank::rest(&b.modes, &mut b.state, theta_m);
+            runtime::bank::rest(
+                &b.modes,
+                b.n,
+                &mut b.state,
+                b.observer_row,
+                &b.observer,
+                theta_m,
+            );
+        }
+    }
+    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
+        if let Some(b) = &mut self.bank {
+            runtime::bank::observe(
+                &b.modes,
+                b.n,
+                &mut b.observer_row,
+                &mut b.observer,
+                theta_m,
+                gamma_c,
+                decay,
+            );
+        }
+    }
+    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
+        if let Some(b) = &mut self.bank {
+            let row = runtime::bank::nearest_row(&b.coords, &b.dampings, payload, damping);
+            runtime::bank::observer_select(
+                &b.modes,
+                b.n,
+                &b.state,
+                &mut b.observer_row,
+                &mut b.observer,
+                row,
+                theta_m,
+            );
         }
     }
     fn bank_shadow_restart(&mut self) {
@@ -329,8 +371,14 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     fn bank_adopt_shadow(&mut self) {
         both!(self, f => f.bank_adopt_shadow())
     }
-    fn bank_rest(&mut self, theta_m: T) {
+    fn bank_rest(&mut self, theta_m: [T; 2]) {
         both!(self, f => f.bank_rest(theta_m))
+    }
+    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
+        both!(self, f => f.bank_observe(theta_m, gamma_c, decay))
+    }
+    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
+        both!(self, f => f.bank_observer_select(payload, damping, theta_m))
     }
 }
 
@@ -436,6 +484,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         change_forgetting: T::from_f64(v.change_forgetting),
         change_min: T::from_f64(v.change_min),
         change_samples: T::from_f64(v.change_samples),
+        bank_observer: T::from_f64(v.bank_observer),
     }
 }
 

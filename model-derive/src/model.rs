@@ -177,6 +177,9 @@ pub const DEFAULT_CHANGE_WINDOW: f64 = 0.1;
 /// The default `[estimator] change_min`: 5 % of the payload.
 pub const DEFAULT_CHANGE_MIN: f64 = 0.05;
 
+/// The default `[estimator] observer_time`, s.
+pub const DEFAULT_OBSERVER_TIME: f64 = 0.1;
+
 /// The largest number of per-mode damping ratios a file may list.
 pub const MAX_DAMPING_ENTRIES: usize = 16;
 
@@ -339,6 +342,7 @@ struct RawEstimator {
     change_threshold: Option<f64>,
     change_window: Option<f64>,
     change_min: Option<f64>,
+    observer_time: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -467,6 +471,13 @@ pub struct Estimator {
     /// [`DEFAULT_CHANGE_MIN`]): below it the model's own error on the arm
     /// would rearm it; a smaller change stays undetected (its error stays).
     pub change_min: f64,
+    /// oe: the time constant τ_o, s, of the observer that tracks the arm's
+    /// bending state on the identified payload's model, from which every
+    /// new identification (a rearm, a move's start) starts its predictors
+    /// (`runtime::bank::observe`; default [`DEFAULT_OBSERVER_TIME`]; 0:
+    /// off, the predictors start at rest). Shorter: it follows the arm
+    /// closer and averages less of the gauge's noise.
+    pub observer_time: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).
     pub hypotheses: usize,
@@ -1474,6 +1485,22 @@ fn estimator_section(
             ),
         ));
     }
+    let observer_time = e
+        .and_then(|e| e.observer_time)
+        .unwrap_or(DEFAULT_OBSERVER_TIME);
+    if !observer_time.is_finite()
+        || observer_time < 0.0
+        || (observer_time > 0.0 && !(2.0 * period..=1e4 * period).contains(&observer_time))
+    {
+        return Err(ck.err(
+            "estimator.observer_time",
+            format!(
+                "{observer_time} s: must be 0 (off) or within 2 … 10000 sampling periods ({} … {} s)",
+                2.0 * period,
+                1e4 * period
+            ),
+        ));
+    }
     let change_min = e.and_then(|e| e.change_min).unwrap_or(DEFAULT_CHANGE_MIN);
     if !change_min.is_finite() || !(0.0..1.0).contains(&change_min) {
         return Err(ck.err(
@@ -1486,6 +1513,7 @@ fn estimator_section(
         change_threshold,
         change_window,
         change_min,
+        observer_time,
         beam_model,
         modes,
         damping_hypotheses: damping_hypotheses as usize,
@@ -1591,6 +1619,38 @@ cutoff = 10.0
             Some("estimator.bank_forgetting"),
             "(0, 1]",
         );
+    }
+
+    /// `[estimator] observer_time`: 0.1 s by default, 0 switches the
+    /// observer off, anything else must span 2 … 10000 periods.
+    #[test]
+    fn observer_time_key() {
+        let est = |l: &str| GOOD.replace("[sampling]", &format!("[estimator]\n{l}\n[sampling]"));
+        assert_eq!(
+            parse(GOOD).unwrap().estimator.observer_time,
+            DEFAULT_OBSERVER_TIME
+        );
+        assert_eq!(
+            parse(&est("observer_time = 0"))
+                .unwrap()
+                .estimator
+                .observer_time,
+            0.0
+        );
+        assert_eq!(
+            parse(&est("observer_time = 0.25"))
+                .unwrap()
+                .estimator
+                .observer_time,
+            0.25
+        );
+        for bad in ["-0.1", "1e-9", "1e9", "nan"] {
+            expect_err(
+                &est(&format!("observer_time = {bad}")),
+                Some("estimator.observer_time"),
+                "sampling periods",
+            );
+        }
     }
 
     /// A TOML syntax error shows its line with a caret under the column,

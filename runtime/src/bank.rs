@@ -159,20 +159,202 @@ pub fn update<T: Real>(
     total.is_finite()
 }
 
-/// Puts every predictor at rest at the motor angle `theta_m` (relative to
-/// the encoder's zero, as [`update`]'s): the state a predictor reaches
-/// after θm has been constant long enough, Γ̂c = 0 and ŝ = 0. For each
-/// mode's predictor g(z − 1)²/(z² + a1 z + a2) with constant input x that
-/// is s = [−g x, g x]; its derivative section is at rest at 0.
+/// No observer row ([`observe`]).
+pub const NO_ROW: u32 = u32::MAX;
+
+/// The DF2T state of one mode of the observer ([`observe`]).
+pub type ObserverState<T> = [T; 2];
+
+/// The outputs y₋₁, y₋₂ a mode's predictor state `s` stands for, given its
+/// last two inputs `x` (most recent first): the inverse of the DF2T state
+/// s0 = g(x₋₂ − 2x₋₁) − a1 y₋₁ − a2 y₋₂, s1 = g x₋₁ − a2 y₋₁ (a2 > 0 for
+/// a stable section; 0 where that fails).
+fn outputs<T: Real>(m: &BankMode<T>, s: ObserverState<T>, x: [T; 2]) -> [T; 2] {
+    let two = T::ONE + T::ONE;
+    let y1 = (m.gain * x[0] - s[1]) / m.a2;
+    let y2 = (m.gain * (x[1] - two * x[0]) - m.a1 * y1 - s[0]) / m.a2;
+    if y1.is_finite() && y2.is_finite() {
+        [y1, y2]
+    } else {
+        [T::ZERO; 2]
+    }
+}
+
+/// The DF2T predictor state that has produced the outputs `y` from the
+/// inputs `x` (both most recent first): the inverse of [`outputs`].
+fn predictor_state<T: Real>(m: &BankMode<T>, x: [T; 2], y: [T; 2]) -> ObserverState<T> {
+    let two = T::ONE + T::ONE;
+    [
+        m.gain * (x[1] - two * x[0]) - m.a1 * y[0] - m.a2 * y[1],
+        m.gain * x[0] - m.a2 * y[0],
+    ]
+}
+
+/// One sample through the observer: the predictor of row `row` (of the
+/// bank's K·Z rows; [`NO_ROW`]: off) on θm, its first mode corrected by the
+/// residual r = Γc − Γ̂c as a Luenberger observer whose poles are the
+/// mode's own scaled by `decay` (z² + a1 z + a2 → z² + ρa1 z + ρ²a2:
+/// gains l0 = (ρ − 1)a1, l1 = (ρ² − 1)a2; its error dynamics are exact
+/// whatever the other modes do, which run as predictors). A non-finite
+/// Γc (a rejected reading) skips the correction; a non-finite state
+/// switches the observer off.
+///
+/// Why: after a move the loop's tail still deflects the beam when the
+/// next identification starts (Γc ≈ 5e-3 N m after a 1 s dwell on
+/// `lab_arm`). The bank's predictors must start from that state
+/// ([`rest`]), and the observer, on the identified payload's model, is
+/// where it is known: its estimate uses θm (no lag) and averages the
+/// gauge's noise over its time constant.
+pub fn observe<T: Real>(
+    modes: &[BankMode<T>],
+    n: usize,
+    row: &mut u32,
+    state: &mut [ObserverState<T>],
+    theta_m: T,
+    gamma_c: T,
+    decay: T,
+) {
+    let r0 = *row as usize;
+    let Some(sections) = modes.get(r0.saturating_mul(n)..r0.saturating_mul(n).saturating_add(n))
+    else {
+        return;
+    };
+    let mut pred = T::ZERO;
+    for (m, s) in sections.iter().zip(state.iter_mut()) {
+        let gx = m.gain * theta_m;
+        let y = gx + s[0];
+        s[0] = s[1] - (gx + gx) - m.a1 * y;
+        s[1] = gx - m.a2 * y;
+        pred = pred + y;
+    }
+    if gamma_c.is_finite()
+        && let (Some(m), Some(s)) = (sections.first(), state.first_mut())
+    {
+        let r = gamma_c - pred;
+        s[0] = s[0] + (decay - T::ONE) * m.a1 * r;
+        s[1] = s[1] + (decay * decay - T::ONE) * m.a2 * r;
+    }
+    if !state.iter().all(|s| s[0].is_finite() && s[1].is_finite()) {
+        *row = NO_ROW;
+    }
+}
+
+/// The observer moves to row `new` (a new identification converged):
+/// each mode keeps the outputs it stands for ([`outputs`]), expressed in
+/// the new row's sections. With no observer running yet, it starts from
+/// the bank's own predictor of that row (which started with the arm at
+/// rest or from [`rest`]). `x`: the last two θm (most recent first).
+pub fn observer_select<T: Real>(
+    modes: &[BankMode<T>],
+    n: usize,
+    bank: &[ModeState<T>],
+    row: &mut u32,
+    state: &mut [ObserverState<T>],
+    new: u32,
+    x: [T; 2],
+) {
+    let (old, newi) = (*row as usize, new as usize);
+    let Some(to) = modes.get(newi.saturating_mul(n)..newi.saturating_mul(n).saturating_add(n))
+    else {
+        return;
+    };
+    match modes.get(old.saturating_mul(n)..old.saturating_mul(n).saturating_add(n)) {
+        Some(from) => {
+            for ((mf, mt), s) in from.iter().zip(to).zip(state.iter_mut()) {
+                *s = predictor_state(mt, x, outputs(mf, *s, x));
+            }
+        }
+        None => {
+            let Some(b) =
+                bank.get(newi.saturating_mul(n)..newi.saturating_mul(n).saturating_add(n))
+            else {
+                return;
+            };
+            for (s, b) in state.iter_mut().zip(b) {
+                *s = b[0];
+            }
+        }
+    }
+    *row = new;
+}
+
+/// The bank row nearest to `payload` and `damping` (NaN: the first
+/// damping row) over `coords` (K, ascending in m) and `dampings` (Z, or
+/// empty): the observer's row after a convergence.
+pub fn nearest_row<T: Real>(
+    coords: &[Coordinate<T>],
+    dampings: &[T],
+    payload: T,
+    damping: T,
+) -> u32 {
+    let closest = |v: &mut dyn Iterator<Item = T>, x: T| {
+        let mut best = 0usize;
+        let mut dist = T::NAN;
+        for (i, c) in v.enumerate() {
+            let d = (c - x).abs();
+            if i == 0 || d < dist {
+                best = i;
+                dist = d;
+            }
+        }
+        best
+    };
+    let j = closest(&mut coords.iter().map(|c| c.m), payload);
+    let z = if damping.is_finite() {
+        closest(&mut dampings.iter().copied(), damping)
+    } else {
+        0
+    };
+    (z * coords.len() + j) as u32
+}
+
+/// Starts every predictor from the arm's state, as the observer (running
+/// on row `row` with state `observer`; [`observe`]) sees it: each mode of
+/// each hypothesis gets the DF2T state that would have produced the
+/// observer's outputs of that mode from the last two inputs `x` (most
+/// recent first), and its derivative section the state where
+/// ŝ = ∂Γ̂c/∂m was 0 at both samples (the state is the arm's, not the
+/// hypothesis's: it does not depend on m). With no observer ([`NO_ROW`])
+/// the outputs are 0: the predictors at rest at θm.
+///
+/// With y = −a1 y₋₁ − a2 y₋₂ + g(x − 2x₋₁ + x₋₂) the state before sample
+/// k is s0 = g(x₋₂ − 2x₋₁) − a1 y₋₁ − a2 y₋₂, s1 = g x₋₁ − a2 y₋₁; the
+/// derivative section's, from w₋ᵢ = (g'/g) y₋ᵢ,
+/// t0 = a1' y₋₁ + a2' y₋₂ − a1 w₋₁ − a2 w₋₂, t1 = a2' y₋₁ − a2 w₋₁.
 ///
 /// Why: a predictor of an undamped (or lightly damped) mode never forgets
 /// a mismatch with the arm, whose vibration the loop damps. A new
-/// identification started with the arm at rest (a grasp) starts its
-/// predictors from the arm's true state.
-pub fn rest<T: Real>(modes: &[BankMode<T>], state: &mut [ModeState<T>], theta_m: T) {
-    for (m, s) in modes.iter().zip(state.iter_mut()) {
-        let gx = m.gain * theta_m;
-        *s = [[T::ZERO - gx, gx], [T::ZERO, T::ZERO]];
+/// identification (a grasp, a move's start) therefore starts its
+/// predictors from the arm's state rather than from their own past; and
+/// that state is not at rest after a 1 s dwell (see [`observe`]).
+pub fn rest<T: Real>(
+    modes: &[BankMode<T>],
+    n: usize,
+    state: &mut [ModeState<T>],
+    row: u32,
+    observer: &[ObserverState<T>],
+    x: [T; 2],
+) {
+    if n == 0 {
+        return;
+    }
+    let r0 = row as usize;
+    let from = modes.get(r0.saturating_mul(n)..r0.saturating_mul(n).saturating_add(n));
+    for (hyp, st) in modes.chunks(n).zip(state.chunks_mut(n)) {
+        for (k, (m, s)) in hyp.iter().zip(st.iter_mut()).enumerate() {
+            let y = match (from.and_then(|f| f.get(k)), observer.get(k)) {
+                (Some(mf), Some(o)) => outputs(mf, *o, x),
+                _ => [T::ZERO; 2],
+            };
+            let (w1, w2) = (m.gain_ratio * y[0], m.gain_ratio * y[1]);
+            *s = [
+                predictor_state(m, x, y),
+                [
+                    m.d_a1 * y[0] + m.d_a2 * y[1] - m.a1 * w1 - m.a2 * w2,
+                    m.d_a2 * y[0] - m.a2 * w1,
+                ],
+            ];
+        }
     }
 }
 
@@ -520,5 +702,163 @@ mod tests {
             .is_none()
         );
         assert!(estimate::<f64>(&[], &[], 1.0).is_none());
+    }
+
+    /// Two hypotheses × two modes of a Tustin-discretised s²a/(s² + ω²)
+    /// (undamped, as the bank's), T = 2 ms.
+    fn modes() -> [BankMode<f64>; 4] {
+        let t = 0.002f64;
+        let mode = |w: f64, a: f64| {
+            // Tustin with the pole pre-warped: s = (2/T)(z − 1)/(z + 1),
+            // the predictor g(z − 1)²/(z² + a1 z + a2).
+            let k = w / (w * t / 2.0).tan();
+            let den = k * k + w * w;
+            BankMode {
+                gain: a * k * k / den,
+                a1: 2.0 * (w * w - k * k) / den,
+                a2: 1.0,
+                gain_ratio: 1e-3,
+                d_a1: -0.1,
+                d_a2: 0.0,
+            }
+        };
+        [
+            mode(5.0, 1.6),
+            mode(60.0, 0.3),
+            mode(6.0, 1.6),
+            mode(70.0, 0.3),
+        ]
+    }
+
+    fn run(m: &BankMode<f64>, s: &mut ObserverState<f64>, x: f64) -> f64 {
+        let gx = m.gain * x;
+        let y = gx + s[0];
+        s[0] = s[1] - (gx + gx) - m.a1 * y;
+        s[1] = gx - m.a2 * y;
+        y
+    }
+
+    /// With no observer, `rest` is the state a predictor reaches on a
+    /// long ramp of θm: its output stays 0 as the ramp goes on.
+    #[test]
+    fn rest_without_an_observer_is_the_ramp_steady_state() {
+        let ms = modes();
+        let mut state = [[[1.0, -2.0], [3.0, 4.0]]; 4];
+        let (x1, v) = (0.3, 1e-3);
+        rest(&ms, 2, &mut state, NO_ROW, &[[0.0; 2]; 2], [x1, x1 - v]);
+        for (m, st) in ms.iter().zip(state.iter_mut()) {
+            assert_eq!(st[1], [0.0, 0.0]);
+            let mut s = st[0];
+            for k in 1..100 {
+                let y = run(m, &mut s, x1 + v * k as f64);
+                assert!(y.abs() < 1e-12, "{y}");
+            }
+        }
+    }
+
+    /// The observer, started wrong, converges to the arm's state (here the
+    /// arm is hypothesis 0's predictor with a state of its own, plus a
+    /// second mode it runs open loop), and `rest` then starts hypothesis 0
+    /// exactly where the arm is: its predictions match the arm's output.
+    #[test]
+    fn the_observer_finds_the_arm_and_rest_starts_the_bank_there() {
+        let ms = modes();
+        let mut arm: [ObserverState<f64>; 2] = [[0.0; 2]; 2];
+        let mut obs = arm;
+        let mut bank = [[[0.0; 2]; 2]; 4];
+        let mut row = NO_ROW;
+        let theta = |k: usize| 0.2 * (1.0 - (-(k as f64) * 0.004).exp());
+        let mut x = [0.0, 0.0];
+        // The arm is excited before the observer starts (a disturbance
+        // on its first mode the model's input does not explain).
+        arm[0] = [0.01, -0.012];
+        for k in 0..2000 {
+            let th = theta(k);
+            let g: f64 = ms[..2]
+                .iter()
+                .zip(arm.iter_mut())
+                .map(|(m, s)| run(m, s, th))
+                .sum();
+            // As the estimator runs them: the observer, then the bank's
+            // predictors (from rest: they never see the disturbance), then
+            // at a convergence (on row 0, here at k = 100) the observer
+            // starts from the bank's predictor of that row.
+            observe(&ms, 2, &mut row, &mut obs, th, g, (-0.002f64 / 0.1).exp());
+            for (m, s) in ms.iter().zip(bank.iter_mut()) {
+                run(m, &mut s[0], th);
+            }
+            x = [th, x[0]];
+            if k == 100 {
+                observer_select(&ms, 2, &bank, &mut row, &mut obs, 0, x);
+            }
+        }
+        assert_eq!(row, 0);
+        for (o, a) in obs.iter().zip(&arm) {
+            assert!(
+                (o[0] - a[0]).abs() < 1e-9 && (o[1] - a[1]).abs() < 1e-9,
+                "{o:?} {a:?}"
+            );
+        }
+        rest(&ms, 2, &mut bank, row, &obs, x);
+        for k in 2000..2500 {
+            let th = theta(k);
+            let g: f64 = ms[..2]
+                .iter()
+                .zip(arm.iter_mut())
+                .map(|(m, s)| run(m, s, th))
+                .sum();
+            let p: f64 = ms[..2]
+                .iter()
+                .zip(bank.iter_mut())
+                .map(|(m, s)| run(m, &mut s[0], th))
+                .sum();
+            assert!((g - p).abs() < 1e-9, "{k}: {g} {p}");
+        }
+    }
+
+    /// Moving the observer to another row keeps the outputs each mode
+    /// stands for; a non-finite state switches it off.
+    #[test]
+    fn select_keeps_the_outputs_and_a_bad_state_stops_the_observer() {
+        let ms = modes();
+        let x = [0.11, 0.1];
+        let mut obs = [
+            predictor_state(&ms[0], x, [0.02, 0.015]),
+            predictor_state(&ms[1], x, [-0.001, 0.0]),
+        ];
+        let mut row = 0;
+        observer_select(&ms, 2, &[[[0.0; 2]; 2]; 4], &mut row, &mut obs, 1, x);
+        assert_eq!(row, 1);
+        let y0 = outputs(&ms[2], obs[0], x);
+        let y1 = outputs(&ms[3], obs[1], x);
+        assert!(
+            (y0[0] - 0.02).abs() < 1e-12 && (y0[1] - 0.015).abs() < 1e-12,
+            "{y0:?}"
+        );
+        assert!(
+            (y1[0] + 0.001).abs() < 1e-12 && y1[1].abs() < 1e-12,
+            "{y1:?}"
+        );
+        observe(&ms, 2, &mut row, &mut obs, f64::NAN, 0.0, 0.98);
+        assert_eq!(row, NO_ROW);
+        // Off: nothing runs, nothing changes.
+        let before = obs;
+        observe(&ms, 2, &mut row, &mut obs, 0.1, 0.0, 0.98);
+        assert!(
+            before
+                .iter()
+                .flatten()
+                .zip(obs.iter().flatten())
+                .all(|(a, b)| a.is_nan() == b.is_nan())
+        );
+        // The nearest row over payload and damping.
+        let c = [0.1, 0.2, 0.3].map(|m| Coordinate {
+            u: 1.0 / m,
+            dm_du: 0.0,
+            m,
+        });
+        assert_eq!(nearest_row(&c, &[], 0.26, f64::NAN), 2);
+        assert_eq!(nearest_row(&c, &[0.0, 0.01, 0.02], 0.14, 0.012), 3);
+        assert_eq!(nearest_row(&c, &[0.0, 0.01], f64::NAN, f64::NAN), 0);
     }
 }

@@ -107,6 +107,10 @@ pub struct Config<T> {
     /// oe: the data a decision needs, in samples since the move's start
     /// (`change_window` / T).
     pub change_samples: T,
+    /// oe: ρ = e^(−T/τ_o) of the bank's observer (`observer_time` = τ_o;
+    /// [`crate::bank::observe`]); 0: off, new identifications start the
+    /// predictors at rest.
+    pub bank_observer: T,
 }
 
 /// Where the estimator stands.
@@ -254,6 +258,10 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     /// (since the current move's start).
     shadow_energy: T,
     shadow_weight: T,
+    /// oe: the last two θm the bank's predictors ran on (NaN: none yet),
+    /// from which [`crate::bank::rest`] starts the predictors at a rearm or
+    /// a move's start.
+    bank_theta: [T; 2],
 }
 
 /// Where an [`Estimator`] reads its settings from.
@@ -308,6 +316,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             watching: false,
             shadow_energy: T::ZERO,
             shadow_weight: T::ZERO,
+            bank_theta: [T::NAN; 2],
             config,
         }
     }
@@ -353,6 +362,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.blank = 0;
         self.theta_zero = None;
         self.bank_broken = false;
+        self.bank_theta = [T::NAN; 2];
         self.cause = Identification::Initial;
         self.event = None;
         self.watching = false;
@@ -367,18 +377,19 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// at a grasp or a release (the payload is about to change); the next
     /// [`Step`] reports it in [`Step::rearm`].
     ///
-    /// Call it with the arm at rest: the output-error bank's predictors are
-    /// put at rest at the last motor angle ([`crate::bank::rest`]), so that
-    /// vibration the predictors still carry from earlier moves (their modes
-    /// are the model's, undamped or lightly damped; the loop damps the arm's)
-    /// does not bias the new identification. (Continuing every hypothesis
-    /// from the best-fitting predictor instead was measured worse on the
-    /// distributed beam, median |error| 5.5 % against 0.7 %: the best
-    /// predictor carries the same undamped ringing.)
+    /// The output-error bank's predictors (their modes are the model's,
+    /// undamped or lightly damped: they never forget a wrong state) start
+    /// from the arm's bending state as the bank's observer tracks it on the
+    /// last identified payload ([`crate::bank::rest`], [`crate::bank::observe`];
+    /// at rest at the last motor angle before the first convergence or with
+    /// `observer_time = 0`). The arm need not be at rest: after a 1 s dwell
+    /// the loop's tail still deflects the beam, and predictors started at
+    /// rest were measured 1.4 % off (median, 2400 moves) against 0.22 %
+    /// from the observer's state. (Continuing every hypothesis from the
+    /// best-fitting predictor was worse still, median 5.5 %: it carries the
+    /// same undamped ringing.)
     pub fn rearm(&mut self) {
-        if let Some((theta, _)) = self.last_good {
-            self.filters.bank_rest(theta);
-        }
+        self.bank_rest();
         self.rearm_for(Identification::Rearmed);
     }
 
@@ -422,10 +433,18 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         {
             return;
         }
-        if let Some((theta, _)) = self.last_good {
-            self.filters.bank_rest(theta);
-        }
+        self.bank_rest();
         self.restart_shadow();
+    }
+
+    /// The bank's predictors from the arm's state (the observer's, at the
+    /// last two θm).
+    fn bank_rest(&mut self) {
+        let [x1, x2] = self.bank_theta;
+        if x1.is_finite() {
+            let x2 = if x2.is_finite() { x2 } else { x1 };
+            self.filters.bank_rest([x1, x2]);
+        }
     }
 
     /// Why the identification in progress (or the last one) was started.
@@ -619,6 +638,11 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
                 theta_m
             };
             let g = if missing || spike { T::NAN } else { gamma_c };
+            self.bank_theta = [th, self.bank_theta[0]];
+            let decay = self.config.config().bank_observer;
+            if decay > T::ZERO {
+                self.filters.bank_observe(th, g, decay);
+            }
             return self.update_bank(k, th, g, accepted);
         }
         let (n, d, z) = match self.config.config().method {
@@ -775,10 +799,19 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         let correlated = !self.bank_broken
             && (self.config.config().min_correlation <= T::ZERO
                 || fit >= self.config.config().min_correlation);
+        let running = matches!(self.status, Status::Running);
         let mut step = self.finish(k, n, d, inst, correlated, accepted);
         if let Some(b) = b {
             step.damping = b.damping;
             step.damping_information = b.damping_information;
+            if running
+                && matches!(self.status, Status::Converged { .. })
+                && self.config.config().bank_observer > T::ZERO
+            {
+                // The observer follows the identified arm.
+                self.filters
+                    .bank_observer_select(b.estimate, b.damping, self.bank_theta);
+            }
         }
         if detecting {
             self.watch_bank(&mut step);

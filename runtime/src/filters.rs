@@ -49,8 +49,15 @@ pub trait EstimatorFilters<T> {
     /// The shadow sums become the sums (a detected change: the new
     /// identification keeps the data since the last rest).
     fn bank_adopt_shadow(&mut self) {}
-    /// Every predictor of the bank at rest at `theta_m` ([`crate::bank::rest`]).
-    fn bank_rest(&mut self, _theta_m: T) {}
+    /// Every predictor of the bank started from the arm's state as the
+    /// observer sees it ([`crate::bank::rest`]); `theta_m`: the last two
+    /// motor angles the bank ran on (most recent first).
+    fn bank_rest(&mut self, _theta_m: [T; 2]) {}
+    /// One sample through the bank's observer ([`crate::bank::observe`]).
+    fn bank_observe(&mut self, _theta_m: T, _gamma_c: T, _decay: T) {}
+    /// The observer moves to the row of an identified payload (and damping,
+    /// NaN: not estimated) ([`crate::bank::observer_select`]).
+    fn bank_observer_select(&mut self, _payload: T, _damping: T, _theta_m: [T; 2]) {}
 }
 
 impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
@@ -94,7 +101,13 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     fn bank_adopt_shadow(&mut self) {
         (**self).bank_adopt_shadow()
     }
-    fn bank_rest(&mut self, theta_m: T) {
+    fn bank_rest(&mut self, theta_m: [T; 2]) {
         (**self).bank_rest(theta_m)
+    }
+    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
+        (**self).bank_observe(theta_m, gamma_c, decay)
+    }
+    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
+        (**self).bank_observer_select(payload, damping, theta_m)
     }
 }

@@ -48,6 +48,7 @@ typedef @REAL@ flexid_MODEL_real;
 /* Storage sizes (C99 has no zero-length arrays: at least 1). */
 #define FLEXID_MODEL_SECTION_STORAGE @SECTION_STORAGE@
 #define FLEXID_MODEL_BANK_SECTION_STORAGE @BANK_SECTION_STORAGE@
+#define FLEXID_MODEL_BANK_MODE_STORAGE @BANK_MODE_STORAGE@
 #define FLEXID_MODEL_BANK_ROW_STORAGE @BANK_ROW_STORAGE@
 
 /** How the instantaneous estimate is formed (`[estimator] method`). */
@@ -125,6 +126,9 @@ typedef struct {
     flexid_MODEL_real bank_state[FLEXID_MODEL_BANK_SECTION_STORAGE][2][2];
     flexid_MODEL_real bank_sums[FLEXID_MODEL_BANK_ROW_STORAGE][3];
     flexid_MODEL_real bank_shadow[FLEXID_MODEL_BANK_ROW_STORAGE][3];
+    flexid_MODEL_real bank_observer[FLEXID_MODEL_BANK_MODE_STORAGE][2];
+    flexid_MODEL_real bank_theta[2];
+    uint32_t bank_observer_row;
 #endif
     flexid_MODEL_real window[FLEXID_MODEL_WINDOW];
     flexid_MODEL_real s_nd, s_dd, excitation, c_nn, c_dd, c_nd;
@@ -151,7 +155,8 @@ flexid_MODEL_step flexid_MODEL_update(flexid_MODEL_estimator *e, flexid_MODEL_re
 /** Back to the initial state (filters, window, sums, status). */
 void flexid_MODEL_reset(flexid_MODEL_estimator *e);
 /** A new identification from now (a grasp or a release), keeping what
- *  tracks the arm; call it with the arm at rest. */
+ *  tracks the arm; the bank's predictors start from the bending state its
+ *  observer tracks (runtime::bank::rest): the arm need not be at rest. */
 void flexid_MODEL_rearm(flexid_MODEL_estimator *e);
 /** A new move starts (the controller calls it when θt_ref changes): with
  *  change detection (oe), the move is watched from here. */

@@ -30,6 +30,7 @@ typedef struct {
     fx_real min_excitation, min_correlation, gamma_step_limit;
     uint32_t fault_blanking;
     fx_real gamma_c_scale, change_threshold, change_forgetting, change_min, change_samples;
+    fx_real bank_observer;
 } fx_config;
 
 /* ---- The output-error bank's types (runtime::bank) ---- */
@@ -110,15 +111,130 @@ static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (
     return fx_finite(total);
 }
 
-/* Every predictor at rest at θm (runtime::bank::rest). */
-static void fx_bank_rest(fx_real (*state)[2][2], fx_real theta_m) {
+#define FX_NO_ROW UINT32_MAX
+
+/* The outputs y-1, y-2 a mode's predictor state stands for, given its last
+ * two inputs x (runtime::bank::outputs). */
+static void fx_mode_outputs(const fx_bank_mode *m, const fx_real s[2], const fx_real x[2],
+                            fx_real y[2]) {
+    const fx_real two = FX_ONE + FX_ONE;
+    fx_real y1 = (m->gain * x[0] - s[1]) / m->a2;
+    fx_real y2 = (m->gain * (x[1] - two * x[0]) - m->a1 * y1 - s[0]) / m->a2;
+    if (fx_finite(y1) && fx_finite(y2)) {
+        y[0] = y1;
+        y[1] = y2;
+    } else {
+        y[0] = FX_ZERO;
+        y[1] = FX_ZERO;
+    }
+}
+
+/* The predictor state that produced outputs y from inputs x
+ * (runtime::bank::predictor_state). */
+static void fx_predictor_state(const fx_bank_mode *m, const fx_real x[2], const fx_real y[2],
+                               fx_real s[2]) {
+    const fx_real two = FX_ONE + FX_ONE;
+    s[0] = m->gain * (x[1] - two * x[0]) - m->a1 * y[0] - m->a2 * y[1];
+    s[1] = m->gain * x[0] - m->a2 * y[0];
+}
+
+/* One sample through the observer of row *row (runtime::bank::observe). */
+static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_m, fx_real gamma_c,
+                            fx_real decay) {
+    const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
+    fx_real pred = FX_ZERO;
     uint32_t i;
-    for (i = 0; i < FX_BANK_MODES; i++) {
-        fx_real gx = FX_BANK[i].gain * theta_m;
-        state[i][0][0] = FX_ZERO - gx;
-        state[i][0][1] = gx;
-        state[i][1][0] = FX_ZERO;
-        state[i][1][1] = FX_ZERO;
+    bool finite = true;
+    if (*row >= FX_BANK_ROWS || n == 0) return;
+    for (i = 0; i < n; i++) {
+        const fx_bank_mode *m = &FX_BANK[*row * n + i];
+        fx_real gx = m->gain * theta_m;
+        fx_real y = gx + state[i][0];
+        state[i][0] = state[i][1] - (gx + gx) - m->a1 * y;
+        state[i][1] = gx - m->a2 * y;
+        pred = pred + y;
+    }
+    if (fx_finite(gamma_c)) {
+        const fx_bank_mode *m = &FX_BANK[*row * n];
+        fx_real r = gamma_c - pred;
+        state[0][0] = state[0][0] + (decay - FX_ONE) * m->a1 * r;
+        state[0][1] = state[0][1] + (decay * decay - FX_ONE) * m->a2 * r;
+    }
+    for (i = 0; i < n; i++) {
+        if (!(fx_finite(state[i][0]) && fx_finite(state[i][1]))) finite = false;
+    }
+    if (!finite) *row = FX_NO_ROW;
+}
+
+/* The observer moves to row `to` (runtime::bank::observer_select). */
+static void fx_observer_select(fx_real (*bank)[2][2], uint32_t *row, fx_real (*state)[2],
+                               uint32_t to, const fx_real x[2]) {
+    const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
+    uint32_t i;
+    if (to >= FX_BANK_ROWS) return;
+    if (*row < FX_BANK_ROWS) {
+        for (i = 0; i < n; i++) {
+            fx_real y[2];
+            fx_mode_outputs(&FX_BANK[*row * n + i], state[i], x, y);
+            fx_predictor_state(&FX_BANK[to * n + i], x, y, state[i]);
+        }
+    } else {
+        for (i = 0; i < n; i++) {
+            state[i][0] = bank[to * n + i][0][0];
+            state[i][1] = bank[to * n + i][0][1];
+        }
+    }
+    *row = to;
+}
+
+/* The bank row nearest to payload and damping (runtime::bank::nearest_row). */
+static uint32_t fx_nearest_row(fx_real payload, fx_real damping) {
+    const uint32_t zs = FLEXID_MODEL_BANK_DAMPINGS;
+    uint32_t i, j = 0, z = 0;
+    fx_real dist = FX_NAN;
+    for (i = 0; i < FX_BANK_K; i++) {
+        fx_real d = fx_abs(FX_COORDINATES[i].m - payload);
+        if (i == 0 || d < dist) {
+            j = i;
+            dist = d;
+        }
+    }
+    if (fx_finite(damping)) {
+        dist = FX_NAN;
+        for (i = 0; i < zs; i++) {
+            fx_real d = fx_abs(FX_DAMPINGS[i] - damping);
+            if (i == 0 || d < dist) {
+                z = i;
+                dist = d;
+            }
+        }
+    }
+    return z * FX_BANK_K + j;
+}
+
+/* Every predictor from the observer's state (runtime::bank::rest). */
+static void fx_bank_rest(fx_real (*state)[2][2], uint32_t row, fx_real (*observer)[2],
+                         const fx_real x[2]) {
+    const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
+    uint32_t j, k;
+    if (n == 0) return;
+    for (j = 0; j < FX_BANK_ROWS; j++) {
+        for (k = 0; k < n; k++) {
+            const fx_bank_mode *m = &FX_BANK[j * n + k];
+            fx_real (*s)[2] = state[j * n + k];
+            fx_real y[2], w1, w2;
+            if (row < FX_BANK_ROWS) {
+                fx_mode_outputs(&FX_BANK[row * n + k], observer[k], x, y);
+            } else {
+                y[0] = FX_ZERO;
+                y[1] = FX_ZERO;
+            }
+            w1 = m->gain_ratio * y[0];
+            w2 = m->gain_ratio * y[1];
+            fx_predictor_state(m, x, y, s[0]);
+            s[1][0] = m->d_a1 * y[0] + m->d_a2 * y[1] - m->a1 * w1 - m->a2 * w2;
+            s[1][1] = m->d_a2 * y[0] - m->a2 * w1;
+        }
     }
 }
 
@@ -341,6 +457,11 @@ static void fx_filters_reset(flexid_MODEL_estimator *e) {
         e->bank_shadow[i][0] = e->bank_shadow[i][1] = e->bank_shadow[i][2] = FX_ZERO;
     }
     e->bank_finite = true;
+    for (i = 0; i < FLEXID_MODEL_BANK_MODE_STORAGE; i++) {
+        e->bank_observer[i][0] = FX_ZERO;
+        e->bank_observer[i][1] = FX_ZERO;
+    }
+    e->bank_observer_row = FX_NO_ROW;
 #endif
 }
 
@@ -379,12 +500,17 @@ static void fx_bank_adopt_shadow(flexid_MODEL_estimator *e) {
 #endif
 }
 
-static void fx_bank_rest_at(flexid_MODEL_estimator *e, fx_real theta_m) {
+/* The bank's predictors from the observer's state at the last two θm
+ * (runtime::estimator, bank_rest). */
+static void fx_bank_rest_at(flexid_MODEL_estimator *e) {
 #if FLEXID_MODEL_HAS_BANK
-    fx_bank_rest(e->bank_state, theta_m);
+    fx_real x[2];
+    if (!fx_finite(e->bank_theta[0])) return;
+    x[0] = e->bank_theta[0];
+    x[1] = fx_finite(e->bank_theta[1]) ? e->bank_theta[1] : e->bank_theta[0];
+    fx_bank_rest(e->bank_state, e->bank_observer_row, e->bank_observer, x);
 #else
     (void)e;
-    (void)theta_m;
 #endif
 }
 
@@ -589,7 +715,7 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
     const fx_real lam = FX_CONFIG.bank_forgetting;
     const bool detecting = FX_CONFIG.change_threshold > FX_ZERO;
     fx_bank_estimate b;
-    bool have, correlated;
+    bool have, correlated, running;
     fx_real n, d, inst, fit;
     flexid_MODEL_step step;
     if (fx_finite(gamma_c)) {
@@ -627,10 +753,16 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
     e->excitation = fx_finite(d) ? d : FX_ZERO;
     correlated = !e->bank_broken &&
                  (FX_CONFIG.min_correlation <= FX_ZERO || fit >= FX_CONFIG.min_correlation);
+    running = e->status == FLEXID_MODEL_RUNNING;
     step = fx_finish(e, k, n, d, inst, correlated, accepted);
     if (have) {
         step.damping = b.damping;
         step.damping_information = b.damping_information;
+        if (running && e->status == FLEXID_MODEL_CONVERGED && FX_CONFIG.bank_observer > FX_ZERO) {
+            /* The observer follows the identified arm. */
+            fx_observer_select(e->bank_state, &e->bank_observer_row, e->bank_observer,
+                               fx_nearest_row(b.estimate, b.damping), e->bank_theta);
+        }
     }
     if (detecting) fx_watch_bank(e, &step);
     return step;
@@ -719,6 +851,11 @@ static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real thet
         fx_real th = fx_finite(raw_theta) ? raw_theta : theta_m;
         fx_real g = (missing || spike) ? FX_NAN : gamma_c;
         if (!fx_finite(raw_theta)) e->bank_broken = true;
+        e->bank_theta[1] = e->bank_theta[0];
+        e->bank_theta[0] = th;
+        if (FX_CONFIG.bank_observer > FX_ZERO) {
+            fx_bank_observe(&e->bank_observer_row, e->bank_observer, th, g, FX_CONFIG.bank_observer);
+        }
         return fx_update_bank(e, k, th, g, accepted);
 #else
         return fx_step(e, FX_NAN, FX_NAN, FX_NAN, false);
@@ -818,16 +955,20 @@ void flexid_MODEL_reset(flexid_MODEL_estimator *e) {
     e->watching = false;
     e->shadow_energy = FX_ZERO;
     e->shadow_weight = FX_ZERO;
+#if FLEXID_MODEL_HAS_BANK
+    e->bank_theta[0] = FX_NAN;
+    e->bank_theta[1] = FX_NAN;
+#endif
 }
 
 void flexid_MODEL_rearm(flexid_MODEL_estimator *e) {
-    if (e->has_last_good) fx_bank_rest_at(e, e->last_theta);
+    fx_bank_rest_at(e);
     fx_rearm_for(e, FLEXID_MODEL_REARMED);
 }
 
 void flexid_MODEL_move_started(flexid_MODEL_estimator *e) {
     if (FX_CONFIG.change_threshold <= FX_ZERO || e->method != FLEXID_MODEL_OE) return;
-    if (e->has_last_good) fx_bank_rest_at(e, e->last_theta);
+    fx_bank_rest_at(e);
     fx_restart_shadow(e);
 }
 
