@@ -30,15 +30,17 @@ macro_rules! with_models {
         $m!(aluminium_strip);
         $m!(lab_arm);
         $m!(lab_arm_eight_mass);
+        $m!(lab_arm_pick_place);
         $m!(lab_arm_two_mass);
     };
 }
 
 /// The model names [`with_models!`] lists.
-pub const MODELS: [&str; 4] = [
+pub const MODELS: [&str; 5] = [
     "aluminium_strip",
     "lab_arm",
     "lab_arm_eight_mass",
+    "lab_arm_pick_place",
     "lab_arm_two_mass",
 ];
 

@@ -197,11 +197,14 @@ pub fn reproduce(
     tables: &[String],
     duration: f64,
     seeds: usize,
+    pp_model: Option<&model_derive::Model>,
     json_out: bool,
 ) -> Result<(), String> {
     std::fs::create_dir_all(out)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
-    let r = flexid::reproduce::reproduce_all(tables, duration, seeds, &|msg| eprintln!("{msg}"))?;
+    let r = flexid::reproduce::reproduce_all(tables, duration, seeds, pp_model, &|msg| {
+        eprintln!("{msg}")
+    })?;
     let json = json_out.then(|| r.json());
     let flexid::reproduce::Reproduction {
         tables: tabs,
@@ -404,7 +407,11 @@ pub fn reproduce(
         )?;
     }
     if let Some(pp) = &tpp {
-        render(&flexid::tablepp::figure()?, &out.join("tablepp.svg"))?;
+        let fig = match pp_model {
+            Some(m) => flexid::tablepp::figure_for(m)?,
+            None => flexid::tablepp::figure()?,
+        };
+        render(&fig, &out.join("tablepp.svg"))?;
         let v = serde_json::to_value(pp).map_err(|e| e.to_string())?;
         let fields: Vec<(String, String)> = v
             .as_object()

@@ -174,6 +174,12 @@ enum Command {
         /// Simulated time per run, s (> 0).
         #[arg(long, default_value_t = 2.0, value_parser = positive)]
         duration: f64,
+        /// The model of the pick-and-place table (pp): a model file or a
+        /// shipped name, with a [controller] (default: lab_arm_pick_place).
+        /// The same cycles, plant and goals: how a change to the file
+        /// moves them.
+        #[arg(long)]
+        pp_model: Option<PathBuf>,
         /// One JSON document on stdout instead of text.
         #[arg(long)]
         json: bool,
@@ -409,10 +415,15 @@ fn run() -> Result<(), Failure> {
             tables,
             duration,
             seeds,
+            pp_model,
             json,
         } => {
             let tables = flexid::reproduce::parse_tables(&tables).map_err(usage)?;
-            commands::reproduce(&out, &tables, duration, seeds, json)?;
+            let pp = match &pp_model {
+                Some(p) => Some(load(p, &Default::default())?),
+                None => None,
+            };
+            commands::reproduce(&out, &tables, duration, seeds, pp.as_ref(), json)?;
         }
         Command::ExportC {
             model,

@@ -168,6 +168,8 @@ pub struct PickRow {
     pub change: f64,
     /// its Δ̂, kg
     pub change_delta: f64,
+    /// The estimator's `Step::d` (oe: the information Σŝ², (N m/kg)²).
+    pub information: f64,
 }
 
 /// A schedule run.
@@ -376,6 +378,7 @@ pub fn run<T: Real>(
                 estimate: step.estimate.to_f64(),
                 change: step.change.to_f64(),
                 change_delta: step.change_delta.to_f64(),
+                information: step.d.to_f64(),
             });
         }
         if k == steps {

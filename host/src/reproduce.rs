@@ -598,12 +598,13 @@ pub struct Reproduction {
 
 /// Computes `tables` (the spellings of [`parse_tables`]) with `seeds`
 /// Monte Carlo seeds (`min(seeds, tablepp::CYCLES)` pick-and-place
-/// cycles); `log` receives the announcements and the progress lines the
-/// CLI prints on stderr.
+/// cycles, on `pp_model` or else `tablepp::MODEL`); `log` receives the
+/// announcements and the progress lines the CLI prints on stderr.
 pub fn reproduce_all(
     tables: &[String],
     duration: f64,
     seeds: usize,
+    pp_model: Option<&Model>,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Reproduction, String> {
     let want = |t: &str| tables.iter().any(|x| x == t);
@@ -664,16 +665,20 @@ pub fn reproduce_all(
     let tpp = if want("pp") {
         use crate::tablepp as p;
         let cycles = seeds.min(p::CYCLES);
+        let m = match pp_model {
+            Some(m) => m.clone(),
+            None => load(p::MODEL)?,
+        };
         log(&format!(
             "table pp: {cycles} pick-and-place cycles x 3 runs ({} moves each, {} on distributed:{}, ζ = {}, noise {:e}, encoder {:e} rad)",
             p::MOVES,
-            p::MODEL,
+            m.name,
             p::MODES,
             p::DAMPING,
             p::NOISE_VARIANCE,
             p::ENCODER_STEP
         ));
-        Some(p::table(cycles, &progress("pp"))?)
+        Some(p::table_for(&m, cycles, &progress("pp"))?)
     } else {
         None
     };

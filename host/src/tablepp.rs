@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use simulator::{Measurement, PlantConfig, PlantKind};
 
 /// The model.
-pub const MODEL: &str = "lab_arm";
+pub const MODEL: &str = "lab_arm_pick_place";
 /// Cycles of the full table (`flexid reproduce --tables pp`).
 pub const CYCLES: usize = 200;
 /// Moves per cycle.
@@ -110,6 +110,8 @@ pub fn run_cycle(
 /// The table's numbers.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
+    /// The model's name ([`MODEL`] unless `flexid reproduce --pp-model`).
+    pub model: String,
     /// Cycles run.
     pub cycles: usize,
     /// Moves with a payload change (caller run; the first move of a cycle
@@ -180,11 +182,21 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
 }
 
-/// Runs `cycles` cycles (seeds 1..=cycles) of each kind and summarises.
+/// Runs `cycles` cycles (seeds 1..=cycles) of each kind on [`MODEL`] and
+/// summarises.
 pub fn table(cycles: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Summary, String> {
-    let m = load(MODEL)?;
+    table_for(&load(MODEL)?, cycles, progress)
+}
+
+/// [`table`] on another model (`flexid reproduce --pp-model FILE`: the
+/// same cycles, plant and goals; it needs a `[controller]`).
+pub fn table_for(
+    m: &model_derive::Model,
+    cycles: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Summary, String> {
     let change_min = m.estimator.change_min;
-    let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let runs: Vec<(PickOutcome, PickOutcome, PickOutcome)> = (1..=cycles as u64)
         .into_par_iter()
@@ -272,6 +284,7 @@ pub fn table(cycles: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<
     };
     let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     Ok(Summary {
+        model: m.name.clone(),
         cycles,
         moves,
         caller_identified_in_time: in_time,
@@ -310,7 +323,8 @@ pub fn format(s: &Summary) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
-        "\nTable pp: pick and place on the arm ({MODEL}; distributed:{MODES}, ζ = {DAMPING}, noise {NOISE_VARIANCE:e}, encoder {ENCODER_STEP:e} rad; {MOVES} moves of 1 rad, {MOVE_S} s each, payload redrawn from {}–{} g; {} cycles)",
+        "\nTable pp: pick and place on the arm ({}; distributed:{MODES}, ζ = {DAMPING}, noise {NOISE_VARIANCE:e}, encoder {ENCODER_STEP:e} rad; {MOVES} moves of 1 rad, {MOVE_S} s each, payload redrawn from {}–{} g; {} cycles)",
+        s.model,
         PAYLOADS[0] * 1e3,
         PAYLOADS[1] * 1e3,
         s.cycles
@@ -368,8 +382,12 @@ pub fn format(s: &Summary) -> String {
 /// The figure: one cycle (seed 1), caller rearming and detection only: tip
 /// angle, and payload beside its estimate in use.
 pub fn figure() -> Result<Figure, String> {
-    let m = load(MODEL)?;
-    let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
+    figure_for(&load(MODEL)?)
+}
+
+/// [`figure`] on another model.
+pub fn figure_for(m: &model_derive::Model) -> Result<Figure, String> {
+    let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
     let mut panels = Vec::new();
     for (rearm, name) in [
         (Rearm::Caller, "caller rearms"),
@@ -380,7 +398,8 @@ pub fn figure() -> Result<Figure, String> {
     }
     Ok(Figure {
         title: format!(
-            "Table pp: one pick-and-place cycle ({MODEL} on distributed:{MODES}, ζ = {DAMPING}, noise {NOISE_VARIANCE:e}, encoder {ENCODER_STEP:e} rad), seed 1"
+            "Table pp: one pick-and-place cycle ({} on distributed:{MODES}, ζ = {DAMPING}, noise {NOISE_VARIANCE:e}, encoder {ENCODER_STEP:e} rad), seed 1",
+            m.name
         ),
         panels,
         columns: 2,

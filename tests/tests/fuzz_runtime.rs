@@ -375,9 +375,62 @@ proptest! {
         spikes in prop::collection::vec((0usize..1500, prop::sample::select(vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e39])), 0..20),
     ) {
         let inputs = expand(&segments);
-        firmware_checks!(&inputs, &spikes; aluminium_strip, lab_arm, lab_arm_eight_mass, lab_arm_two_mass);
+        firmware_checks!(&inputs, &spikes; aluminium_strip, lab_arm, lab_arm_eight_mass, lab_arm_pick_place, lab_arm_two_mass);
         host_checks::<f64>(&inputs, &spikes)?;
         host_checks::<f32>(&inputs, &spikes)?;
+    }
+}
+
+/// Rearms and move starts on any input: after a real maneuver has
+/// converged (so the bank's observer runs on an identified row), arbitrary
+/// readings with a rearm every 97 samples and a move start every 53 never
+/// panic, and a converged estimate is always finite (`bank::rest` and
+/// `bank::observe` on NaN, infinities and extremes).
+fn rearm_checks<T: Real, F, B, C>(
+    what: &str,
+    make: &dyn Fn() -> Estimator<T, F, B, C>,
+    inputs: &[(f64, f64)],
+) -> Result<(), TestCaseError>
+where
+    F: EstimatorFilters<T>,
+    B: AsRef<[T]> + AsMut<[T]>,
+    C: Settings<T>,
+{
+    let mut est = make();
+    for &(t, g) in maneuver().iter().chain(inputs) {
+        est.update(T::from_f64(t), T::from_f64(g));
+    }
+    for (k, &(t, g)) in inputs.iter().chain(maneuver()).enumerate() {
+        if k % 97 == 0 {
+            est.rearm();
+        }
+        if k % 53 == 0 {
+            est.move_started();
+        }
+        let s = est.update(T::from_f64(t), T::from_f64(g));
+        if let Status::Converged { estimate, .. } = s.status {
+            prop_assert!(estimate.is_finite(), "{what}: sample {k}: {s:?}");
+        }
+    }
+    Ok(())
+}
+
+macro_rules! rearm_models {
+    ($inputs:expr; $($m:ident),*) => {{
+        $(
+            rearm_checks(concat!(stringify!($m), " f64"), &runtime::models::$m::f64::estimator, $inputs)?;
+            rearm_checks(concat!(stringify!($m), " f32"), &runtime::models::$m::f32::estimator, $inputs)?;
+        )*
+    }};
+}
+
+proptest! {
+    #![proptest_config(seeded(100, 0xF022_0002))]
+
+    #[test]
+    fn rearm_is_defined_on_every_input(segments in prop::collection::vec(segment(), 1..8)) {
+        let inputs = expand(&segments);
+        rearm_models!(&inputs; lab_arm, lab_arm_eight_mass, lab_arm_pick_place);
     }
 }
 
@@ -428,7 +481,7 @@ fn no_convergence_without_motion() {
     let mut failures: Vec<String> = Vec::new();
     for theta in [0.0f64, 0.1, 1.0, -3.0, 100.0] {
         for gamma in [0.0f64, 0.01, -0.01, 1.0, 1e-6] {
-            run_models!(theta, gamma, failures; aluminium_strip, lab_arm, lab_arm_eight_mass, lab_arm_two_mass);
+            run_models!(theta, gamma, failures; aluminium_strip, lab_arm, lab_arm_eight_mass, lab_arm_pick_place, lab_arm_two_mass);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -1,38 +1,42 @@
 //! Pick and place (a payload that changes between moves), on the arm, not
-//! on the model: `lab_arm` (massless single-mass model) on the distributed
-//! beam (5 modes, ζ = 0.01) with Γc noise 1e-5 and encoder steps 7e-5 rad,
-//! the payload redrawn at every move (`flexid::tablepp::cycle`).
+//! on the model: `lab_arm_pick_place` (the massless single-mass model, its
+//! damping from `flexid calibrate`) on the distributed beam (5 modes,
+//! ζ = 0.01) with Γc noise 1e-5 and encoder steps 7e-5 rad, the payload
+//! redrawn at every move (`flexid::tablepp::cycle`). These are the reduced
+//! versions of `flexid reproduce --tables pp` (200 cycles; README "Pick
+//! and place" has its numbers).
 
 use flexid::pickplace::{Rearm, parse_schedule};
-use flexid::tablepp::{MOVE_S, run_cycle};
+use flexid::tablepp::{
+    GOAL_ERROR_PCT, GOAL_IDENTIFIED_S, GOAL_OVERSHOOT_PCT, MODEL, MOVE_S, run_cycle,
+};
 use runtime::{GainSource, Identification};
 
-fn lab_arm() -> estimator_codegen::Discretized {
-    let m = flexid::reproduce::load("lab_arm").unwrap();
+fn pick_place_arm() -> estimator_codegen::Discretized {
+    let m = flexid::reproduce::load(MODEL).unwrap();
     estimator_codegen::discretize_default(&m).unwrap()
 }
 
-/// The caller rearms at every grasp: every move after the first is
-/// re-identified before the next one starts, the controller never faults,
-/// the gains switch with the bumpless offset (the θm_ref second difference
-/// at a switch is no larger than in motion), and the typical move (the
-/// median of 10 cycles, 120 moves) is within the goal's 1 % (before the
-/// bank's predictors were put at rest at a rearm the second move was
-/// 11–53 % off; before the spike test followed Γc's trend the slews of a
-/// fast move faulted 6 of 20 cycles).
+/// The caller rearms at every grasp (10 cycles, 120 moves): every move is
+/// re-identified, the controller never faults, the gains switch with the
+/// bumpless offset (the θm_ref second difference at a switch is no larger
+/// than in motion), and the goals — identified within 0.5 s of the move's
+/// start, |error| ≤ 1 %, overshoot ≤ 1 % — hold for these moves.
 ///
-/// Not the goals yet: measured over 20 cycles (240 moves) the median
-/// |error| is 0.67 %, the 95th percentile 3.0 % and the worst 8.6 % (every
-/// move ≤ 1 % is the goal), the median identification 0.54 s after the
-/// move's start (≤ 0.5 s). The error comes from the arm still moving at the
-/// grasp (the previous move settles late when its gains switched late):
-/// with 3 s dwells instead of 1 s the 95th percentile is 0.88 %.
+/// The full table (2400 moves) misses them in a few: 15 moves identified
+/// later than 0.5 s (worst 0.57 s), 51 beyond 1 % (worst 1.9 %, RMS
+/// 0.39 %), one overshoot of 1.05 %. Those are asserted here as their
+/// bounds (every move within 0.6 s and 2 %), the goals as the share of the
+/// moves that meet them (at least 97 %).
+///
+/// History: with the predictors started at rest (the arm still deflected
+/// by the loop's tail at the grasp) and `lab_arm`'s undamped model and five
+/// gain rows, 1347 of 2400 were within 1 %, 765 identified within 0.5 s.
 #[test]
 fn the_caller_rearming_reidentifies_every_move() {
-    let d = lab_arm();
-    let mut worst_err: f64 = 0.0;
-    let mut worst_delay: f64 = 0.0;
-    let mut errors = Vec::new();
+    let d = pick_place_arm();
+    let (mut in_time, mut accurate, mut calm, mut n) = (0, 0, 0, 0);
+    let (mut worst_err, mut worst_delay, mut worst_os): (f64, f64, f64) = (0.0, 0.0, 0.0);
     for seed in 1..=10 {
         let o = run_cycle(&d, seed, Rearm::Caller, false, false).unwrap();
         assert_eq!(o.moves.len(), 12);
@@ -41,14 +45,23 @@ fn the_caller_rearming_reidentifies_every_move() {
                 .identified_at_s
                 .unwrap_or_else(|| panic!("seed {seed} move {i} never identified: {mv:?}"));
             let delay = at - mv.start_s;
-            assert!(delay < MOVE_S, "seed {seed} move {i}: {mv:?}");
-            worst_delay = worst_delay.max(delay);
             if i > 0 {
                 assert_eq!(mv.rearm, Some("caller"), "seed {seed} move {i}");
             }
-            let e = mv.error_pct.unwrap();
-            worst_err = worst_err.max(e.abs());
-            errors.push(e.abs());
+            let e = mv.error_pct.unwrap().abs();
+            n += 1;
+            in_time += usize::from(delay <= GOAL_IDENTIFIED_S);
+            accurate += usize::from(e <= GOAL_ERROR_PCT);
+            calm += usize::from(mv.overshoot_pct <= GOAL_OVERSHOOT_PCT);
+            worst_err = worst_err.max(e);
+            worst_delay = worst_delay.max(delay);
+            worst_os = worst_os.max(mv.overshoot_pct);
+            assert!(
+                delay <= 0.6,
+                "seed {seed} move {i}: identified {delay} s in: {mv:?}"
+            );
+            assert!(e <= 2.0, "seed {seed} move {i}: {e} % off: {mv:?}");
+            assert!(mv.overshoot_pct <= 1.1, "seed {seed} move {i}: {mv:?}");
             if let Some(b) = mv.switch_bump_rad {
                 assert!(
                     b <= o.motion_second_difference_rad,
@@ -63,12 +76,44 @@ fn the_caller_rearming_reidentifies_every_move() {
         );
         assert_eq!(o.fault_s, None, "seed {seed}");
     }
-    errors.sort_by(f64::total_cmp);
-    let median = errors[errors.len() / 2];
     eprintln!(
-        "median |error| {median:.2} %, worst {worst_err:.2} %, worst delay {worst_delay:.3} s"
+        "{n} moves: {in_time} identified within {GOAL_IDENTIFIED_S} s (worst {worst_delay:.3} s), \
+         {accurate} within {GOAL_ERROR_PCT} % (worst {worst_err:.2} %), \
+         {calm} overshoot within {GOAL_OVERSHOOT_PCT} % (worst {worst_os:.2} %)"
     );
-    assert!(median <= 1.0, "median |error| {median} %");
+    for (what, k) in [
+        ("identified in time", in_time),
+        ("within 1 %", accurate),
+        ("overshoot ≤ 1 %", calm),
+    ] {
+        assert!(100 * k >= 97 * n, "{what}: {k} of {n} moves");
+    }
+}
+
+/// Without the bending-state observer (`observer_time = 0`: the predictors
+/// start at rest at every rearm) the same cycles are clearly worse: the
+/// observer is what the accuracy above rests on.
+#[test]
+fn the_observer_is_what_makes_the_rearm_accurate() {
+    let d = pick_place_arm();
+    let rms = |d: &estimator_codegen::Discretized| {
+        let mut v = Vec::new();
+        for seed in 1..=4 {
+            let o = run_cycle(d, seed, Rearm::Caller, false, false).unwrap();
+            v.extend(o.moves.iter().skip(1).filter_map(|m| m.error_pct));
+        }
+        (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let with = rms(&d);
+    let mut m = d.model.clone();
+    m.estimator.observer_time = 0.0;
+    // Another name: the interpreter runs it (the generated code is the
+    // shipped file's, observer on).
+    m.name = "pick_place_without_observer".into();
+    let without = rms(&estimator_codegen::discretize_default(&m).unwrap());
+    eprintln!("RMS error after a rearm: {with:.2} % with the observer, {without:.2} % without");
+    assert!(with < 0.6, "{with}");
+    assert!(without > 2.0 * with, "{without} against {with}");
 }
 
 /// After a rearm the gains stay those of the last payload until the new
@@ -152,15 +197,13 @@ fn bad_schedules_are_refused_with_the_line() {
 /// start and every detected move is re-identified before the next one; the
 /// same cycles with the payload held constant raise no alarm.
 ///
-/// Measured over 30 cycles (330 changes, 360 constant-payload moves): 318
-/// detected, median 0.14 s, 95th percentile 0.28 s, worst 0.52 s after the
-/// move's start; the 12 missed were all changes of 4.8 % or less (below
-/// `change_min` = 5 %); 3 false alarms in the 360 constant-payload moves
-/// (the goal is none; `change_threshold` = 200 gives none, at a 95th
-/// percentile of 0.50 s).
+/// The full table (2200 changes, 2400 constant-payload moves): 1998
+/// detected within 0.3 s (median 0.14 s, 95th percentile 0.31 s); 87
+/// undetected, 84 of them below `change_min` (3 %); one false alarm, on a
+/// 20.8 g payload (README "Pick and place").
 #[test]
 fn detection_finds_the_changes_and_no_false_alarm() {
-    let d = lab_arm();
+    let d = pick_place_arm();
     let mut delays = Vec::new();
     for seed in 1..=5 {
         let o = run_cycle(&d, seed, Rearm::Detection, false, false).unwrap();
@@ -215,9 +258,9 @@ fn detection_finds_the_changes_and_no_false_alarm() {
 /// interpreter runs when the model's name is not a built-in one).
 #[test]
 fn generated_and_interpreted_agree_through_rearms() {
-    let d = lab_arm();
+    let d = pick_place_arm();
     let mut other = d.clone();
-    other.model.name = "lab_arm_not_built_in".into();
+    other.model.name = "pick_place_not_built_in".into();
     for rearm in [Rearm::Caller, Rearm::Detection] {
         let a = run_cycle(&d, 2, rearm, false, false).unwrap();
         let b = run_cycle(&other, 2, rearm, false, false).unwrap();
