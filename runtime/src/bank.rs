@@ -240,7 +240,7 @@ pub fn observe<T: Real>(
 }
 
 /// The observer moves to row `new` (a new identification converged):
-/// each mode keeps the outputs it stands for ([`outputs`]), expressed in
+/// each mode keeps the outputs it stands for (`outputs`), expressed in
 /// the new row's sections. With no observer running yet, it starts from
 /// the bank's own predictor of that row (which started with the arm at
 /// rest or from [`rest`]). `x`: the last two θm (most recent first).
