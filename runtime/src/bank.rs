@@ -191,13 +191,23 @@ fn predictor_state<T: Real>(m: &BankMode<T>, x: [T; 2], y: [T; 2]) -> ObserverSt
 }
 
 /// One sample through the observer: the predictor of row `row` (of the
-/// bank's K·Z rows; [`NO_ROW`]: off) on θm, its first mode corrected by the
+/// bank's K·Z rows; [`NO_ROW`]: off) on θm, every mode corrected by the
 /// residual r = Γc − Γ̂c as a Luenberger observer whose poles are the
 /// mode's own scaled by `decay` (z² + a1 z + a2 → z² + ρa1 z + ρ²a2:
-/// gains l0 = (ρ − 1)a1, l1 = (ρ² − 1)a2; its error dynamics are exact
-/// whatever the other modes do, which run as predictors). A non-finite
-/// Γc (a rejected reading) skips the correction; a non-finite state
-/// switches the observer off.
+/// gains l0 = (ρ − 1)a1, l1 = (ρ² − 1)a2; exact for one mode, and for
+/// several to first order in 1 − ρ, the modes being far apart). A
+/// non-finite Γc (a rejected reading) skips the correction; a non-finite
+/// state switches the observer off.
+///
+/// Every mode, not the first alone: modes left to run as predictors keep
+/// the ringing of their own mismatch with the arm, the residual puts it
+/// into the corrected mode, and [`rest`] hands it to every hypothesis.
+/// Measured on `lab_arm_eight_mass` (3 loaded modes and a residual one,
+/// 240 pick-and-place moves): the first mode corrected alone, 107 within
+/// 1 %; at rest, 159; every mode, 230. The time constant should stay well
+/// under the bank's horizon: the observer runs the nearest hypothesis's
+/// model, up to half a grid step off the payload (`lab_arm_eight_mass`,
+/// 120 moves: 0.1 s, 117 within 1 %; 1 s, 27).
 ///
 /// Why: after a move the loop's tail still deflects the beam when the
 /// next identification starts (Γc ≈ 5e-3 N m after a 1 s dwell on
@@ -227,12 +237,12 @@ pub fn observe<T: Real>(
         s[1] = gx - m.a2 * y;
         pred = pred + y;
     }
-    if gamma_c.is_finite()
-        && let (Some(m), Some(s)) = (sections.first(), state.first_mut())
-    {
+    if gamma_c.is_finite() {
         let r = gamma_c - pred;
-        s[0] = s[0] + (decay - T::ONE) * m.a1 * r;
-        s[1] = s[1] + (decay * decay - T::ONE) * m.a2 * r;
+        for (m, s) in sections.iter().zip(state.iter_mut()) {
+            s[0] = s[0] + (decay - T::ONE) * m.a1 * r;
+            s[1] = s[1] + (decay * decay - T::ONE) * m.a2 * r;
+        }
     }
     if !state.iter().all(|s| s[0].is_finite() && s[1].is_finite()) {
         *row = NO_ROW;

@@ -155,10 +155,12 @@ static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_m,
         pred = pred + y;
     }
     if (fx_finite(gamma_c)) {
-        const fx_bank_mode *m = &FX_BANK[*row * n];
         fx_real r = gamma_c - pred;
-        state[0][0] = state[0][0] + (decay - FX_ONE) * m->a1 * r;
-        state[0][1] = state[0][1] + (decay * decay - FX_ONE) * m->a2 * r;
+        for (i = 0; i < n; i++) {
+            const fx_bank_mode *m = &FX_BANK[*row * n + i];
+            state[i][0] = state[i][0] + (decay - FX_ONE) * m->a1 * r;
+            state[i][1] = state[i][1] + (decay * decay - FX_ONE) * m->a2 * r;
+        }
     }
     for (i = 0; i < n; i++) {
         if (!(fx_finite(state[i][0]) && fx_finite(state[i][1]))) finite = false;
