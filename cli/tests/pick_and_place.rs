@@ -224,20 +224,23 @@ fn reproduce_pp_runs_on_another_model_file() {
     let d = scratch("ppmodel");
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let text = std::fs::read_to_string(root.join("models/lab_arm_pick_place.toml")).unwrap();
-    let mine = d.join("mine.toml");
-    std::fs::write(
-        &mine,
-        text.replace("name = \"lab_arm_pick_place\"", "name = \"my_arm\"")
+    let run = |file: &str, contents: &str| {
+        let model = d.join(file);
+        std::fs::write(&model, contents).unwrap();
+        flexid()
+            .args(["reproduce", "--tables", "pp", "--seeds", "1", "--pp-model"])
+            .arg(&model)
+            .arg("--out")
+            .arg(d.join(format!("out-{file}")))
+            .output()
+            .unwrap()
+    };
+    let out = run(
+        "mine.toml",
+        &text
+            .replace("name = \"lab_arm_pick_place\"", "name = \"my_arm\"")
             .replace("observer_time = 0.2", "observer_time = 0"),
-    )
-    .unwrap();
-    let out = flexid()
-        .args(["reproduce", "--tables", "pp", "--seeds", "1", "--pp-model"])
-        .arg(&mine)
-        .arg("--out")
-        .arg(d.join("out"))
-        .output()
-        .unwrap();
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -248,16 +251,8 @@ fn reproduce_pp_runs_on_another_model_file() {
         stdout.contains("Table pp: pick and place on the arm (my_arm;"),
         "{stdout}"
     );
-    let loopless = d.join("loopless.toml");
     let cut = text.find("[controller]").unwrap();
-    std::fs::write(&loopless, &text[..cut]).unwrap();
-    let out = flexid()
-        .args(["reproduce", "--tables", "pp", "--seeds", "1", "--pp-model"])
-        .arg(&loopless)
-        .arg("--out")
-        .arg(d.join("out2"))
-        .output()
-        .unwrap();
+    let out = run("loopless.toml", &text[..cut]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(

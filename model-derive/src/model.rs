@@ -476,7 +476,11 @@ pub struct Estimator {
     /// new identification (a rearm, a move's start) starts its predictors
     /// (`runtime::bank::observe`; default [`DEFAULT_OBSERVER_TIME`]; 0:
     /// off, the predictors start at rest). Shorter: it follows the arm
-    /// closer and averages less of the gauge's noise.
+    /// closer and averages less of the gauge's noise. Longer than a few
+    /// tenths of a second it follows the nearest hypothesis's model (up to
+    /// half a grid step off the payload) for too long (`lab_arm_eight_mass`
+    /// on the pick-and-place cycle: 117 of 120 moves within 1 % at 0.1 s,
+    /// 27 at 1 s).
     pub observer_time: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).

@@ -748,6 +748,15 @@ mod tests {
         y
     }
 
+    /// Γc of one hypothesis's modes (`ms`) from their states on θm = `x`.
+    fn output<'a>(
+        ms: &[BankMode<f64>],
+        states: impl Iterator<Item = &'a mut ObserverState<f64>>,
+        x: f64,
+    ) -> f64 {
+        ms.iter().zip(states).map(|(m, s)| run(m, s, x)).sum()
+    }
+
     /// With no observer, `rest` is the state a predictor reaches on a
     /// long ramp of θm: its output stays 0 as the ramp goes on.
     #[test]
@@ -784,11 +793,7 @@ mod tests {
         arm[0] = [0.01, -0.012];
         for k in 0..2000 {
             let th = theta(k);
-            let g: f64 = ms[..2]
-                .iter()
-                .zip(arm.iter_mut())
-                .map(|(m, s)| run(m, s, th))
-                .sum();
+            let g = output(&ms[..2], arm.iter_mut(), th);
             // As the estimator runs them: the observer, then the bank's
             // predictors (from rest: they never see the disturbance), then
             // at a convergence (on row 0, here at k = 100) the observer
@@ -812,16 +817,8 @@ mod tests {
         rest(&ms, 2, &mut bank, row, &obs, x);
         for k in 2000..2500 {
             let th = theta(k);
-            let g: f64 = ms[..2]
-                .iter()
-                .zip(arm.iter_mut())
-                .map(|(m, s)| run(m, s, th))
-                .sum();
-            let p: f64 = ms[..2]
-                .iter()
-                .zip(bank.iter_mut())
-                .map(|(m, s)| run(m, &mut s[0], th))
-                .sum();
+            let g = output(&ms[..2], arm.iter_mut(), th);
+            let p = output(&ms[..2], bank.iter_mut().map(|s| &mut s[0]), th);
             assert!((g - p).abs() < 1e-9, "{k}: {g} {p}");
         }
     }
