@@ -23,9 +23,9 @@ fn pick_place_arm() -> estimator_codegen::Discretized {
 /// than in motion), and the goals — identified within 0.5 s of the move's
 /// start, |error| ≤ 1 %, overshoot ≤ 1 % — hold for these moves.
 ///
-/// The full table (2400 moves) misses them in a few: 15 moves identified
-/// later than 0.5 s (worst 0.57 s), 51 beyond 1 % (worst 1.9 %, RMS
-/// 0.39 %), one overshoot of 1.05 %. Those are asserted here as their
+/// The full table (2400 moves) misses them in a few: 11 moves identified
+/// later than 0.5 s (worst 0.564 s), 41 beyond 1 % (worst 1.57 %, RMS
+/// 0.37 %), one overshoot of 1.05 %. Those are asserted here as their
 /// bounds (every move within 0.6 s and 2 %), the goals as the share of the
 /// moves that meet them (at least 97 %).
 ///
