@@ -35,6 +35,17 @@ fn main() {
             std::process::exit(1);
         }
     };
+    // A `[controller]` that cannot be met costs that model its controller
+    // only (its module says why in `CONTROLLER_ERROR`); every estimator and
+    // every other model's controller is built.
+    for d in &ds {
+        if let Err(e) = d.controller() {
+            println!(
+                "cargo:warning=flexid: {}: no controller built: {e}",
+                d.model.name
+            );
+        }
+    }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     if let Err(e) = estimator_codegen::write_if_changed(&out.join("models.rs"), &source) {
         eprintln!("error: cannot write the generated models: {e}");

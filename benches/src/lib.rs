@@ -58,22 +58,14 @@ pub fn discretized(name: &str) -> estimator_codegen::Discretized {
     estimator_codegen::discretize_default(&m).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// [`discretized`] without the outer loop's design: the estimator's
-/// filters, settings and bank are the same (the payload range is resolved
-/// when the file is read), `gains` and `controller` are `None`, and
-/// `model.controller` is kept so that [`inputs::payload`] is unchanged.
-/// The gain table's design (exact step responses of many candidate loops)
-/// takes seconds natively and minutes under valgrind; the instruction-count
-/// workloads (`fxbench icount`) need only the estimator.
+/// [`discretized`] for the estimator alone: the outer loop is designed on
+/// first use ([`estimator_codegen::Discretized::controller`]), which the
+/// instruction-count workloads (`fxbench icount`) never make. The design
+/// takes seconds natively and minutes under valgrind.
 pub fn discretized_estimator(name: &str) -> estimator_codegen::Discretized {
     let m = model_derive::Model::from_path(&models_dir().join(format!("{name}.toml")))
         .unwrap_or_else(|e| panic!("{name}: {e}"));
-    let mut without = m.clone();
-    without.controller = None;
-    let mut d =
-        estimator_codegen::discretize_default(&without).unwrap_or_else(|e| panic!("{name}: {e}"));
-    d.model.controller = m.controller;
-    d
+    estimator_codegen::discretize_default(&m).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 #[cfg(test)]

@@ -644,7 +644,7 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
         ));
     };
     let d = estimator_codegen::discretize_default(m).map_err(|e| e.to_string())?;
-    let Some((rows, nominal)) = &d.gains else {
+    let Some((rows, nominal)) = d.gains().map_err(|e| e.to_string())? else {
         return Err(format!("{}: no gain table", m.file));
     };
     if json_out {
@@ -672,7 +672,7 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                 r.settling_s.map_or("—".to_string(), |v| format!("{v:.3}"))
             );
         }
-        if let Some(cd) = &d.controller {
+        if let Ok(Some(cd)) = d.controller() {
             println!(
                 "verified on the arm (structure {}{}; margin: every pole at least as damped as min(plant, {})):",
                 cd.structure.as_str(),

@@ -407,6 +407,22 @@ fn usage(e: String) -> Failure {
     Failure::Usage(e)
 }
 
+/// A `[controller]` that cannot be met, said on stderr by the commands that
+/// do not need it (they go on with the estimator).
+fn warn_controller(error: &str) {
+    eprintln!("warning: the controller is not available (the estimator is): {error}");
+}
+
+/// The checks of the file's `[controller]` that need no design on the arm
+/// (`estimator_codegen::controller_precheck`), as a warning: a command that
+/// does not run the loop never designs it (that takes seconds), and never
+/// fails because of it.
+fn precheck_controller(m: &model_derive::Model) {
+    if let Err(e) = estimator_codegen::controller_precheck(m) {
+        warn_controller(&e.to_string());
+    }
+}
+
 fn run() -> Result<(), Failure> {
     let cli = Cli::parse();
     match cli.command {
@@ -437,6 +453,9 @@ fn run() -> Result<(), Failure> {
             let float = estimator_codegen::export_c::CFloat::parse(&float)
                 .ok_or_else(|| usage(format!("--float: expected f32 or f64, got `{float}`")))?;
             let rep = flexid::export::run(&m, &out, float, cmsis)?;
+            if let Some(w) = &rep.controller_warning {
+                warn_controller(w);
+            }
             if json {
                 commands::print_json(&rep)?;
             } else {
@@ -480,6 +499,9 @@ fn run() -> Result<(), Failure> {
             horizon,
         } => {
             let m = load(&model, &overrides(&common))?;
+            if schedule.is_none() && outer == Loop::Open {
+                precheck_controller(&m);
+            }
             if let Some(path) = schedule {
                 if outer == Loop::Pd {
                     return Err(usage(
@@ -544,6 +566,7 @@ fn run() -> Result<(), Failure> {
         } => {
             let format = format.build().map_err(usage)?;
             let m = load(&model, &overrides(&common))?;
+            precheck_controller(&m);
             let args = estimate_cmd::EstimateArgs {
                 format,
                 trace,
@@ -571,6 +594,7 @@ fn run() -> Result<(), Failure> {
             let format = format.build().map_err(usage)?;
             let fit = flexid::calibrate::Param::parse_list(&fit).map_err(usage)?;
             let m = load(&model, &overrides(&common))?;
+            precheck_controller(&m);
             let args = calibrate_cmd::CalibrateArgs {
                 model_path: model,
                 trace,
@@ -640,6 +664,7 @@ fn run() -> Result<(), Failure> {
             json,
         } => {
             let m = load(&model, &overrides(&common))?;
+            precheck_controller(&m);
             let disc = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
             let d = &disc.derivation;
             if json {

@@ -584,3 +584,98 @@ fn shipped_models_work_from_any_directory() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A `[controller]` that cannot be met costs the controller only: derive,
+/// open-loop simulate, estimate and export-c work (with the error as a
+/// warning where it is known without a design), the loop's commands refuse
+/// with it.
+#[test]
+fn an_unreachable_controller_leaves_the_estimator_working() {
+    let dir = std::env::temp_dir().join(format!("flexid-cli-unmet-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = std::fs::read_to_string(root().join("models/lab_arm.toml")).unwrap();
+    // t_s = 0.2 s is too short for α = 0.02 s (the rule needs t_s > 16α).
+    let f = dir.join("short.toml");
+    std::fs::write(
+        &f,
+        good.replace("settling_time = 1.0", "settling_time = 0.2")
+            .replace("name = \"lab_arm\"", "name = \"short\""),
+    )
+    .unwrap();
+    let stderr = |o: &std::process::Output| String::from_utf8_lossy(&o.stderr).into_owned();
+    let derive = flexid()
+        .args(["derive", "--json"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    json_labelled(&derive, "derive");
+    assert!(
+        stderr(&derive).contains("warning") && stderr(&derive).contains("too short"),
+        "{}",
+        stderr(&derive)
+    );
+    let csv = dir.join("trace.csv");
+    let sim = flexid()
+        .arg("simulate")
+        .arg(&f)
+        .args([
+            "--payload",
+            "0.1",
+            "--duration",
+            "1",
+            "--noise-var",
+            "0",
+            "--json",
+            "--csv",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    let v = json_labelled(&sim, "simulate --loop open");
+    assert!(stderr(&sim).contains("too short"), "{}", stderr(&sim));
+    assert!(v["estimate_kg"].as_f64().is_some(), "{v}");
+    let est = flexid()
+        .arg("estimate")
+        .arg(&f)
+        .arg("--trace")
+        .arg(&csv)
+        .arg("--json")
+        .output()
+        .unwrap();
+    json_labelled(&est, "estimate");
+    let out = dir.join("c");
+    let exp = flexid()
+        .arg("export-c")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v = json_labelled(&exp, "export-c");
+    assert_eq!(v["controller"], false);
+    assert!(
+        v["controller_warning"]
+            .as_str()
+            .is_some_and(|w| w.contains("too short")),
+        "{v}"
+    );
+    for args in [
+        &["simulate", "--loop", "adaptive", "--payload", "0.1"][..],
+        &["gains"],
+    ] {
+        let o = flexid()
+            .args(&args[..1])
+            .arg(&f)
+            .args(&args[1..])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?} ran");
+        assert!(
+            stderr(&o).contains("short.toml") && stderr(&o).contains("too short"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

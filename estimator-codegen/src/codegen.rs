@@ -406,8 +406,8 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
         model_derive::Method::Iv => quote!(crate::estimator::Method::Iv),
         model_derive::Method::Oe => quote!(crate::estimator::Method::Oe),
     };
-    let controller = match (&d.controller, &d.model.controller) {
-        (Some(cd), Some(c)) => {
+    let controller = match (d.controller(), &d.model.controller) {
+        (Ok(Some(cd)), Some(c)) => {
             let n = Literal::usize_unsuffixed(cd.rows.len());
             let lit = |v: f64| ft.lit(ft.round(v));
             let row_tokens = |r: &crate::controller::RowDesign| {
@@ -505,6 +505,16 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 pub const fn nominal_pd() -> Adaptive {
                     crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, false)
                 }
+            }
+        }
+        (Err(e), Some(_)) => {
+            let text = e.to_string();
+            let doc = format!(
+                " This model's `[controller]` cannot be met, so this module has no gain table and no `adaptive()`; the estimator is unaffected: {text}"
+            );
+            quote! {
+                #[doc = #doc]
+                pub const CONTROLLER_ERROR: &str = #text;
             }
         }
         _ => TokenStream::new(),
@@ -743,7 +753,10 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
         .map(|d| Ident::new(&d.model.name, Span::call_site()))
         .collect();
     let n = Literal::usize_unsuffixed(names.len());
-    let has_controller: Vec<bool> = ds.iter().map(|d| d.controller.is_some()).collect();
+    let has_controller: Vec<bool> = ds
+        .iter()
+        .map(|d| matches!(d.controller(), Ok(Some(_))))
+        .collect();
     let mut out = quote! {
         /// The names of every model built into this runtime.
         pub const NAMES: [&str; #n] = [#(#names),*];

@@ -128,6 +128,8 @@ pub struct PlantCheck {
     pub plant: String,
     /// Modal damping of the plant.
     pub damping: f64,
+    /// The computational delay the loop was closed with, s.
+    pub delay_s: f64,
     /// Payload of the plant, kg.
     pub payload: f64,
     /// Closed-loop spectral radius per sample.
@@ -491,15 +493,26 @@ pub struct SampledPlants {
 impl SampledPlants {
     /// Samples every verification plant of `model` at `payload`.
     pub fn new(model: &Model, payload: f64) -> Result<SampledPlants, ControllerError> {
-        let plants = verification_plants(model, payload)
-            .into_iter()
-            .map(|(label, cfg)| {
-                let plant = SampledPlant::new(&cfg, model.period).map_err(|e| {
-                    ControllerError(format!("{}: verification plant {label}: {e}", model.file))
-                })?;
-                Ok((label, cfg, plant))
-            })
-            .collect::<Result<Vec<_>, ControllerError>>()?;
+        let delay = model
+            .controller
+            .as_ref()
+            .map_or(0.0, |c| c.computation_delay);
+        let mut plants = Vec::new();
+        for (label, cfg) in verification_plants(model, payload) {
+            let err = |e: simulator::SimError| {
+                ControllerError(format!("{}: verification plant {label}: {e}", model.file))
+            };
+            let plant = SampledPlant::new(&cfg, model.period).map_err(err)?;
+            // Both ends of the delay range [0, τ_c]: the output applied at
+            // once, and as late as the file says it can be.
+            if delay > 0.0 {
+                let late = plant.with_delay(delay).map_err(err)?;
+                plants.push((label.clone(), cfg, plant));
+                plants.push((label, cfg, late));
+            } else {
+                plants.push((label, cfg, plant));
+            }
+        }
         Ok(SampledPlants { payload, plants })
     }
 }
@@ -592,6 +605,7 @@ pub fn verify_on(
         out.push(PlantCheck {
             plant: label.clone(),
             damping: cfg.modal_damping,
+            delay_s: plant.delay,
             payload,
             spectral_radius: p.spectral_radius,
             radius_omega: p.radius_omega,
@@ -631,9 +645,10 @@ fn fmt_check(c: &PlantCheck) -> String {
         None => step,
     };
     format!(
-        "{} (ζ = {}) at {} kg: spectral radius {:.6} at {:.0} rad/s, least damping ζ = {:.2e} at {:.0} rad/s (need ≥ {}){}",
+        "{} (ζ = {}, delay {} s) at {} kg: spectral radius {:.6} at {:.0} rad/s, least damping ζ = {:.2e} at {:.0} rad/s (need ≥ {}){}",
         c.plant,
         c.damping,
+        c.delay_s,
         c.payload,
         c.spectral_radius,
         c.radius_omega,

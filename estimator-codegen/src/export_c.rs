@@ -150,6 +150,8 @@ pub struct CExport {
     pub has_bank: bool,
     /// Whether the controller is exported.
     pub has_controller: bool,
+    /// Why the file's `[controller]` is not exported (it cannot be met).
+    pub controller_warning: Option<String>,
 }
 
 /// Why a model cannot be exported.
@@ -441,7 +443,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
             list(&z, 6)
         );
     }
-    if let (Some(cd), Some(_)) = (&d.controller, &d.model.controller) {
+    if let (Ok(Some(cd)), Some(_)) = (d.controller(), &d.model.controller) {
         let row = |r: &crate::controller::RowDesign, what: &str| -> Result<String, ExportError> {
             let mut o = String::new();
             let (phi, gamma, gain) = match &r.observer {
@@ -619,8 +621,14 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
         )));
     }
     let total: usize = d.sections.iter().map(Vec::len).sum();
-    let gain_rows = d.controller.as_ref().map_or(0, |c| c.rows.len());
-    let has_controller = d.controller.is_some() && d.model.controller.is_some();
+    // A `[controller]` that cannot be met leaves the estimator exportable:
+    // the export then has no controller, and says why.
+    let (design, controller_warning) = match d.controller() {
+        Ok(cd) => (cd, None),
+        Err(e) => (None, Some(e.to_string())),
+    };
+    let gain_rows = design.map_or(0, |c| c.rows.len());
+    let has_controller = design.is_some() && d.model.controller.is_some();
     if has_controller && gain_rows == 0 {
         return Err(ExportError(format!(
             "{}: section [controller]: the gain table has no rows",
@@ -742,6 +750,7 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
         files,
         has_bank: b.is_some(),
         has_controller,
+        controller_warning,
     })
 }
 

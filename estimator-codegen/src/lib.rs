@@ -37,6 +37,7 @@ use model_derive::estimator::{FilterSpec, Zpk, derive};
 use model_derive::model::{Discretization, Form, Model};
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 pub use sos::Section;
 
@@ -150,13 +151,127 @@ pub struct Discretized {
     pub derivation: model_derive::Derivation,
     /// The output-error bank (`method = "oe"`), when the model has a payload range.
     pub bank: Option<Bank>,
-    /// The verified gain table and the nominal gains, when the model has a `[controller]`.
-    pub gains: Option<(
+    /// The outer loop, designed on first use ([`Discretized::controller`]):
+    /// the estimator never waits for it, and never fails because of it.
+    controller_cell: OnceLock<Result<Option<ControllerParts>, CodegenError>>,
+}
+
+/// The outer loop of a model: the paper rule's gain table (checked on the
+/// design model) and the design verified on the arm.
+#[derive(Clone, Debug)]
+pub struct ControllerParts {
+    /// The paper rule's gain table and the nominal gains (§4.4).
+    pub gains: (
+        Vec<model_derive::gains::GainRow>,
+        model_derive::gains::Gains,
+    ),
+    /// The outer loop designed and verified on the arm.
+    pub design: controller::ControllerDesign,
+}
+
+impl Discretized {
+    /// The outer loop's gain table and design (`Ok(None)`: the model has no
+    /// `[controller]`). Designed on the first call and kept: loading a model,
+    /// deriving, discretising and estimating never pay for it, and a
+    /// `[controller]` that cannot be met is an error here only.
+    pub fn controller_parts(&self) -> Result<Option<&ControllerParts>, CodegenError> {
+        self.controller_cell
+            .get_or_init(|| design_parts(&self.model))
+            .as_ref()
+            .map(Option::as_ref)
+            .map_err(Clone::clone)
+    }
+
+    /// The outer loop designed and verified on the arm (see
+    /// [`Discretized::controller_parts`]).
+    pub fn controller(&self) -> Result<Option<&controller::ControllerDesign>, CodegenError> {
+        Ok(self.controller_parts()?.map(|p| &p.design))
+    }
+
+    /// The paper rule's gain table and nominal gains (see
+    /// [`Discretized::controller_parts`]).
+    pub fn gains(
+        &self,
+    ) -> Result<
+        Option<&(
+            Vec<model_derive::gains::GainRow>,
+            model_derive::gains::Gains,
+        )>,
+        CodegenError,
+    > {
+        Ok(self.controller_parts()?.map(|p| &p.gains))
+    }
+
+    /// Whether the outer loop has been designed (or refused) already.
+    pub fn controller_is_designed(&self) -> bool {
+        self.controller_cell.get().is_some()
+    }
+
+    /// Installs a design computed elsewhere for this same model (a cache
+    /// keyed by the file's content); `false` if one is there already.
+    pub fn set_controller(&self, parts: Result<Option<ControllerParts>, CodegenError>) -> bool {
+        self.controller_cell.set(parts).is_ok()
+    }
+}
+
+/// The checks of `model`'s `[controller]` that need no design on the arm:
+/// its loop frequencies, and the paper rule's table on the design model
+/// (a settling time too short for α, a row that overshoots). Milliseconds:
+/// the commands that do not run the loop say these as a warning.
+pub fn controller_precheck(model: &Model) -> Result<(), CodegenError> {
+    paper_table(model).map(|_| ())
+}
+
+/// The paper rule's table and nominal gains, after the unit check.
+fn paper_table(
+    model: &Model,
+) -> Result<
+    Option<(
         Vec<model_derive::gains::GainRow>,
         model_derive::gains::Gains,
     )>,
-    /// The outer loop, designed and verified on the arm (`controller`).
-    pub controller: Option<controller::ControllerDesign>,
+    CodegenError,
+> {
+    let Some(c) = &model.controller else {
+        return Ok(None);
+    };
+    let err = |e: model_derive::gains::GainError| CodegenError::Gains {
+        file: model.file.clone(),
+        reason: e.to_string(),
+    };
+    // Units first: a loop frequency no sampled controller can mean is
+    // refused before any design (the PD search simulates the loop many
+    // times; see `controller::check_frequencies`).
+    controller::check_frequencies(model).map_err(|e| CodegenError::Controller(e.0))?;
+    let b = &model.beam;
+    let table = model_derive::gains::gain_table(
+        b.stiffness,
+        b.length,
+        c.motor_time_constant,
+        c.settling_time,
+        &c.payloads,
+    )
+    .map_err(err)?;
+    let nominal = model_derive::gains::design(
+        b.stiffness,
+        b.length,
+        c.nominal_payload,
+        c.motor_time_constant,
+        c.settling_time,
+    )
+    .map_err(err)?;
+    Ok(Some((table, nominal)))
+}
+
+/// The paper rule's table and the verified design of `model`'s `[controller]`.
+pub fn design_parts(model: &Model) -> Result<Option<ControllerParts>, CodegenError> {
+    let Some(gains) = paper_table(model)? else {
+        return Ok(None);
+    };
+    let design = controller::design_controller(model)
+        .map_err(|e| CodegenError::Controller(e.0))?
+        .ok_or_else(|| CodegenError::Controller(format!("{}: no [controller]", model.file)))?;
+    Ok(Some(ControllerParts { gains, design }))
 }
 
 /// The output-error bank of a model: the loaded modal form at each payload
@@ -379,37 +494,6 @@ pub fn discretize_model(
         sections.push(secs);
     }
     let f32_check = sos::check_f32_poles(&all, ON_CIRCLE);
-    let gains = match &model.controller {
-        None => None,
-        Some(c) => {
-            let err = |e: model_derive::gains::GainError| CodegenError::Gains {
-                file: file.clone(),
-                reason: e.to_string(),
-            };
-            // Units first: a loop frequency no sampled controller can mean
-            // is refused before any design (the PD search simulates the
-            // loop many times; see `controller::check_frequencies`).
-            controller::check_frequencies(model).map_err(|e| CodegenError::Controller(e.0))?;
-            let b = &model.beam;
-            let table = model_derive::gains::gain_table(
-                b.stiffness,
-                b.length,
-                c.motor_time_constant,
-                c.settling_time,
-                &c.payloads,
-            )
-            .map_err(err)?;
-            let nominal = model_derive::gains::design(
-                b.stiffness,
-                b.length,
-                c.nominal_payload,
-                c.motor_time_constant,
-                c.settling_time,
-            )
-            .map_err(err)?;
-            Some((table, nominal))
-        }
-    };
     Ok(Discretized {
         model: model.clone(),
         source_label: file,
@@ -423,9 +507,7 @@ pub fn discretize_model(
         f32_check,
         modes: d.modes.clone(),
         bank: bank_for(model)?,
-        gains,
-        controller: controller::design_controller(model)
-            .map_err(|e| CodegenError::Controller(e.0))?,
+        controller_cell: OnceLock::new(),
         derivation: d,
     })
 }

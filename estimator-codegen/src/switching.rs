@@ -85,6 +85,7 @@ pub fn switched_step(
 
     let mut xf = [0.0; 2];
     let mut offset = 0.0;
+    let mut u_prev = 0.0;
     let mut row = first;
     let mut track = StepTracker::new(angle);
     for k in 0..=steps {
@@ -115,7 +116,9 @@ pub fn switched_step(
             p[0][0] * xf[0] + p[0][1] * xf[1] + g[0] * gamma_c,
             p[1][0] * xf[0] + p[1][1] * xf[1] + g[1] * gamma_c,
         ];
-        x = &plant.phi * &x + &plant.gamma * u;
+        // The plant holds the previous output for the computational delay.
+        x = &plant.phi * &x + &plant.gamma * u + &plant.gamma_prev * u_prev;
+        u_prev = u;
     }
     track.finish(steps, plant.period)
 }

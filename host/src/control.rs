@@ -82,7 +82,7 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
     mut output: W,
 ) -> Result<Summary, String> {
     crate::engine::check_method(d, method)?;
-    let Some(cd) = &d.controller else {
+    let Some(cd) = d.controller().map_err(|e| e.to_string())? else {
         return Err(format!(
             "{}: `flexid control` needs the model's [controller] section",
             d.model.file

@@ -115,9 +115,10 @@ pub fn gains_json(m: &model_derive::Model, d: &Discretized) -> Result<Value, Str
             m.file
         ));
     };
-    let Some((rows, nominal)) = &d.gains else {
+    let Some((rows, nominal)) = d.gains().map_err(|e| e.to_string())? else {
         return Err(format!("{}: no gain table", m.file));
     };
+    let cd = d.controller().map_err(|e| e.to_string())?;
     Ok(json!({
         "model": m.name,
         "stiffness": m.beam.stiffness,
@@ -129,10 +130,10 @@ pub fn gains_json(m: &model_derive::Model, d: &Discretized) -> Result<Value, Str
             "payload_kg": r.payload, "kp": r.gains.kp, "kv": r.gains.kv,
             "overshoot_pct": r.overshoot_pct, "settling_s": r.settling_s,
         })).collect::<Vec<_>>(),
-        "structure": d.controller.as_ref().map(|cd| cd.structure.as_str()),
-        "prefilter_rad_s": d.controller.as_ref().and_then(|cd| cd.prefilter.as_ref().map(|p| p.omega)),
+        "structure": cd.map(|cd| cd.structure.as_str()),
+        "prefilter_rad_s": cd.and_then(|cd| cd.prefilter.as_ref().map(|p| p.omega)),
         "damping_margin": estimator_codegen::controller::DAMPING_MARGIN,
-        "verification": d.controller.as_ref().map(|cd| {
+        "verification": cd.map(|cd| {
             std::iter::once(("nominal", &cd.nominal))
                 .chain(cd.rows.iter().map(|r| ("row", r)))
                 .map(|(kind, r)| json!({

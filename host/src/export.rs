@@ -29,6 +29,11 @@ pub struct Report {
     pub estimator_bytes: usize,
     /// `sizeof(flexid_<model>_controller)`, bytes (0: no controller).
     pub controller_bytes: usize,
+    /// Why the file's `[controller]` was left out: it cannot be met (the
+    /// estimator is exported all the same). Absent when it was exported or
+    /// the file has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_warning: Option<String>,
 }
 
 /// The first line of an export's README: how an export directory is told
@@ -120,5 +125,6 @@ pub fn run(m: &Model, out: &Path, float: CFloat, cmsis: bool) -> Result<Report, 
         cmsis,
         estimator_bytes: x.sizes.estimator,
         controller_bytes: x.sizes.controller,
+        controller_warning: x.controller_warning,
     })
 }

@@ -23,6 +23,7 @@ pub mod derive_report;
 pub mod engine;
 pub mod estimate;
 pub mod export;
+pub mod family;
 pub mod figure;
 pub mod load;
 pub mod models;

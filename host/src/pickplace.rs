@@ -209,7 +209,14 @@ pub fn run<T: Real>(
     let t = d.model.period;
     let mut plant = *plant;
     plant.payload = first.payload_kg.unwrap_or(plant.payload);
-    let mut sim = Simulation::new(&plant, t).map_err(|e| e.to_string())?;
+    let delay = crate::scenario::computation_delay(d);
+    let mut sim = match delay {
+        Some(tau) => Simulation::with_delay(&plant, t, tau),
+        None => Simulation::new(&plant, t),
+    }
+    .map_err(|e| e.to_string())?;
+    // The output still acting over the computational delay.
+    let mut u_prev = 0.0;
     let mut sensor = Sensor::try_new(&measurement.clone()).map_err(|e| e.to_string())?;
     let mut model = d.clone();
     if rearm == Rearm::Detection && !model.model.estimator.change_detection {
@@ -217,7 +224,7 @@ pub fn run<T: Real>(
     }
     let est = estimator_for::<T>(&model, None);
     let engine = est.filters().engine();
-    let cd = d.controller.as_ref().ok_or_else(|| {
+    let cd = d.controller().map_err(|e| e.to_string())?.ok_or_else(|| {
         format!(
             "{}: a pick-and-place schedule needs the model's [controller] section",
             d.model.file
@@ -384,7 +391,10 @@ pub fn run<T: Real>(
         if k == steps {
             break;
         }
-        sim.advance(u, u);
+        match delay {
+            Some(_) => sim.advance(std::mem::replace(&mut u_prev, u), u),
+            None => sim.advance(u, u),
+        }
     }
     let end = steps as f64 * t;
     if let Some(m) = moves.last_mut() {

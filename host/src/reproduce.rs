@@ -375,7 +375,8 @@ const PAPER_TABLE7: [(f64, f64); 5] = [
 pub fn table7() -> Result<Vec<GainRowOut>, String> {
     let m = load("lab_arm")?;
     let d = estimator_codegen::discretize_default(&m).map_err(|e| e.to_string())?;
-    let (Some((rows, nominal)), Some(c)) = (&d.gains, &m.controller) else {
+    let (Some((rows, nominal)), Some(c)) = (d.gains().map_err(|e| e.to_string())?, &m.controller)
+    else {
         return Err("models/lab_arm.toml has no [controller] section".into());
     };
     let b = &m.beam;

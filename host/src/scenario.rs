@@ -201,8 +201,11 @@ pub struct Outcome {
     /// Samples processed (the last one is `samples − 1`).
     pub samples: usize,
     /// The motor inputs (θm_ref(t_k), θm_ref(t_{k+1})) of every interval
-    /// simulated, for re-running the plant (the Cramér–Rao bound).
+    /// simulated, for re-running the plant (the Cramér–Rao bound); with a
+    /// computational delay, (u(k−1), u(k)) of [`simulator::Simulation::with_delay`].
     pub inputs: Vec<(f64, f64)>,
+    /// The closed loop's computational delay, s (`None`: open loop, or none).
+    pub delay: Option<f64>,
     /// `Step::n` and `Step::d` at the stopping sample (oe: the cost J and
     /// the information Σŝ² there), NaN without convergence.
     pub at_stop: (f64, f64),
@@ -279,7 +282,7 @@ pub fn oe_std_kg(cost: f64, information: f64, sample: usize, forgetting: f64) ->
 /// ([`simulator::payload_sensitivity`]). 0 for noise-free data.
 pub fn crlb_std_kg(sc: &Scenario, period: f64, o: &Outcome, upto: usize) -> Result<f64, String> {
     let upto = upto.min(o.inputs.len());
-    let s = simulator::payload_sensitivity(&sc.plant, period, &o.inputs[..upto])
+    let s = simulator::payload_sensitivity_delayed(&sc.plant, period, o.delay, &o.inputs[..upto])
         .map_err(|e| e.to_string())?;
     let fi = simulator::cumulative_fisher(&s, sc.measurement.noise_variance);
     Ok(fi.last().map_or(f64::INFINITY, |&i| simulator::crlb_std(i)))
@@ -298,14 +301,24 @@ pub fn run<T: Real>(
 ) -> Result<Outcome, String> {
     crate::engine::check_method(d, method)?;
     let t = d.model.period;
-    let mut sim = Simulation::new(&sc.plant, t).map_err(|e| e.to_string())?;
+    // A closed loop's output reaches the motor loop `computation_delay`
+    // after the sample it was computed from.
+    let delay = match sc.outer {
+        Loop::Open => None,
+        Loop::Pd | Loop::Adaptive => computation_delay(d),
+    };
+    let mut sim = match delay {
+        Some(tau) => Simulation::with_delay(&sc.plant, t, tau),
+        None => Simulation::new(&sc.plant, t),
+    }
+    .map_err(|e| e.to_string())?;
     let mut sensor = Sensor::try_new(&sc.measurement).map_err(|e| e.to_string())?;
     let est = estimator_for::<T>(d, method);
     let engine = est.filters().engine();
     let mut controller = match sc.outer {
         Loop::Open => None,
         Loop::Pd | Loop::Adaptive => {
-            let Some(cd) = &d.controller else {
+            let Some(cd) = d.controller().map_err(|e| e.to_string())? else {
                 return Err(format!(
                     "{}: a closed loop needs the model's [controller] section (the PD gain table)",
                     d.model.file
@@ -346,6 +359,8 @@ pub fn run<T: Real>(
     let mut at_stop = (f64::NAN, f64::NAN);
     let mut damping = (f64::NAN, 0.0);
     let mut samples = 0usize;
+    // The output still acting over a delay (the plant starts at rest on 0).
+    let mut u_prev = 0.0;
     for k in 0..=steps {
         samples = k + 1;
         let s = sim.sample();
@@ -406,9 +421,10 @@ pub fn run<T: Real>(
         if k == steps {
             break;
         }
-        let (u0, u1) = match u {
-            None => (sc.reference.at(t_now), sc.reference.at(t_now + t)),
-            Some(u) => (u, u),
+        let (u0, u1) = match (u, delay) {
+            (None, _) => (sc.reference.at(t_now), sc.reference.at(t_now + t)),
+            (Some(u), None) => (u, u),
+            (Some(u), Some(_)) => (std::mem::replace(&mut u_prev, u), u),
         };
         inputs.push((u0, u1));
         sim.advance(u0, u1);
@@ -455,9 +471,21 @@ pub fn run<T: Real>(
         sample,
         samples,
         inputs,
+        delay,
         at_stop,
         damping,
     })
+}
+
+/// The closed loop's computational delay of `d`'s `[controller]` (`None`
+/// when it is 0 or there is no controller): how long after a sample its
+/// output reaches the motor loop.
+pub fn computation_delay(d: &Discretized) -> Option<f64> {
+    d.model
+        .controller
+        .as_ref()
+        .map(|c| c.computation_delay)
+        .filter(|&tau| tau > 0.0)
 }
 
 /// The runtime's outer-loop data from the build-time design: the rows of

@@ -124,8 +124,9 @@ pub fn table8plus_methods(
                 sc.measurement.noise_variance = 0.0;
                 sc.stop_at_convergence = false;
                 let o = run::<f64>(&variants[0].1, &sc, None, false)?;
-                let s = simulator::payload_sensitivity(&sc.plant, m.period, &o.inputs)
-                    .map_err(|e| e.to_string())?;
+                let s =
+                    simulator::payload_sensitivity_delayed(&sc.plant, m.period, o.delay, &o.inputs)
+                        .map_err(|e| e.to_string())?;
                 Some(simulator::cumulative_fisher(&s, NOISE_VARIANCE))
             } else {
                 None

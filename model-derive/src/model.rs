@@ -356,6 +356,7 @@ struct RawController {
     bumpless_time: Option<f64>,
     structure: Option<Structure>,
     fault_time: Option<f64>,
+    computation_delay: Option<f64>,
 }
 
 // ---------------------------------------------------------------- validated
@@ -522,6 +523,10 @@ pub struct Controller {
     /// leaky counter, +1 per rejected sample, −1/4 per accepted one — put the
     /// controller into its fault state (default 0.05 s).
     pub fault_time: f64,
+    /// τ_c, s, in [0, T]: how long after a sample the controller's output
+    /// reaches the motor loop (default T: computed during the period and
+    /// written at the next interrupt). Every row is verified over [0, τ_c].
+    pub computation_delay: f64,
 }
 
 /// A validated beam model.
@@ -928,14 +933,14 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     let b = &raw.beam;
     let g = beam_geometry(&ck, b)?;
     // The controller first: `beam.lambda` is relative to its nominal payload.
+    let period = ck.positive("sampling.period", raw.sampling.period)?;
     let controller = match &raw.controller {
         None => None,
-        Some(c) => Some(controller_section(&ck, c)?),
+        Some(c) => Some(controller_section(&ck, c, period)?),
     };
     let mass = beam_mass(&ck, b, g.masses, controller.as_ref())?;
     let (stiffness, ei) = stiffness(&ck, b, &g)?;
     let damping = beam_damping(&ck, b)?;
-    let period = ck.positive("sampling.period", raw.sampling.period)?;
     let filter = filter_section(&ck, &raw.filter, period)?;
     let estimator = estimator_section(
         &ck,
@@ -1059,7 +1064,11 @@ fn beam_geometry(ck: &Checker, b: &RawBeam) -> Result<Geometry, ModelError> {
 }
 
 /// `[controller]`: the PD gain table's design inputs (§4.4).
-fn controller_section(ck: &Checker, c: &RawController) -> Result<Controller, ModelError> {
+fn controller_section(
+    ck: &Checker,
+    c: &RawController,
+    period: f64,
+) -> Result<Controller, ModelError> {
     let alpha = ck.positive(
         "controller.motor_time_constant",
         c.motor_time_constant.unwrap_or(0.02),
@@ -1105,7 +1114,17 @@ fn controller_section(ck: &Checker, c: &RawController) -> Result<Controller, Mod
     }
     let tb = ck.positive("controller.bumpless_time", c.bumpless_time.unwrap_or(0.05))?;
     let fault_time = ck.positive("controller.fault_time", c.fault_time.unwrap_or(0.05))?;
+    let computation_delay = c.computation_delay.unwrap_or(period);
+    if !computation_delay.is_finite() || !(0.0..=period).contains(&computation_delay) {
+        return Err(ck.err(
+            "controller.computation_delay",
+            format!(
+                "must be a time in s within [0, sampling.period = {period}], got {computation_delay}"
+            ),
+        ));
+    }
     Ok(Controller {
+        computation_delay,
         structure: c.structure.unwrap_or(Structure::Observer),
         fault_time,
         derivative_filter: tau,
@@ -1623,6 +1642,24 @@ cutoff = 10.0
             Some("estimator.bank_forgetting"),
             "(0, 1]",
         );
+    }
+
+    /// `[controller] computation_delay`: one period by default (the output
+    /// written at the next interrupt), anything in [0, T].
+    #[test]
+    fn computation_delay_key() {
+        let ctl = |l: &str| format!("{GOOD}[controller]\nnominal_payload = 0.06\n{l}\n");
+        let delay = |text: &str| parse(text).unwrap().controller.unwrap().computation_delay;
+        assert_eq!(delay(&ctl("")), 0.002);
+        assert_eq!(delay(&ctl("computation_delay = 0.0")), 0.0);
+        assert_eq!(delay(&ctl("computation_delay = 5e-4")), 5e-4);
+        for bad in ["-1e-4", "0.0021", "nan"] {
+            expect_err(
+                &ctl(&format!("computation_delay = {bad}")),
+                Some("controller.computation_delay"),
+                "[0, sampling.period = 0.002]",
+            );
+        }
     }
 
     /// `[estimator] observer_time`: 0.1 s by default, 0 switches the

@@ -14,8 +14,10 @@
 //! xc[k+1] = A xc[k] + B w[k],     θm_ref[k] = C xc[k] + D w[k],
 //! ```
 //!
-//! the output applied over [kT, (k+1)T) (no computational delay, as the
-//! runtime's `AdaptiveController::update` is used). Every outer-loop
+//! the output applied over [kT + τ, (k+1)T + τ), τ the computational delay
+//! in [0, T] ([`SampledPlant::with_delay`]; τ = 0 is the output applied at
+//! once, τ = T the output written at the next interrupt): over
+//! [kT, kT + τ) the plant still holds the previous output. Every outer-loop
 //! structure of the runtime is linear between gain switches, so the
 //! closed loop is one LTI system whose eigenvalues decide stability.
 //!
@@ -35,8 +37,14 @@ use crate::modes::modes;
 pub struct SampledPlant {
     /// Transition e^{A_c T}.
     pub phi: DMatrix<f64>,
-    /// Input column ∫₀ᵀ e^{A_c τ} dτ B_c.
+    /// Input column of the output computed at kT: ∫₀^{T−τ} e^{A_c σ} dσ B_c
+    /// (∫₀ᵀ without a computational delay).
     pub gamma: DVector<f64>,
+    /// Input column of the previous output, held over [kT, kT + τ):
+    /// e^{A_c (T−τ)} ∫₀^τ e^{A_c σ} dσ B_c (zero without a delay).
+    pub gamma_prev: DVector<f64>,
+    /// The computational delay τ, s.
+    pub delay: f64,
     /// Output row of θm.
     pub theta_m: DVector<f64>,
     /// Output row of Γc (the elastic moment −Σκ_j q_j the gauges read).
@@ -45,6 +53,24 @@ pub struct SampledPlant {
     pub theta_t: DVector<f64>,
     /// T, s.
     pub period: f64,
+    /// The continuous system augmented with the held input, [[A, B], [0, 0]].
+    held: DMatrix<f64>,
+    /// Its balancing (θ̇m by α, q_j by ω_j).
+    scale: Vec<f64>,
+}
+
+/// e^{M h} of the held system `m` in the balanced coordinates `scale`,
+/// back in physical coordinates.
+fn held_exp(m: &DMatrix<f64>, scale: &[f64], h: f64) -> Result<DMatrix<f64>, SimError> {
+    let k = m.nrows();
+    let scaled = DMatrix::from_fn(k, k, |i, j| m[(i, j)] * scale[i] / scale[j] * h);
+    let e = scaled.exp();
+    if e.iter().any(|v| !v.is_finite()) {
+        return Err(SimError::Numerical("non-finite matrix exponential"));
+    }
+    Ok(DMatrix::from_fn(k, k, |i, j| {
+        e[(i, j)] * scale[j] / scale[i]
+    }))
 }
 
 impl SampledPlant {
@@ -84,21 +110,50 @@ impl SampledPlant {
         for (j, mode) in md.iter().enumerate() {
             scale[2 + 2 * j] = mode.omega;
         }
-        let scaled = DMatrix::from_fn(n + 1, n + 1, |i, j| {
-            m[(i, j)] * scale[i] / scale[j] * period
-        });
-        let e = scaled.exp();
-        if e.iter().any(|v| !v.is_finite()) {
-            return Err(SimError::Numerical("non-finite matrix exponential"));
-        }
-        let e = DMatrix::from_fn(n + 1, n + 1, |i, j| e[(i, j)] * scale[j] / scale[i]);
+        let e = held_exp(&m, &scale, period)?;
         Ok(SampledPlant {
             phi: e.view((0, 0), (n, n)).into_owned(),
             gamma: e.view((0, n), (n, 1)).column(0).into_owned(),
+            gamma_prev: DVector::zeros(n),
+            delay: 0.0,
             theta_m,
             gamma_c,
             theta_t,
             period,
+            held: m,
+            scale,
+        })
+    }
+
+    /// The same plant with the controller's output applied `delay` s after
+    /// the sample it was computed from (τ ∈ [0, T]): the previous output is
+    /// held over [kT, kT + τ), the new one over [kT + τ, (k+1)T), so
+    /// x[k+1] = Φ x[k] + Γ u[k] + Γ_prev u[k−1] with Γ + Γ_prev the
+    /// undelayed column. τ = 0 returns the plant unchanged.
+    pub fn with_delay(&self, delay: f64) -> Result<SampledPlant, SimError> {
+        if !(delay.is_finite() && (0.0..=self.period).contains(&delay)) {
+            return Err(SimError::InvalidParameter {
+                name: "computation delay",
+                value: delay,
+                requirement: "in [0, T]",
+            });
+        }
+        if delay == 0.0 {
+            return Ok(self.clone());
+        }
+        let n = self.order();
+        let before = held_exp(&self.held, &self.scale, delay)?;
+        let after = held_exp(&self.held, &self.scale, self.period - delay)?;
+        let e1 = before.view((0, 0), (n, n));
+        let g1 = before.view((0, n), (n, 1));
+        let e2 = after.view((0, 0), (n, n));
+        let g2 = after.view((0, n), (n, 1));
+        Ok(SampledPlant {
+            phi: e2 * e1,
+            gamma: g2.column(0).into_owned(),
+            gamma_prev: (e2 * g1).column(0).into_owned(),
+            delay,
+            ..self.clone()
         })
     }
 
@@ -176,7 +231,9 @@ impl ClosedLoop {
                 "controller matrices of inconsistent size",
             ));
         }
-        let mut a = DMatrix::<f64>::zeros(n + nc, n + nc);
+        // With a computational delay the previous output is one more state.
+        let nd = usize::from(plant.delay > 0.0);
+        let mut a = DMatrix::<f64>::zeros(n + nc + nd, n + nc + nd);
         let d = controller.d;
         // u = C xc + d0 r + d1 θm + d2 Γc
         let ux: DVector<f64> = &plant.theta_m * d[1] + &plant.gamma_c * d[2];
@@ -197,14 +254,28 @@ impl ClosedLoop {
                 a[(n + i, n + j)] = controller.a[(i, j)];
             }
         }
-        let mut b = DVector::zeros(n + nc);
+        let mut b = DVector::zeros(n + nc + nd);
         for i in 0..n {
             b[i] = plant.gamma[i] * d[0];
         }
         for i in 0..nc {
             b[n + i] = controller.b[(i, 0)];
         }
-        let mut theta_t = DVector::zeros(n + nc);
+        if nd == 1 {
+            // x⁺ += Γ_prev u_prev; u_prev⁺ = u = C xc + d·w.
+            let k = n + nc;
+            for i in 0..n {
+                a[(i, k)] = plant.gamma_prev[i];
+            }
+            for j in 0..n {
+                a[(k, j)] = ux[j];
+            }
+            for j in 0..nc {
+                a[(k, n + j)] = controller.c[j];
+            }
+            b[k] = d[0];
+        }
+        let mut theta_t = DVector::zeros(n + nc + nd);
         theta_t.rows_mut(0, n).copy_from(&plant.theta_t);
         if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
             return Err(SimError::Numerical("non-finite closed-loop matrix"));

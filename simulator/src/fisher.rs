@@ -41,13 +41,28 @@ pub fn payload_sensitivity(
     period: f64,
     inputs: &[(f64, f64)],
 ) -> Result<Vec<f64>, SimError> {
+    payload_sensitivity_delayed(cfg, period, None, inputs)
+}
+
+/// [`payload_sensitivity`] on the plant of [`Simulation::with_delay`]
+/// (`delay` = `Some(τ)`: `inputs[k]` = (u(k−1), u(k)), the output held
+/// over [kT, kT + τ) and the new one after), or of [`Simulation::new`].
+pub fn payload_sensitivity_delayed(
+    cfg: &PlantConfig,
+    period: f64,
+    delay: Option<f64>,
+    inputs: &[(f64, f64)],
+) -> Result<Vec<f64>, SimError> {
     let m = cfg.payload;
     let h = FD_STEP * if m > 0.0 { m } else { 1e-3 };
     let (lo, hi) = if m > h { (m - h, m + h) } else { (m, m + h) };
     let run = |payload: f64| -> Result<Vec<f64>, SimError> {
         let mut c = *cfg;
         c.payload = payload;
-        let mut sim = Simulation::new(&c, period)?;
+        let mut sim = match delay {
+            Some(d) => Simulation::with_delay(&c, period, d)?,
+            None => Simulation::new(&c, period)?,
+        };
         let mut out = Vec::with_capacity(inputs.len() + 1);
         out.push(sim.sample().gamma_c);
         for &(u0, u1) in inputs {

@@ -52,7 +52,9 @@ pub use closed_loop::{
 };
 pub use config::{Beam, DampingProfile, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
-pub use fisher::{FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity};
+pub use fisher::{
+    FD_STEP, crlb_std, cumulative_fisher, payload_sensitivity, payload_sensitivity_delayed,
+};
 pub use modes::{Mode, clamped_mass_roots, lumped_a_matrix, modes, rigid_inertia, transfer_state};
 pub use reference::Reference;
 pub use response::{BeamResponse, gamma_c_response, natural_frequencies, try_gamma_c_response};

@@ -111,6 +111,9 @@ pub struct Simulation {
     q: Vec<[f64; 2]>,
     theta_ref: f64,
     k: u64,
+    /// The computational delay of [`Simulation::with_delay`] (`None`: the
+    /// first-order hold of [`Simulation::new`]).
+    delay: Option<f64>,
 }
 
 /// Exact one-period transition of `a` (N×N, states then (u, u̇)) in scaled
@@ -214,7 +217,93 @@ impl Simulation {
             q: vec![[0.0; 2]; n],
             theta_ref: 0.0,
             k: 0,
+            delay: None,
         })
+    }
+
+    /// The plant of `cfg` with the outer loop's output applied `delay` s
+    /// after the sample it was computed from (a computational delay
+    /// τ ∈ [0, T]): [`advance`](Self::advance)`(u_prev, u_now)` then holds
+    /// `u_prev` over [kT, kT + τ) and `u_now` over [kT + τ, (k+1)T), exactly
+    /// (each block's exponential over τ and over T − τ, composed). τ = T is
+    /// the output written at the next interrupt; τ = 0 is [`Simulation::new`]
+    /// driven with `advance(u, u)`.
+    pub fn with_delay(cfg: &PlantConfig, period: f64, delay: f64) -> Result<Simulation, SimError> {
+        let mut sim = Simulation::new(cfg, period)?;
+        if !(delay.is_finite() && (0.0..=period).contains(&delay)) {
+            return Err(SimError::InvalidParameter {
+                name: "computation delay",
+                value: delay,
+                requirement: "in [0, T]",
+            });
+        }
+        let alpha = cfg.motor_time_constant;
+        let ia2 = 1.0 / (alpha * alpha);
+        // One held block (θm, θ̇m, q, q̇, u) over τ then T − τ: returns the
+        // rows [θm, θ̇m, q, q̇ | u_prev, u_now] of the composed transition.
+        let split = |a: &SMatrix<f64, 5, 5>, scale: &[f64; 5]| -> Result<[[f64; 6]; 4], SimError> {
+            let step = |h: f64| -> Result<SMatrix<f64, 5, 5>, SimError> {
+                if h == 0.0 {
+                    Ok(SMatrix::identity())
+                } else {
+                    expm_scaled(a, scale, h)
+                }
+            };
+            let (e1, e2) = (step(delay)?, step(period - delay)?);
+            let p1 = e1.fixed_view::<4, 4>(0, 0);
+            let g1 = e1.fixed_view::<4, 1>(0, 4);
+            let p2 = e2.fixed_view::<4, 4>(0, 0);
+            let g2 = e2.fixed_view::<4, 1>(0, 4);
+            let phi = p2 * p1;
+            let gp = p2 * g1;
+            Ok(std::array::from_fn(|r| {
+                [
+                    phi[(r, 0)],
+                    phi[(r, 1)],
+                    phi[(r, 2)],
+                    phi[(r, 3)],
+                    gp[r],
+                    g2[r],
+                ]
+            }))
+        };
+        let mut motor_done = false;
+        for (j, md) in sim.modes.clone().iter().enumerate() {
+            let mut a = SMatrix::<f64, 5, 5>::zeros();
+            a[(0, 1)] = 1.0;
+            a[(1, 0)] = -ia2;
+            a[(1, 1)] = -2.0 * alpha * ia2;
+            a[(1, 4)] = ia2;
+            a[(2, 3)] = 1.0;
+            a[(3, 0)] = md.gamma * ia2;
+            a[(3, 1)] = md.gamma * 2.0 * alpha * ia2;
+            a[(3, 2)] = -md.omega * md.omega;
+            a[(3, 3)] = -2.0 * cfg.zeta(j) * md.omega;
+            a[(3, 4)] = -md.gamma * ia2;
+            let rows = split(&a, &[1.0, alpha, md.omega, 1.0, 1.0])?;
+            sim.steps[j].rows = [rows[2], rows[3]];
+            if !motor_done {
+                for (m, r) in sim.motor.iter_mut().zip(&rows) {
+                    *m = [r[0], r[1], r[4], r[5]];
+                }
+                motor_done = true;
+            }
+        }
+        if !motor_done {
+            let mut a = SMatrix::<f64, 5, 5>::zeros();
+            a[(0, 1)] = 1.0;
+            a[(1, 0)] = -ia2;
+            a[(1, 1)] = -2.0 * alpha * ia2;
+            a[(1, 4)] = ia2;
+            a[(2, 2)] = -1.0;
+            a[(3, 3)] = -1.0;
+            let rows = split(&a, &[1.0, alpha, 1.0, 1.0, 1.0])?;
+            for (m, r) in sim.motor.iter_mut().zip(&rows) {
+                *m = [r[0], r[1], r[4], r[5]];
+            }
+        }
+        sim.delay = Some(delay);
+        Ok(sim)
     }
 
     /// The configuration this simulation was built from.
@@ -316,7 +405,10 @@ impl Simulation {
     pub fn set_payload(&mut self, payload: f64) -> Result<(), SimError> {
         let mut cfg = self.cfg;
         cfg.payload = payload;
-        let mut next = Simulation::new(&cfg, self.period)?;
+        let mut next = match self.delay {
+            Some(d) => Simulation::with_delay(&cfg, self.period, d)?,
+            None => Simulation::new(&cfg, self.period)?,
+        };
         let q = crate::modes::transfer_state(&self.cfg, &cfg, &self.q)?;
         if q.len() != next.q.len() || q.iter().any(|v| !(v[0].is_finite() && v[1].is_finite())) {
             return Err(SimError::Numerical("the state could not be carried over"));

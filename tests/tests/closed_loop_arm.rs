@@ -142,7 +142,7 @@ fn the_paper_loop_on_the_beam_enters_its_fault_state() {
         .replace("[controller]", "[controller]\nstructure = \"paper\"");
     let m = Model::from_str_named(&text, "lab_arm_paper.toml", "lab_arm_paper").unwrap();
     let d = estimator_codegen::discretize_default(&m).unwrap();
-    let cd = d.controller.as_ref().unwrap();
+    let cd = d.controller().unwrap().unwrap();
     // The design knows: its checks on the beam fail (reported, not built).
     assert!(
         cd.rows.iter().any(|r| !r.ok()),

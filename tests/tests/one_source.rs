@@ -42,7 +42,7 @@ where
     );
     // The outer loop.
     let gen_loop = runtime_controller::<T>(&any);
-    match (&d.controller, gen_loop) {
+    match (d.controller().unwrap(), gen_loop) {
         (Some(cd), Some((rows, nominal, cfg))) => {
             let (h_rows, h_nominal, h_cfg) = flexid::scenario::host_loop::<T>(d, cd);
             assert!(same(&rows, &h_rows), "{name}: GAINS");
