@@ -196,7 +196,7 @@ pub fn reproduce(
     out: &Path,
     tables: &[String],
     duration: f64,
-    seeds: usize,
+    seeds: Option<usize>,
     pp_model: Option<&model_derive::Model>,
     json_out: bool,
 ) -> Result<(), String> {
@@ -215,6 +215,7 @@ pub fn reproduce(
         t8d,
         t9r,
         tpp,
+        tarms,
     } = r;
     // Per-table CSV and per-run CSVs and figures.
     for t in &tabs {
@@ -436,6 +437,9 @@ pub fn reproduce(
             fields.into_iter().map(|(k, v)| vec![k, v]),
         )?;
     }
+    if !tarms.is_empty() {
+        write_arms_csv(&out.join("tablearms.csv"), &tarms)?;
+    }
     if !t7.is_empty() {
         closed_loop_figures(out)?;
     }
@@ -452,9 +456,66 @@ pub fn reproduce(
         if let Some(pp) = &tpp {
             print!("{}", flexid::tablepp::format(pp));
         }
+        print!("{}", flexid::tablearms::format(&tarms));
         println!("\nCSVs and figures in {}", out.display());
     }
     Ok(())
+}
+
+/// `tablearms.csv`: one line per family arm.
+fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), String> {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    flexid::csvout::write_table_csv(
+        path,
+        &[
+            "seed",
+            "material",
+            "section",
+            "length_m",
+            "masses",
+            "beam_mass_kg",
+            "beam_ratio_heaviest",
+            "beam_ratio_lightest",
+            "omega1_rad_s",
+            "motor_time_constant_s",
+            "period_s",
+            "settling_time_s",
+            "settling_periods",
+            "reasonable",
+            "verified",
+            "design_s",
+            "overshoot_pct_max",
+            "settling_ratio_max",
+            "identified",
+            "payloads",
+            "reason",
+        ],
+        rows.iter().map(|r| {
+            vec![
+                format!("{}", r.seed),
+                r.material.to_string(),
+                r.section.to_string(),
+                format!("{}", r.length_m),
+                format!("{}", r.masses),
+                format!("{}", r.beam_mass_kg),
+                format!("{}", r.beam_ratio[1]),
+                format!("{}", r.beam_ratio[0]),
+                format!("{}", r.omega1_rad_s),
+                format!("{}", r.motor_time_constant_s),
+                format!("{}", r.period_s),
+                format!("{}", r.settling_time_s),
+                format!("{}", r.settling_periods),
+                format!("{}", r.reasonable),
+                format!("{}", r.verified),
+                format!("{}", r.design_s),
+                opt(r.overshoot_pct_max),
+                opt(r.settling_ratio_max),
+                format!("{}", r.identified),
+                format!("{}", r.payloads),
+                r.reason.clone().unwrap_or_default(),
+            ]
+        }),
+    )
 }
 
 /// Figs. 11–15 analogues: tip angle with nominal and adaptive gains for the

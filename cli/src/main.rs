@@ -165,12 +165,15 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// Tables to run, e.g. 2,4,6+,8.
+        /// Tables to run, e.g. 2,4,6+,8 (also `arms`: the controller on a
+        /// seeded family of arms, not in the default set).
         #[arg(long, default_value = "2,3,4,5,6,6+,7,8,8+,8d,9r,pp")]
         tables: String,
-        /// Monte Carlo seeds per payload and method for Table 8 (the paper: 2000).
-        #[arg(long, default_value_t = 2000, value_parser = at_least_one)]
-        seeds: usize,
+        /// Monte Carlo seeds per payload and method for Table 8 (default
+        /// 2000, the paper's); for table arms, the number of family arms
+        /// (default 100).
+        #[arg(long, value_parser = at_least_one)]
+        seeds: Option<usize>,
         /// Simulated time per run, s (> 0).
         #[arg(long, default_value_t = 2.0, value_parser = positive)]
         duration: f64,

@@ -159,14 +159,10 @@ impl SplitMix64 {
     }
 }
 
-/// Rounds to 4 significant digits: the numbers a user writes in a file.
+/// Rounds to 4 significant digits: the numbers a user writes in a file
+/// (through their decimal text, so the value is the one the file holds).
 fn sig4(v: f64) -> f64 {
-    if v == 0.0 || !v.is_finite() {
-        return v;
-    }
-    let e = v.abs().log10().floor() as i32 - 3;
-    let s = 10f64.powi(e);
-    (v / s).round() * s
+    format!("{v:.3e}").parse().unwrap_or(v)
 }
 
 /// The arm drawn by `seed`.

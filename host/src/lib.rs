@@ -36,6 +36,7 @@ pub mod simulate;
 pub mod table8d;
 pub mod table8plus;
 pub mod table9r;
+pub mod tablearms;
 pub mod tablepp;
 #[cfg(test)]
 mod testutil;

@@ -114,7 +114,7 @@ const PAPER: [(&str, [(f64, f64); 5]); 5] = [
 /// Which tables to run.
 pub fn parse_tables(s: &str) -> Result<Vec<String>, String> {
     let all = [
-        "2", "3", "4", "5", "6", "6+", "7", "8", "8+", "8d", "9r", "pp",
+        "2", "3", "4", "5", "6", "6+", "7", "8", "8+", "8d", "9r", "pp", "arms",
     ];
     let mut out = Vec::new();
     for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
@@ -595,19 +595,29 @@ pub struct Reproduction {
     pub t9r: Vec<crate::table9r::Row>,
     /// Table pp.
     pub tpp: Option<crate::tablepp::Summary>,
+    /// Table arms.
+    pub tarms: Vec<crate::tablearms::Row>,
 }
 
+/// The Monte Carlo seeds of `flexid reproduce` without `--seeds` (the
+/// paper's 2000).
+pub const DEFAULT_SEEDS: usize = 2000;
+
 /// Computes `tables` (the spellings of [`parse_tables`]) with `seeds`
-/// Monte Carlo seeds (`min(seeds, tablepp::CYCLES)` pick-and-place
-/// cycles, on `pp_model` or else `tablepp::MODEL`); `log` receives the
-/// announcements and the progress lines the CLI prints on stderr.
+/// Monte Carlo seeds (default [`DEFAULT_SEEDS`]; `min(seeds,
+/// tablepp::CYCLES)` pick-and-place cycles, on `pp_model` or else
+/// `tablepp::MODEL`; `seeds` family arms, default
+/// `tablearms::DEFAULT_ARMS`); `log` receives the announcements and the
+/// progress lines the CLI prints on stderr.
 pub fn reproduce_all(
     tables: &[String],
     duration: f64,
-    seeds: usize,
+    seeds: Option<usize>,
     pp_model: Option<&Model>,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Reproduction, String> {
+    let arms = seeds.unwrap_or(crate::tablearms::DEFAULT_ARMS);
+    let seeds = seeds.unwrap_or(DEFAULT_SEEDS);
     let want = |t: &str| tables.iter().any(|x| x == t);
     let progress = |table: &'static str| {
         move |k: usize, n: usize| {
@@ -683,9 +693,22 @@ pub fn reproduce_all(
     } else {
         None
     };
+    let tarms = if want("arms") {
+        use crate::tablearms as a;
+        log(&format!(
+            "table arms: {arms} family arms, each designed and verified, then the adaptive loop at its payloads on distributed:{}, ζ = {}, noise {} % of the peak Γc, encoder {:e} rad",
+            a::MODES,
+            a::DAMPING,
+            100.0 * a::NOISE_SHARE,
+            a::ENCODER_STEP
+        ));
+        a::table(arms, &progress("arms"))
+    } else {
+        vec![]
+    };
     let total = tables
         .iter()
-        .filter(|t| !["7", "8", "8+", "8d", "9r", "pp"].contains(&t.as_str()))
+        .filter(|t| !["7", "8", "8+", "8d", "9r", "pp", "arms"].contains(&t.as_str()))
         .count()
         * 5;
     let mut done = 0usize;
@@ -702,6 +725,7 @@ pub fn reproduce_all(
         t8d,
         t9r,
         tpp,
+        tarms,
     })
 }
 
@@ -730,6 +754,9 @@ impl Reproduction {
             }
             if let Some(pp) = &self.tpp {
                 a.push(json!({"table": "pp", "title": "pick and place on the arm: the payload redrawn at every move, caller rearming and detection only", "summary": pp}));
+            }
+            if !self.tarms.is_empty() {
+                a.push(json!({"table": "arms", "title": "the controller on a seeded family of arms, files as a new user writes them", "rows": self.tarms, "summary": crate::tablearms::summarise(&self.tarms)}));
             }
         }
         json!({ "tables": all })

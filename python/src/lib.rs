@@ -560,12 +560,18 @@ fn estimate<'py>(
 }
 
 /// `flexid reproduce --json` for `tables` (the CLI's spellings) with
-/// `seeds` Monte Carlo seeds: the JSON text (no files written).
+/// `seeds` Monte Carlo seeds (`None`: the CLI's defaults): the JSON text
+/// (no files written).
 #[pyfunction]
-#[pyo3(signature = (tables, seeds = 2000, duration = 2.0))]
-fn reproduce(py: Python<'_>, tables: Vec<String>, seeds: usize, duration: f64) -> PyResult<String> {
+#[pyo3(signature = (tables, seeds = None, duration = 2.0))]
+fn reproduce(
+    py: Python<'_>,
+    tables: Vec<String>,
+    seeds: Option<usize>,
+    duration: f64,
+) -> PyResult<String> {
     let tables = flexid::reproduce::parse_tables(&tables.join(",")).map_err(value_err)?;
-    if seeds == 0 {
+    if seeds == Some(0) {
         return Err(value_err("seeds: must be at least 1"));
     }
     py.allow_threads(move || {

@@ -237,10 +237,11 @@ def reproduce(
 ) -> Dict[str, List[Dict[str, Any]]]:
     """The paper's tables, as ``flexid reproduce --json`` (no files
     written): a dict from table name ("2" … "6+", "7", "8", "8+", "8d",
-    "9r", "pp") to its rows, each a dict (table pp: a one-row list with its
-    summary). ``seeds`` Monte Carlo seeds (default 2000, the CLI's)."""
+    "9r", "pp", "arms") to its rows, each a dict (table pp: a one-row list
+    with its summary). ``seeds`` Monte Carlo seeds, or family arms for
+    "arms" (default: the CLI's, 2000 seeds and 100 arms)."""
     doc = json.loads(
-        _flexid.reproduce(list(tables), 2000 if seeds is None else int(seeds), duration)
+        _flexid.reproduce(list(tables), None if seeds is None else int(seeds), duration)
     )
     out: Dict[str, List[Dict[str, Any]]] = {}
     for t in doc["tables"]:

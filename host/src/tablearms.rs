@@ -1,0 +1,329 @@
+//! Table "arms": the controller on arms flexid was not written for.
+//!
+//! Each arm of the seeded family ([`crate::family`]) is written as the
+//! short model file a new user writes (the beam, the sampling period and a
+//! `[controller]` with the arm's payloads, every other key at its default:
+//! the computation delay one period). Per arm: whether its gain table is
+//! designed and verified, the reason where it is not, and, where it is, the
+//! adaptive loop run on a plant it was not derived from: the distributed
+//! beam ([`MODES`] modes, modal damping [`DAMPING`]), white noise on Γc at
+//! [`NOISE_SHARE`] of the noise-free run's peak |Γc|, the encoder quantised
+//! in steps of [`ENCODER_STEP`] rad, a step of 1 rad, [`DURATION_FACTOR`]·t_s
+//! long, at every payload of the table.
+
+use crate::family::{Arm, arm};
+use crate::scenario::{Loop, Scenario, run};
+use serde::Serialize;
+use simulator::{Measurement, PlantConfig, PlantKind, Reference};
+
+/// Modes of the distributed plant.
+pub const MODES: usize = 5;
+/// Its modal damping ratio.
+pub const DAMPING: f64 = 0.005;
+/// The gauge noise's standard deviation as a share of the peak |Γc| of the
+/// noise-free run (the lab arm's 1e-5 (N m)² is 1.4 % of its maneuver's).
+pub const NOISE_SHARE: f64 = 0.015;
+/// Encoder resolution, rad.
+pub const ENCODER_STEP: f64 = 7e-5;
+/// Run length in settling times.
+pub const DURATION_FACTOR: f64 = 4.0;
+/// The arms of `flexid reproduce --tables arms` without `--seeds`.
+pub const DEFAULT_ARMS: usize = 100;
+
+/// One arm (the JSON field names are a contract).
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// The family seed (`flexid::family::arm(seed)` is the arm).
+    pub seed: u64,
+    /// aluminium, steel or carbon.
+    pub material: &'static str,
+    /// rod or strip.
+    pub section: &'static str,
+    /// l, m.
+    pub length_m: f64,
+    /// n of the model file.
+    pub masses: usize,
+    /// m_b, kg.
+    pub beam_mass_kg: f64,
+    /// m_b/m at the lightest and the heaviest payload.
+    pub beam_ratio: [f64; 2],
+    /// The loaded first mode at the nominal payload, rad/s.
+    pub omega1_rad_s: f64,
+    /// α, s.
+    pub motor_time_constant_s: f64,
+    /// T, s.
+    pub period_s: f64,
+    /// The requested t_s, s.
+    pub settling_time_s: f64,
+    /// t_s in periods of the loaded first mode.
+    pub settling_periods: f64,
+    /// t_s ≥ 10 α and t_s ≥ one first-mode period.
+    pub reasonable: bool,
+    /// The gain table was designed and verified.
+    pub verified: bool,
+    /// Why not (the design's error), where it was not.
+    pub reason: Option<String>,
+    /// Seconds the design took.
+    pub design_s: f64,
+    /// The adaptive loop on the distributed beam: the largest overshoot over
+    /// the table's payloads, % (verified arms only).
+    pub overshoot_pct_max: Option<f64>,
+    /// The latest 2 % settling over the payloads in units of t_s (`None`:
+    /// not verified, or some payload never settled).
+    pub settling_ratio_max: Option<f64>,
+    /// Payloads whose run identified the payload (stopping rule fired).
+    pub identified: usize,
+    /// Payloads run.
+    pub payloads: usize,
+}
+
+/// The scenario of one payload.
+fn scenario(a: &Arm, payload: f64, noise_variance: f64) -> Scenario {
+    let beam = simulator::Beam {
+        length: a.length,
+        ei: a.youngs_modulus * a.second_moment,
+        beam_mass: a.beam_mass,
+    };
+    let mut plant = PlantConfig::new(beam, payload, PlantKind::Distributed(MODES));
+    plant.modal_damping = DAMPING;
+    plant.motor_time_constant = a.motor_time_constant;
+    Scenario {
+        plant,
+        reference: Reference::Step { angle: 1.0 },
+        duration: DURATION_FACTOR * a.settling_time,
+        measurement: Measurement {
+            noise_variance,
+            seed: a.seed,
+            encoder_step: Some(ENCODER_STEP),
+        },
+        outer: Loop::Adaptive,
+        stop_at_convergence: false,
+        fault: None,
+    }
+}
+
+/// The row of the arm of `seed`.
+pub fn row(seed: u64) -> Row {
+    let a = arm(seed);
+    let mut r = Row {
+        seed,
+        material: a.material.as_str(),
+        section: a.section.as_str(),
+        length_m: a.length,
+        masses: a.masses,
+        beam_mass_kg: a.beam_mass,
+        beam_ratio: [
+            a.beam_mass / a.payloads[0],
+            a.beam_mass / a.payloads[a.payloads.len() - 1],
+        ],
+        omega1_rad_s: a.omega1,
+        motor_time_constant_s: a.motor_time_constant,
+        period_s: a.period,
+        settling_time_s: a.settling_time,
+        settling_periods: a.settling_time * a.omega1 / (2.0 * std::f64::consts::PI),
+        reasonable: a.reasonable(),
+        verified: false,
+        reason: None,
+        design_s: 0.0,
+        overshoot_pct_max: None,
+        settling_ratio_max: None,
+        identified: 0,
+        payloads: 0,
+    };
+    let d = match a
+        .model()
+        .and_then(|m| estimator_codegen::discretize_default(&m).map_err(|e| e.to_string()))
+    {
+        Ok(d) => d,
+        Err(e) => {
+            r.reason = Some(format!("estimator: {e}"));
+            return r;
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let designed = d.controller();
+    r.design_s = t0.elapsed().as_secs_f64();
+    if let Err(e) = designed {
+        r.reason = Some(e.to_string());
+        return r;
+    }
+    r.verified = true;
+    let mut overshoot = 0.0f64;
+    let mut settling = Some(0.0f64);
+    for &p in &a.payloads {
+        // The noise is set from the maneuver's own peak coupling torque.
+        let clean = match run::<f64>(&d, &scenario(&a, p, 0.0), None, true) {
+            Ok(o) => o,
+            Err(e) => {
+                r.reason = Some(format!("closed loop at {p} kg: {e}"));
+                return r;
+            }
+        };
+        let peak = clean
+            .rows
+            .iter()
+            .map(|x| x.gamma_c.abs())
+            .fold(0.0, f64::max);
+        let sigma = NOISE_SHARE * peak;
+        let o = match run::<f64>(&d, &scenario(&a, p, sigma * sigma), None, false) {
+            Ok(o) => o,
+            Err(e) => {
+                r.reason = Some(format!("closed loop at {p} kg: {e}"));
+                return r;
+            }
+        };
+        r.payloads += 1;
+        r.identified += usize::from(o.converged);
+        overshoot = overshoot.max(o.overshoot_pct.unwrap_or(f64::INFINITY));
+        settling = match (settling, o.settling_s) {
+            (Some(s), Some(v)) => Some(s.max(v / a.settling_time)),
+            _ => None,
+        };
+    }
+    r.overshoot_pct_max = Some(overshoot);
+    r.settling_ratio_max = settling;
+    r
+}
+
+/// The family's first `arms` arms, in parallel; `progress(k, n)` after each.
+pub fn table(arms: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<Row> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let done = AtomicUsize::new(0);
+    (0..arms as u64)
+        .into_par_iter()
+        .map(|s| {
+            let r = row(s);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, arms);
+            r
+        })
+        .collect()
+}
+
+/// The table's summary: what share of the arms works.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Arms in the table.
+    pub arms: usize,
+    /// Arms whose requested specification is physically reasonable.
+    pub reasonable: usize,
+    /// Arms with a verified gain table.
+    pub verified: usize,
+    /// Reasonable arms with a verified table.
+    pub verified_reasonable: usize,
+    /// Verified arms whose adaptive loop on the distributed beam kept
+    /// overshoot ≤ 1 % and settling ≤ 1.6 t_s at every payload.
+    pub within_goals: usize,
+    /// The failures by kind: the first words of each reason, counted.
+    pub reasons: Vec<(String, usize)>,
+}
+
+/// The reason's kind: the key it names, or its first clause.
+fn reason_kind(reason: &str) -> String {
+    if reason.starts_with("estimator:") {
+        return "estimator (the model file discretises badly)".into();
+    }
+    for (needle, kind) in [
+        (
+            "too short for the motor time constant",
+            "t_s too short for α",
+        ),
+        (
+            "overshoot",
+            "a paper-rule row or a verified step misses its step specification",
+        ),
+        ("least damping", "a bending mode loses damping"),
+        ("outside 1e-6", "loop frequencies out of range"),
+    ] {
+        if reason.contains(needle) {
+            return kind.into();
+        }
+    }
+    reason.chars().take(60).collect()
+}
+
+/// The summary of `rows`.
+pub fn summarise(rows: &[Row]) -> Summary {
+    let mut reasons: Vec<(String, usize)> = Vec::new();
+    for r in rows.iter().filter(|r| !r.verified) {
+        let k = reason_kind(r.reason.as_deref().unwrap_or(""));
+        match reasons.iter_mut().find(|(x, _)| *x == k) {
+            Some(e) => e.1 += 1,
+            None => reasons.push((k, 1)),
+        }
+    }
+    reasons.sort_by(|a, b| b.1.cmp(&a.1));
+    Summary {
+        arms: rows.len(),
+        reasonable: rows.iter().filter(|r| r.reasonable).count(),
+        verified: rows.iter().filter(|r| r.verified).count(),
+        verified_reasonable: rows.iter().filter(|r| r.verified && r.reasonable).count(),
+        within_goals: rows
+            .iter()
+            .filter(|r| {
+                r.verified
+                    && r.overshoot_pct_max.is_some_and(|o| o <= 1.0)
+                    && r.settling_ratio_max.is_some_and(|s| s <= 1.6)
+            })
+            .count(),
+        reasons,
+    }
+}
+
+/// The table as text.
+pub fn format(rows: &[Row]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    if rows.is_empty() {
+        return s;
+    }
+    let sm = summarise(rows);
+    let _ = writeln!(
+        s,
+        "\nTable arms: the controller on {} family arms (files as a new user writes them; the adaptive loop on distributed:{MODES}, ζ = {DAMPING}, noise {:.1} % of the peak Γc, encoder {ENCODER_STEP:e} rad)",
+        sm.arms,
+        100.0 * NOISE_SHARE
+    );
+    let _ = writeln!(
+        s,
+        "  seed | material  | sect  |  l m | n | m_b/m        | ω₁ rad/s |  α ms | T ms |  t_s s (periods) | ok | overshoot % | settling/t_s | identified | reason"
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "  {:4} | {:9} | {:5} | {:4.2} | {} | {:5.2}..{:5.2} | {:8.2} | {:5.1} | {:4.1} | {:7.3} ({:4.2}) | {:2} | {:>11} | {:>12} | {:>4}/{:<4}  | {}",
+            r.seed,
+            r.material,
+            r.section,
+            r.length_m,
+            r.masses,
+            r.beam_ratio[1],
+            r.beam_ratio[0],
+            r.omega1_rad_s,
+            r.motor_time_constant_s * 1e3,
+            r.period_s * 1e3,
+            r.settling_time_s,
+            r.settling_periods,
+            if r.verified { "✓" } else { "—" },
+            r.overshoot_pct_max
+                .map_or("—".into(), |v| format!("{v:.2}")),
+            r.settling_ratio_max
+                .map_or("—".into(), |v| format!("{v:.2}")),
+            r.identified,
+            r.payloads,
+            r.reason.as_deref().map_or(String::new(), |x| {
+                let x: String = x.chars().take(140).collect();
+                x
+            }),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  verified: {}/{} arms; {}/{} of the arms whose spec is reasonable (t_s ≥ 10 α, t_s ≥ one first-mode period); {} of the verified within overshoot ≤ 1 % and settling ≤ 1.6 t_s on the distributed beam",
+        sm.verified, sm.arms, sm.verified_reasonable, sm.reasonable, sm.within_goals
+    );
+    for (k, n) in &sm.reasons {
+        let _ = writeln!(s, "  not verified, {n}: {k}");
+    }
+    s
+}
