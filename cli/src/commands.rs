@@ -483,6 +483,7 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
             "settling_periods",
             "reasonable",
             "verified",
+            "fastest_settling_time_s",
             "design_s",
             "overshoot_pct_max",
             "settling_ratio_max",
@@ -507,6 +508,7 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
                 format!("{}", r.settling_periods),
                 format!("{}", r.reasonable),
                 format!("{}", r.verified),
+                opt(r.fastest_settling_time_s),
                 format!("{}", r.design_s),
                 opt(r.overshoot_pct_max),
                 opt(r.settling_ratio_max),
@@ -708,10 +710,23 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
     let Some((rows, nominal)) = d.gains().map_err(|e| e.to_string())? else {
         return Err(format!("{}: no gain table", m.file));
     };
+    // What the arm can reach: the fastest settling time whose whole table
+    // is verified (the design itself, over a ladder of settling times).
+    let fastest =
+        estimator_codegen::controller::fastest_settling_time(m).map_err(|e| e.to_string())?;
     if json_out {
-        let v = flexid::derive_report::gains_json(m, &d)?;
+        let mut v = flexid::derive_report::gains_json(m, &d)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("fastest_settling_time".into(), serde_json::json!(fastest));
+        }
         print_json(&v)?;
     } else {
+        println!(
+            "{}: fastest verified settling time {} (requested {} s)",
+            m.name,
+            fastest.map_or("— (none of the ladder)".to_string(), |v| format!("{v} s")),
+            c.settling_time
+        );
         println!(
             "{}: PD gains for no overshoot, t_s = {} s (alpha = {} s, c = {} N m/rad); nominal at {} kg: Kp = {:.6}, Kv = {:.6}",
             m.name,
@@ -735,7 +750,7 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
         }
         if let Ok(Some(cd)) = d.controller() {
             println!(
-                "verified on the arm (structure {}{}; margin: every pole at least as damped as min(plant, {})):",
+                "verified on the arm (structure {}{}; margin: every pole at least as damped as the plant's modes less {}):",
                 cd.structure.as_str(),
                 cd.prefilter.as_ref().map_or(String::new(), |p| format!(
                     ", Γc low-pass {:.1} rad/s",

@@ -49,11 +49,11 @@
 //!   mass, 5 modes, without damping;
 //! - the same beam with modal damping ζ = 0.01.
 //!
-//! Margin: every closed-loop pole must be at least as damped as
-//! `min(ζ_plant, ζ_margin)`, ζ_margin = [`DAMPING_MARGIN`] = 0.005: the
-//! loop may take no damping from a mode of an undamped beam (ρ ≤ 1), and
-//! leaves at least ζ = 0.005 where the beam has more. (Eigenvalues are
-//! compared with a 1e−9 allowance on ζ for their rounding.) Step: the
+//! Margin: every closed-loop pole must be at least as damped as the
+//! plant's modes, less [`DAMPING_MARGIN`] = 5e−5: the loop may take no
+//! damping from a mode of the lightly damped beam, and on the undamped
+//! plants a mode the loop neither feeds nor drains (ζ within ±5e−5 of zero)
+//! is not a knife edge that fails the file. Step: the
 //! row's own payload, 1 rad, overshoot ≤ `gains::MAX_OVERSHOOT_PCT` and 2 %
 //! settling ≤ `gains::MAX_SETTLING_FACTOR`·ts on every plant. The nominal
 //! gains run during identification with any payload: they must also meet
@@ -73,12 +73,18 @@ pub use crate::switching::{SwitchFrom, SwitchRow};
 /// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`.
 pub const OBSERVER_STATES: usize = 6;
 
-/// The least damping ratio the closed loop must leave on a mode of a beam
-/// that has at least this much.
-pub const DAMPING_MARGIN: f64 = 0.005;
-
-/// Allowance on ζ for the rounding of the eigenvalues.
-const ZETA_ROUNDING: f64 = 1e-9;
+/// The most damping ratio the loop may take from a mode of a verification
+/// plant: every closed-loop pole must be at least as damped as
+/// ζ_plant − `DAMPING_MARGIN`.
+///
+/// Why not zero: on an undamped plant a loop that neither feeds nor drains
+/// a high mode leaves it at ζ ≈ ±1e−7…1e−6 (the mode's residual coupling
+/// through the motor loop, not rounding), which any beam's structural
+/// damping (ζ ≥ 1e−3) swamps; a zero allowance fails such files on a knife
+/// edge. A loop that truly destabilises a mode (spillover, ζ ≈ −1e−4 and
+/// below on an undamped plant) still fails, and on the damped plants the
+/// loop may not take more than this from any mode.
+pub const DAMPING_MARGIN: f64 = 5e-5;
 
 /// ω_d candidates, multiples of the design model's mode ω₁ = √(c/(m l²)).
 pub const OMEGA_D_FACTORS: [f64; 10] = [0.03, 0.05, 0.1, 0.15, 0.25, 0.35, 0.5, 0.7, 1.0, 1.4];
@@ -553,8 +559,8 @@ pub fn verify_on(
         let cl = ClosedLoop::new(plant, ctrl)
             .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
         let p = cl.poles();
-        let required = cfg.modal_damping.min(DAMPING_MARGIN);
-        let mut ok = p.min_damping >= required - ZETA_ROUNDING && p.spectral_radius.is_finite();
+        let required = cfg.modal_damping - DAMPING_MARGIN;
+        let mut ok = p.min_damping >= required && p.spectral_radius.is_finite();
         let (mut os, mut st) = (None, None);
         if step {
             let m = cl.step(1.0, 4.0 * ts);
@@ -724,15 +730,18 @@ fn design_row(
                     cands.push((margin, obs, ctrl));
                 }
             }
+            // Largest margin first: the candidate that adds the most
+            // damping to the least damped mode. The first that passes every
+            // check (its steps, switched steps too) is the row; once the
+            // margin is missed so is it by the rest, and the best is kept
+            // for the error message.
             cands.sort_by(|a, b| b.0.total_cmp(&a.0));
             let mut first: Option<RowDesign> = None;
             for (margin, obs, ctrl) in cands {
-                // Sorted by margin: once a candidate misses it, so do the
-                // rest (the best one is kept for the error message).
-                if margin < -ZETA_ROUNDING && first.is_some() {
+                if margin < 0.0 && first.is_some() {
                     break;
                 }
-                // The row's own steps first (three simulations): a
+                // The row's own steps first (a few simulations): a
                 // candidate that misses them is not simulated further.
                 if first.is_some()
                     && !verify_on(model, own, &ctrl, true, None)?
@@ -779,6 +788,92 @@ fn design_row(
 /// to meet the specification on the design model (the paper's own check);
 /// the arm's checks are returned for `flexid gains` to show.
 pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, ControllerError> {
+    design_table(model, false).map_err(|e| {
+        let reach = match fastest_settling_time(model) {
+            Ok(Some(ts)) => format!(
+                "; key `controller.settling_time`: settling_time = {ts} is the fastest verified for this arm"
+            ),
+            Ok(None) => format!(
+                "; key `controller.settling_time`: no settling time up to {} s is verified for this arm",
+                ladder(model).last().copied().unwrap_or(f64::NAN)
+            ),
+            Err(_) => String::new(),
+        };
+        ControllerError(format!("{e}{reach}"))
+    })
+}
+
+/// The settling time a [`design_controller`] error suggests (its
+/// "settling_time = X is the fastest verified" clause), for callers that
+/// report it beside the error without searching again.
+pub fn suggested_settling_time(message: &str) -> Option<f64> {
+    let (_, rest) = message.rsplit_once("settling_time = ")?;
+    let (value, tail) = rest.split_once(' ')?;
+    tail.starts_with("is the fastest verified")
+        .then(|| value.parse().ok())
+        .flatten()
+}
+
+/// Ratio of one settling time of [`fastest_settling_time`]'s ladder to the
+/// next.
+pub const FASTEST_RATIO: f64 = 1.25;
+
+/// Settling times [`fastest_settling_time`] tries.
+pub const FASTEST_STEPS: i32 = 16;
+
+/// The settling times [`fastest_settling_time`] tries, s: from 17 α (the
+/// paper rule's third pole −(1/(2α) − 8/t_s) needs t_s > 16 α) up by
+/// [`FASTEST_RATIO`], each rounded to three significant digits so that a
+/// file can state it exactly.
+pub fn ladder(model: &Model) -> Vec<f64> {
+    let Some(ctl) = &model.controller else {
+        return Vec::new();
+    };
+    let t0 = 17.0 * ctl.motor_time_constant;
+    (0..FASTEST_STEPS)
+        .map(|k| {
+            let t = t0 * FASTEST_RATIO.powi(k);
+            format!("{t:.2e}").parse().unwrap_or(t)
+        })
+        .collect()
+}
+
+/// The fastest settling time of [`ladder`] whose whole table (every row,
+/// the nominal gains, every check of [`design_controller`]) is verified,
+/// the rest of the file as it is; `None` when none is.
+pub fn fastest_settling_time(model: &Model) -> Result<Option<f64>, ControllerError> {
+    let Some(ctl) = &model.controller else {
+        return Ok(None);
+    };
+    for ts in ladder(model) {
+        let mut m = model.clone();
+        if let Some(c) = m.controller.as_mut() {
+            c.settling_time = ts;
+        }
+        // The paper rule's exact check on the design model is cheap: a
+        // settling time that misses it is not designed further.
+        if model_derive::gains::gain_table(
+            model.beam.stiffness,
+            model.beam.length,
+            ctl.motor_time_constant,
+            ts,
+            &ctl.payloads,
+        )
+        .is_err()
+        {
+            continue;
+        }
+        if design_table(&m, true).is_ok() {
+            return Ok(Some(ts));
+        }
+    }
+    Ok(None)
+}
+
+/// [`design_controller`] without the fastest settling time in its error;
+/// `early`: stop at the first row that fails and at the first verified
+/// Γc low-pass (a verdict, not the best design).
+fn design_table(model: &Model, early: bool) -> Result<Option<ControllerDesign>, ControllerError> {
     let Some(ctl) = &model.controller else {
         return Ok(None);
     };
@@ -829,22 +924,25 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
                 offset_decay,
             })
         });
-        let rows = ctl
-            .payloads
-            .iter()
-            .map(|&m| {
-                design_row(
-                    model,
-                    m,
-                    ctl.structure,
-                    pf,
-                    derivative_gain,
-                    at(m),
-                    &[],
-                    from,
-                )
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut rows = Vec::new();
+        let mut ok = nominal.ok();
+        for &m in &ctl.payloads {
+            if early && !ok {
+                break;
+            }
+            let row = design_row(
+                model,
+                m,
+                ctl.structure,
+                pf,
+                derivative_gain,
+                at(m),
+                &[],
+                from,
+            )?;
+            ok &= row.ok();
+            rows.push(row);
+        }
         Ok(ControllerDesign {
             structure: ctl.structure,
             prefilter: pf.cloned(),
@@ -874,8 +972,12 @@ pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, Cont
                     continue;
                 }
                 let d = design_with(Some(&prefilter(wp, t)))?;
+                let verified = score(&d).0;
                 if best.as_ref().is_none_or(|b| score(&d) > score(b)) {
                     best = Some(d);
+                }
+                if early && verified {
+                    break;
                 }
             }
             let Some(best) = best else {

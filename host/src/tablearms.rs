@@ -61,6 +61,9 @@ pub struct Row {
     pub reasonable: bool,
     /// The gain table was designed and verified.
     pub verified: bool,
+    /// The fastest settling time of the design's ladder whose table is
+    /// verified, s (`None`: none is).
+    pub fastest_settling_time_s: Option<f64>,
     /// Why not (the design's error), where it was not.
     pub reason: Option<String>,
     /// Seconds the design took.
@@ -123,6 +126,7 @@ pub fn row(seed: u64) -> Row {
         settling_periods: a.settling_time * a.omega1 / (2.0 * std::f64::consts::PI),
         reasonable: a.reasonable(),
         verified: false,
+        fastest_settling_time_s: None,
         reason: None,
         design_s: 0.0,
         overshoot_pct_max: None,
@@ -130,8 +134,9 @@ pub fn row(seed: u64) -> Row {
         identified: 0,
         payloads: 0,
     };
-    let d = match a
-        .model()
+    let model = a.model();
+    let d = match model
+        .clone()
         .and_then(|m| estimator_codegen::discretize_default(&m).map_err(|e| e.to_string()))
     {
         Ok(d) => d,
@@ -144,10 +149,17 @@ pub fn row(seed: u64) -> Row {
     let designed = d.controller();
     r.design_s = t0.elapsed().as_secs_f64();
     if let Err(e) = designed {
-        r.reason = Some(e.to_string());
+        let e = e.to_string();
+        // The design's error already searched the fastest settling time.
+        r.fastest_settling_time_s = estimator_codegen::controller::suggested_settling_time(&e);
+        r.reason = Some(e);
         return r;
     }
     r.verified = true;
+    if let Ok(m) = &model {
+        r.fastest_settling_time_s =
+            estimator_codegen::controller::fastest_settling_time(m).unwrap_or(None);
+    }
     let mut overshoot = 0.0f64;
     let mut settling = Some(0.0f64);
     for &p in &a.payloads {
@@ -211,6 +223,9 @@ pub struct Summary {
     pub verified: usize,
     /// Reasonable arms with a verified table.
     pub verified_reasonable: usize,
+    /// Arms with a verified table at the requested settling time or a
+    /// fastest verified settling time.
+    pub table_or_fastest: usize,
     /// Verified arms whose adaptive loop on the distributed beam kept
     /// overshoot ≤ 1 % and settling ≤ 1.6 t_s at every payload.
     pub within_goals: usize,
@@ -252,12 +267,16 @@ pub fn summarise(rows: &[Row]) -> Summary {
             None => reasons.push((k, 1)),
         }
     }
-    reasons.sort_by(|a, b| b.1.cmp(&a.1));
+    reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
     Summary {
         arms: rows.len(),
         reasonable: rows.iter().filter(|r| r.reasonable).count(),
         verified: rows.iter().filter(|r| r.verified).count(),
         verified_reasonable: rows.iter().filter(|r| r.verified && r.reasonable).count(),
+        table_or_fastest: rows
+            .iter()
+            .filter(|r| r.verified || r.fastest_settling_time_s.is_some())
+            .count(),
         within_goals: rows
             .iter()
             .filter(|r| {
@@ -286,12 +305,12 @@ pub fn format(rows: &[Row]) -> String {
     );
     let _ = writeln!(
         s,
-        "  seed | material  | sect  |  l m | n | m_b/m        | ω₁ rad/s |  α ms | T ms |  t_s s (periods) | ok | overshoot % | settling/t_s | identified | reason"
+        "  seed | material  | sect  |  l m | n | m_b/m        | ω₁ rad/s |  α ms | T ms |  t_s s (periods) | ok | fastest s | overshoot % | settling/t_s | identified | reason"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "  {:4} | {:9} | {:5} | {:4.2} | {} | {:5.2}..{:5.2} | {:8.2} | {:5.1} | {:4.1} | {:7.3} ({:4.2}) | {:2} | {:>11} | {:>12} | {:>4}/{:<4}  | {}",
+            "  {:4} | {:9} | {:5} | {:4.2} | {} | {:5.2}..{:5.2} | {:8.2} | {:5.1} | {:4.1} | {:7.3} ({:4.2}) | {:2} | {:>9} | {:>11} | {:>12} | {:>4}/{:<4}  | {}",
             r.seed,
             r.material,
             r.section,
@@ -305,6 +324,8 @@ pub fn format(rows: &[Row]) -> String {
             r.settling_time_s,
             r.settling_periods,
             if r.verified { "✓" } else { "—" },
+            r.fastest_settling_time_s
+                .map_or("—".into(), |v| format!("{v}")),
             r.overshoot_pct_max
                 .map_or("—".into(), |v| format!("{v:.2}")),
             r.settling_ratio_max
@@ -319,8 +340,14 @@ pub fn format(rows: &[Row]) -> String {
     }
     let _ = writeln!(
         s,
-        "  verified: {}/{} arms; {}/{} of the arms whose spec is reasonable (t_s ≥ 10 α, t_s ≥ one first-mode period); {} of the verified within overshoot ≤ 1 % and settling ≤ 1.6 t_s on the distributed beam",
-        sm.verified, sm.arms, sm.verified_reasonable, sm.reasonable, sm.within_goals
+        "  verified: {}/{} arms; {}/{} of the arms whose spec is reasonable (t_s ≥ 10 α, t_s ≥ one first-mode period); {}/{} with a table or a fastest verified t_s; {} of the verified within overshoot ≤ 1 % and settling ≤ 1.6 t_s on the distributed beam",
+        sm.verified,
+        sm.arms,
+        sm.verified_reasonable,
+        sm.reasonable,
+        sm.table_or_fastest,
+        sm.arms,
+        sm.within_goals
     );
     for (k, n) in &sm.reasons {
         let _ = writeln!(s, "  not verified, {n}: {k}");
