@@ -34,7 +34,20 @@
 //! design model's mode) × ζ_d ∈ {0.15, 0.3, 0.5, 0.7, 0.99}, and for the table
 //! ω_p ∈ {0.35, 0.5, 0.7, 1, 1.4, 2, 4, 8}·1/(2α), keeping the candidate whose worst damping
 //! margin over the verification plants is largest (the row's own step
-//! specification must hold too). Nothing here is a hand-tuned constant of
+//! specification must hold too).
+//!
+//! Where no placed observer gives a verified row, the row tries observers
+//! by loop-transfer recovery ([`observer_ltr`]): Kalman gains with a
+//! fictitious noise entering with θm_ref, q ∈ [`RECOVERY_Q`], and the
+//! filtered Γc's noise ρ ∈ [`RECOVERY_RHO`]. The separation principle holds
+//! only for the delay the observer's model has (none); a computation delay
+//! the loop is verified over breaks it, and a placed observer's slow
+//! deflection pair then shows in the step. Recovery makes the loop at the
+//! plant input tend to the state-feedback loop's, which tolerates the
+//! delay (on the Table 1 arm verified over [0, T] of delay, recovery
+//! verifies settling times of the ladder where no placed observer verifies
+//! any). Placed poles stay first because they are what the shipped tables
+//! were verified with. Nothing here is a hand-tuned constant of
 //! one arm: every candidate is scaled by the model's own α and ω₁, and
 //! the choice is made by the verification itself.
 //!
@@ -104,10 +117,14 @@ pub const VERIFY_DAMPING: [f64; 2] = [0.0, 0.01];
 /// The discrete observer of one row (the runtime's `Observer`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ObserverDesign {
-    /// ω_d, rad/s, of the deflection pair.
+    /// ω_d, rad/s, of the deflection pair (placed; for a recovery observer
+    /// the slowest pole of its error dynamics).
     pub omega_d: f64,
-    /// ζ_d of the deflection pair.
+    /// ζ_d of that pair (or pole).
     pub zeta_d: f64,
+    /// `[q, ρ]` of a loop-transfer-recovery observer ([`observer_ltr`]);
+    /// `None` for placed poles ([`observer`]).
+    pub recovery: Option<[f64; 2]>,
     /// Design model's transition over T (zero-order hold).
     pub phi: [[f64; OBSERVER_STATES]; OBSERVER_STATES],
     /// Its input column (θm_ref).
@@ -382,11 +399,92 @@ pub fn observer(
     Some(ObserverDesign {
         omega_d,
         zeta_d,
+        recovery: None,
         phi: std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)])),
         gamma: std::array::from_fn(|i| gam[i]),
         gain,
     })
 }
+
+/// The observer of one row by loop-transfer recovery at the plant input: the
+/// steady-state Kalman gain (current-estimator form) of the design model
+/// with a fictitious process noise `q`·ΓΓᵀ entering with θm_ref and
+/// measurement noise variances 1 rad² on θm and `rho`·c² (N·m)² on the
+/// filtered Γc. As `q` grows the loop broken at the plant's input tends to
+/// the state-feedback loop's — the paper's PD on the exact tip state, whose
+/// loop gain stays below one — so the loop keeps that loop's tolerance of
+/// a computation delay the observer does not model; `q` is bounded by the
+/// high modes the faster observer reaches (the verification decides).
+#[allow(clippy::too_many_arguments)]
+pub fn observer_ltr(
+    stiffness: f64,
+    length: f64,
+    payload: f64,
+    alpha: f64,
+    period: f64,
+    omega_p: f64,
+    q: f64,
+    rho: f64,
+) -> Option<ObserverDesign> {
+    let base = observer(stiffness, length, payload, alpha, period, omega_p, 1.0, 0.7)?;
+    let phi = M6::from_fn(|i, j| base.phi[i][j]);
+    let gam = SVector::<f64, 6>::from_fn(|i, _| base.gamma[i]);
+    let mut c = SMatrix::<f64, 2, 6>::zeros();
+    c[(0, 0)] = 1.0;
+    c[(1, 5)] = 1.0;
+    let r = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, rho * stiffness * stiffness);
+    // A small floor on every state keeps the Riccati recursion regular.
+    let qd = gam * gam.transpose() * q + M6::identity() * (1e-12 * q.max(1.0));
+    let mut p = qd;
+    let mut l = SMatrix::<f64, 6, 2>::zeros();
+    for _ in 0..20_000 {
+        let s = c * p * c.transpose() + r;
+        let si = s.try_inverse()?;
+        let nl = p * c.transpose() * si;
+        let post = (M6::identity() - nl * c) * p;
+        let next = phi * post * phi.transpose() + qd;
+        let next = (next + next.transpose()) * 0.5;
+        let done = (nl - l).norm() <= 1e-13 * nl.norm().max(1e-300);
+        l = nl;
+        p = next;
+        if done {
+            break;
+        }
+    }
+    if !l.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    // The slowest pole of the error dynamics e⁺ = (I − L C)Φ e, as ω and ζ.
+    let err = (M6::identity() - l * c) * phi;
+    let (mut omega_d, mut zeta_d) = (f64::INFINITY, 1.0);
+    for z in err.complex_eigenvalues().iter() {
+        let s = z.ln() / period;
+        let w = s.norm();
+        if w < omega_d {
+            omega_d = w;
+            zeta_d = if w > 0.0 { -s.re / w } else { 1.0 };
+        }
+    }
+    if !omega_d.is_finite() || omega_d <= 0.0 || !zeta_d.is_finite() {
+        return None;
+    }
+    Some(ObserverDesign {
+        omega_d,
+        zeta_d,
+        recovery: Some([q, rho]),
+        phi: base.phi,
+        gamma: base.gamma,
+        gain: std::array::from_fn(|i| [l[(i, 0)], l[(i, 1)]]),
+    })
+}
+
+/// q of the recovery observers tried ([`observer_ltr`]), rad⁻² of θm_ref
+/// noise per rad² of θm noise.
+pub const RECOVERY_Q: [f64; 6] = [1e-2, 1e0, 1e2, 1e4, 1e6, 1e8];
+
+/// ρ of the recovery observers tried: the filtered Γc's noise variance per
+/// c² rad² of θm's.
+pub const RECOVERY_RHO: [f64; 3] = [1e-4, 1e-2, 1.0];
 
 /// The paper structure's loop (the runtime's `Structure::Paper`) as a
 /// linear controller: state [θ̂t(k−1), d(k−1)].
@@ -705,10 +803,11 @@ fn design_row(
             let w1 = (b.stiffness / (payload * b.length * b.length)).sqrt();
             // Margins from the poles alone for every candidate, then the
             // step specification in order of margin until one passes.
-            let mut cands = Vec::new();
-            for fd in OMEGA_D_FACTORS {
-                for zd in ZETA_D {
-                    let Some(obs) = observer(
+            // Placed poles first; recovery observers where none of them
+            // gives a verified row.
+            let placed = OMEGA_D_FACTORS.iter().flat_map(|&fd| {
+                ZETA_D.iter().map(move |&zd| {
+                    observer(
                         b.stiffness,
                         b.length,
                         payload,
@@ -717,9 +816,29 @@ fn design_row(
                         pf.omega,
                         fd * w1,
                         zd,
-                    ) else {
-                        continue;
-                    };
+                    )
+                })
+            });
+            let recovered = RECOVERY_Q.iter().flat_map(|&q| {
+                RECOVERY_RHO.iter().map(move |&rho| {
+                    observer_ltr(
+                        b.stiffness,
+                        b.length,
+                        payload,
+                        ctl.motor_time_constant,
+                        model.period,
+                        pf.omega,
+                        q,
+                        rho,
+                    )
+                })
+            });
+            let mut first: Option<RowDesign> = None;
+            let families: [Box<dyn Iterator<Item = Option<ObserverDesign>>>; 2] =
+                [Box::new(placed), Box::new(recovered)];
+            for family in families {
+                let mut cands = Vec::new();
+                for obs in family.flatten() {
                     let ctrl = observer_controller(gains, &obs, pf);
                     let mut margin = f64::INFINITY;
                     for p in std::iter::once(&own).chain(robust) {
@@ -729,38 +848,37 @@ fn design_row(
                     }
                     cands.push((margin, obs, ctrl));
                 }
-            }
-            // Largest margin first: the candidate that adds the most
-            // damping to the least damped mode. The first that passes every
-            // check (its steps, switched steps too) is the row; once the
-            // margin is missed so is it by the rest, and the best is kept
-            // for the error message.
-            cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-            let mut first: Option<RowDesign> = None;
-            for (margin, obs, ctrl) in cands {
-                if margin < 0.0 && first.is_some() {
-                    break;
+                // Largest margin first: the candidate that adds the most
+                // damping to the least damped mode. The first that passes every
+                // check (its steps, switched steps too) is the row; once the
+                // margin is missed so is it by the rest, and the best is kept
+                // for the error message.
+                cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+                for (margin, obs, ctrl) in cands {
+                    if margin < 0.0 && first.is_some() {
+                        break;
+                    }
+                    // The row's own steps first (a few simulations): a
+                    // candidate that misses them is not simulated further.
+                    if first.is_some()
+                        && !verify_on(model, own, &ctrl, true, None)?
+                            .iter()
+                            .all(|c| c.ok)
+                    {
+                        continue;
+                    }
+                    let checks = check_all(&ctrl, Some(&obs))?;
+                    let row = RowDesign {
+                        payload,
+                        gains,
+                        observer: Some(obs),
+                        checks,
+                    };
+                    if row.ok() {
+                        return Ok(row);
+                    }
+                    first.get_or_insert(row);
                 }
-                // The row's own steps first (a few simulations): a
-                // candidate that misses them is not simulated further.
-                if first.is_some()
-                    && !verify_on(model, own, &ctrl, true, None)?
-                        .iter()
-                        .all(|c| c.ok)
-                {
-                    continue;
-                }
-                let checks = check_all(&ctrl, Some(&obs))?;
-                let row = RowDesign {
-                    payload,
-                    gains,
-                    observer: Some(obs),
-                    checks,
-                };
-                if row.ok() {
-                    return Ok(row);
-                }
-                first.get_or_insert(row);
             }
             first.ok_or_else(|| {
                 ControllerError(format!(
