@@ -439,6 +439,10 @@ pub fn reproduce(
     }
     if !tarms.is_empty() {
         write_arms_csv(&out.join("tablearms.csv"), &tarms)?;
+        render(
+            &flexid::tablearms::figure(&tarms),
+            &out.join("tablearms.svg"),
+        )?;
     }
     if !t7.is_empty() {
         closed_loop_figures(out)?;

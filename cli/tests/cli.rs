@@ -672,9 +672,55 @@ fn an_unreachable_controller_leaves_the_estimator_working() {
             .unwrap();
         assert!(!o.status.success(), "{args:?} ran");
         assert!(
-            stderr(&o).contains("short.toml") && stderr(&o).contains("too short"),
+            stderr(&o).contains("short.toml")
+                && stderr(&o).contains("too short")
+                && stderr(&o).contains("is the fastest verified for this arm"),
             "{args:?}: {}",
             stderr(&o)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `reproduce --tables arms`, reduced to two family arms: the table's CSV
+/// (with the fastest verified settling time), its figure and its text, and
+/// every arm gets a verified table, a fastest verified t_s or a reason.
+#[test]
+fn reproduce_arms_writes_the_family_table() {
+    let dir = std::env::temp_dir().join(format!("flexid-cli-arms-{}", std::process::id()));
+    let o = flexid()
+        .args(["reproduce", "--tables", "arms", "--seeds", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("Table arms"), "{text}");
+    assert!(dir.join("tablearms.svg").is_file());
+    let csv = std::fs::read_to_string(dir.join("tablearms.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |k: &str| {
+        header
+            .iter()
+            .position(|h| *h == k)
+            .unwrap_or_else(|| panic!("{k}"))
+    };
+    let (verified, fastest, reason) = (
+        col("verified"),
+        col("fastest_settling_time_s"),
+        col("reason"),
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    for r in rows {
+        // The reason is last and may hold commas (quoted).
+        let cells: Vec<&str> = r.splitn(header.len(), ',').collect();
+        assert!(
+            cells[verified] == "true"
+                || !cells[fastest].is_empty()
+                || !cells[reason].trim_matches('"').is_empty(),
+            "{r}"
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -805,34 +805,26 @@ fn design_row(
             // step specification in order of margin until one passes.
             // Placed poles first; recovery observers where none of them
             // gives a verified row.
-            let placed = OMEGA_D_FACTORS.iter().flat_map(|&fd| {
-                ZETA_D.iter().map(move |&zd| {
-                    observer(
-                        b.stiffness,
-                        b.length,
-                        payload,
-                        ctl.motor_time_constant,
-                        model.period,
-                        pf.omega,
-                        fd * w1,
-                        zd,
-                    )
+            type Design = fn(f64, f64, f64, f64, f64, f64, f64, f64) -> Option<ObserverDesign>;
+            // One grid of observers: `design` over `xs`·`scale` × `ys`.
+            let grid = |design: Design, xs: &'static [f64], scale: f64, ys: &'static [f64]| {
+                xs.iter().flat_map(move |&x| {
+                    ys.iter().map(move |&y| {
+                        design(
+                            b.stiffness,
+                            b.length,
+                            payload,
+                            ctl.motor_time_constant,
+                            model.period,
+                            pf.omega,
+                            x * scale,
+                            y,
+                        )
+                    })
                 })
-            });
-            let recovered = RECOVERY_Q.iter().flat_map(|&q| {
-                RECOVERY_RHO.iter().map(move |&rho| {
-                    observer_ltr(
-                        b.stiffness,
-                        b.length,
-                        payload,
-                        ctl.motor_time_constant,
-                        model.period,
-                        pf.omega,
-                        q,
-                        rho,
-                    )
-                })
-            });
+            };
+            let placed = grid(observer, &OMEGA_D_FACTORS, w1, &ZETA_D);
+            let recovered = grid(observer_ltr, &RECOVERY_Q, 1.0, &RECOVERY_RHO);
             let mut first: Option<RowDesign> = None;
             let families: [Box<dyn Iterator<Item = Option<ObserverDesign>>>; 2] =
                 [Box::new(placed), Box::new(recovered)];
@@ -906,19 +898,23 @@ fn design_row(
 /// to meet the specification on the design model (the paper's own check);
 /// the arm's checks are returned for `flexid gains` to show.
 pub fn design_controller(model: &Model) -> Result<Option<ControllerDesign>, ControllerError> {
-    design_table(model, false).map_err(|e| {
-        let reach = match fastest_settling_time(model) {
-            Ok(Some(ts)) => format!(
-                "; key `controller.settling_time`: settling_time = {ts} is the fastest verified for this arm"
-            ),
-            Ok(None) => format!(
-                "; key `controller.settling_time`: no settling time up to {} s is verified for this arm",
-                ladder(model).last().copied().unwrap_or(f64::NAN)
-            ),
-            Err(_) => String::new(),
-        };
-        ControllerError(format!("{e}{reach}"))
-    })
+    design_table(model, false).map_err(|e| ControllerError(format!("{e}{}", reach(model))))
+}
+
+/// What the arm can reach, as the clause a design error ends with: the
+/// fastest verified settling time ([`fastest_settling_time`]), or that no
+/// rung of the ladder is verified.
+pub fn reach(model: &Model) -> String {
+    match fastest_settling_time(model) {
+        Ok(Some(ts)) => format!(
+            "; key `controller.settling_time`: settling_time = {ts} is the fastest verified for this arm"
+        ),
+        Ok(None) => format!(
+            "; key `controller.settling_time`: no settling time up to {} s is verified for this arm",
+            ladder(model).last().copied().unwrap_or(f64::NAN)
+        ),
+        Err(_) => String::new(),
+    }
 }
 
 /// The settling time a [`design_controller`] error suggests (its
@@ -963,29 +959,32 @@ pub fn fastest_settling_time(model: &Model) -> Result<Option<f64>, ControllerErr
     let Some(ctl) = &model.controller else {
         return Ok(None);
     };
-    for ts in ladder(model) {
+    // The rungs the paper rule's exact check on the design model passes
+    // (cheap; a rung that misses it has no table to verify).
+    let rungs: Vec<f64> = ladder(model)
+        .into_iter()
+        .filter(|&ts| {
+            model_derive::gains::gain_table(
+                model.beam.stiffness,
+                model.beam.length,
+                ctl.motor_time_constant,
+                ts,
+                &ctl.payloads,
+            )
+            .is_ok()
+        })
+        .collect();
+    let verified = |ts: f64| {
         let mut m = model.clone();
         if let Some(c) = m.controller.as_mut() {
             c.settling_time = ts;
         }
-        // The paper rule's exact check on the design model is cheap: a
-        // settling time that misses it is not designed further.
-        if model_derive::gains::gain_table(
-            model.beam.stiffness,
-            model.beam.length,
-            ctl.motor_time_constant,
-            ts,
-            &ctl.payloads,
-        )
-        .is_err()
-        {
-            continue;
-        }
-        if design_table(&m, true).is_ok() {
-            return Ok(Some(ts));
-        }
-    }
-    Ok(None)
+        design_table(&m, true).is_ok()
+    };
+    // Upward, rung by rung: a slower table is not always easier to verify
+    // (the paper rule's Kv falls with t_s, and with it the damping of the
+    // tip mode), so no bisection.
+    Ok(rungs.into_iter().find(|&ts| verified(ts)))
 }
 
 /// [`design_controller`] without the fastest settling time in its error;

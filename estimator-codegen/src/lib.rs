@@ -214,6 +214,39 @@ impl Discretized {
     }
 }
 
+/// `settling_time = "fastest"` resolved: the model with the fastest
+/// settling time of the design's ladder whose whole table is verified
+/// (`controller::fastest_settling_time`). `Ok(None)`: the file gives its
+/// settling time (nothing to resolve); an error: no rung of the ladder is
+/// verified (the controller's error, naming the key).
+pub fn resolve_fastest(model: &Model) -> Result<Option<Model>, CodegenError> {
+    if !model
+        .controller
+        .as_ref()
+        .is_some_and(|c| c.settling_time_fastest)
+    {
+        return Ok(None);
+    }
+    let found =
+        controller::fastest_settling_time(model).map_err(|e| CodegenError::Controller(e.0))?;
+    let Some(ts) = found else {
+        return Err(CodegenError::Controller(format!(
+            "{}: key `controller.settling_time`: \"fastest\": no settling time up to {} s is verified for this arm",
+            model.file,
+            controller::ladder(model)
+                .last()
+                .copied()
+                .unwrap_or(f64::NAN)
+        )));
+    };
+    let mut m = model.clone();
+    if let Some(c) = m.controller.as_mut() {
+        c.settling_time = ts;
+        c.settling_time_fastest = false;
+    }
+    Ok(Some(m))
+}
+
 /// The checks of `model`'s `[controller]` that need no design on the arm:
 /// its loop frequencies, and the paper rule's table on the design model
 /// (a settling time too short for α, a row that overshoots). Milliseconds:
@@ -265,8 +298,18 @@ fn paper_table(
 
 /// The paper rule's table and the verified design of `model`'s `[controller]`.
 pub fn design_parts(model: &Model) -> Result<Option<ControllerParts>, CodegenError> {
-    let Some(gains) = paper_table(model)? else {
-        return Ok(None);
+    let gains = match paper_table(model) {
+        Ok(Some(g)) => g,
+        Ok(None) => return Ok(None),
+        // The paper rule misses (a settling time too short for α, a row
+        // that overshoots): say what the arm can reach.
+        Err(CodegenError::Gains { file, reason }) => {
+            return Err(CodegenError::Gains {
+                file,
+                reason: format!("{reason}{}", controller::reach(model)),
+            });
+        }
+        Err(e) => return Err(e),
     };
     let design = controller::design_controller(model)
         .map_err(|e| CodegenError::Controller(e.0))?
@@ -494,8 +537,21 @@ pub fn discretize_model(
         sections.push(secs);
     }
     let f32_check = sos::check_f32_poles(&all, ON_CIRCLE);
+    // `settling_time = "fastest"`: the design resolves it here (the
+    // estimator does not depend on it); a file none of whose ladder
+    // verifies keeps its estimator and has that error as its controller's.
+    let controller_cell = OnceLock::new();
+    let bank = bank_for(model)?;
+    let model = match resolve_fastest(model) {
+        Ok(Some(m)) => m,
+        Ok(None) => model.clone(),
+        Err(e) => {
+            let _ = controller_cell.set(Err(e));
+            model.clone()
+        }
+    };
     Ok(Discretized {
-        model: model.clone(),
+        model,
         source_label: file,
         form,
         method,
@@ -506,8 +562,8 @@ pub fn discretize_model(
         sections: to4(sections),
         f32_check,
         modes: d.modes.clone(),
-        bank: bank_for(model)?,
-        controller_cell: OnceLock::new(),
+        bank,
+        controller_cell,
         derivation: d,
     })
 }

@@ -5,6 +5,7 @@
 use flexid_estimator_codegen::controller::{
     design_controller, fastest_settling_time, ladder, observer_ltr, suggested_settling_time,
 };
+use flexid_estimator_codegen::{discretize_default, resolve_fastest};
 use model_derive::Model;
 
 fn lab_arm(settling_time: &str) -> Model {
@@ -102,4 +103,24 @@ fn a_recovery_observer_has_stable_error_dynamics_and_reports_its_slowest_pole() 
         );
         assert_eq!(o.recovery, Some([q, 1e-2]));
     }
+}
+
+#[test]
+fn settling_time_fastest_designs_for_the_fastest_verified_one() {
+    let m = lab_arm("\"fastest\"");
+    assert!(m.controller.as_ref().unwrap().settling_time_fastest);
+    let want = fastest_settling_time(&m)
+        .unwrap()
+        .expect("lab_arm reaches one");
+    let r = resolve_fastest(&m).unwrap().expect("resolved");
+    let c = r.controller.as_ref().unwrap();
+    assert_eq!(c.settling_time, want);
+    assert!(!c.settling_time_fastest);
+    // The discretised model carries it, and its table verifies there.
+    let d = discretize_default(&m).unwrap();
+    assert_eq!(d.model.controller.as_ref().unwrap().settling_time, want);
+    let design = d.controller().unwrap().expect("a table");
+    assert!(design.nominal.ok() && design.rows.iter().all(|r| r.ok()));
+    // A file that gives its settling time has nothing to resolve.
+    assert!(resolve_fastest(&lab_arm("1.0")).unwrap().is_none());
 }

@@ -34,5 +34,12 @@ pub fn load(path: &Path, o: &Overrides) -> Result<Model, String> {
         m.estimator.change_detection = true;
     }
     m.check_order(m.estimator.form).map_err(|e| e.to_string())?;
+    // `settling_time = "fastest"`: the design's fastest verified settling
+    // time, so that every command sees the one the table is designed for.
+    // Where none is verified the file keeps its request, and the controller
+    // its error (the estimator is unaffected).
+    if let Ok(Some(r)) = estimator_codegen::resolve_fastest(&m) {
+        m = r;
+    }
     Ok(m)
 }

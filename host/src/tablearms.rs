@@ -354,3 +354,48 @@ pub fn format(rows: &[Row]) -> String {
     }
     s
 }
+
+/// The table's figure: each arm's fastest verified settling time against
+/// the one its file requests (points; arms with none are left out and
+/// counted in the title), with the line t_fastest = t_requested: an arm
+/// below the line reaches more than it asked for, above it less.
+pub fn figure(rows: &[Row]) -> crate::figure::Figure {
+    use crate::figure::{Figure, Panel, Series};
+    // Isolated points: a non-finite value between two ends every segment.
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for r in rows {
+        if let Some(f) = r.fastest_settling_time_s {
+            x.extend([r.settling_time_s, f64::NAN]);
+            y.extend([f, f64::NAN]);
+        }
+    }
+    let without = rows
+        .iter()
+        .filter(|r| r.fastest_settling_time_s.is_none())
+        .count();
+    let lo = rows
+        .iter()
+        .map(|r| r.settling_time_s)
+        .fold(f64::INFINITY, f64::min);
+    let hi = rows
+        .iter()
+        .flat_map(|r| [Some(r.settling_time_s), r.fastest_settling_time_s])
+        .flatten()
+        .fold(0.0, f64::max);
+    let panel = Panel::new(
+        format!(
+            "{} arms; {} with a fastest verified t_s, {without} with none",
+            rows.len(),
+            rows.len() - without
+        ),
+        "requested t_s, s",
+        "fastest verified t_s, s",
+    )
+    .with_series(Series::new("fastest verified", x, y))
+    .with_series(Series::new(
+        "= requested",
+        vec![lo.min(hi), hi],
+        vec![lo.min(hi), hi],
+    ));
+    Figure::new("Table arms: what each family arm's controller can reach").with_panel(panel)
+}

@@ -345,11 +345,19 @@ struct RawEstimator {
     observer_time: Option<f64>,
 }
 
+/// `controller.settling_time`: seconds, or `"fastest"`.
+#[derive(Deserialize, Debug)]
+#[serde(untagged)]
+enum RawSettlingTime {
+    Seconds(f64),
+    Word(String),
+}
+
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawController {
     motor_time_constant: Option<f64>,
-    settling_time: Option<f64>,
+    settling_time: Option<RawSettlingTime>,
     nominal_payload: Option<f64>,
     payloads: Option<Vec<f64>>,
     derivative_filter: Option<f64>,
@@ -507,8 +515,15 @@ pub struct Estimator {
 pub struct Controller {
     /// α of Eq. 39, s.
     pub motor_time_constant: f64,
-    /// Settling time of the outer loop, s, with no overshoot.
+    /// Settling time of the outer loop, s, with no overshoot. For
+    /// `settling_time = "fastest"` ([`Controller::settling_time_fastest`])
+    /// the first rung of the design's ladder, 17 α, until the design
+    /// resolves it (`estimator_codegen::resolve_fastest`).
     pub settling_time: f64,
+    /// The file asks for the fastest settling time the design verifies
+    /// (`settling_time = "fastest"`), not yet resolved.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub settling_time_fastest: bool,
     /// The payload the nominal gains are designed for, kg.
     pub nominal_payload: f64,
     /// The gain table's grid, kg, strictly increasing.
@@ -1073,7 +1088,17 @@ fn controller_section(
         "controller.motor_time_constant",
         c.motor_time_constant.unwrap_or(0.02),
     )?;
-    let ts = ck.positive("controller.settling_time", c.settling_time.unwrap_or(1.0))?;
+    let (ts, fastest) = match &c.settling_time {
+        None => (1.0, false),
+        Some(RawSettlingTime::Seconds(v)) => (ck.positive("controller.settling_time", *v)?, false),
+        Some(RawSettlingTime::Word(w)) if w == "fastest" => (17.0 * alpha, true),
+        Some(RawSettlingTime::Word(w)) => {
+            return Err(ck.err(
+                "controller.settling_time",
+                format!("must be a time in s or \"fastest\", got \"{w}\""),
+            ));
+        }
+    };
     let nominal = match c.nominal_payload {
         Some(v) => ck.positive("controller.nominal_payload", v)?,
         None => {
@@ -1131,6 +1156,7 @@ fn controller_section(
         bumpless_time: tb,
         motor_time_constant: alpha,
         settling_time: ts,
+        settling_time_fastest: fastest,
         nominal_payload: nominal,
         payloads,
     })
@@ -1660,6 +1686,31 @@ cutoff = 10.0
                 "[0, sampling.period = 0.002]",
             );
         }
+    }
+
+    /// `[controller] settling_time`: seconds (an integer too), or
+    /// `"fastest"` (flagged, 17 α until the design resolves it); any other
+    /// word is refused naming the key.
+    #[test]
+    fn settling_time_key() {
+        let ctl = |l: &str| format!("{GOOD}[controller]\nnominal_payload = 0.06\n{l}\n");
+        let c = |text: &str| parse(text).unwrap().controller.unwrap();
+        assert_eq!(c(&ctl("")).settling_time, 1.0);
+        assert_eq!(c(&ctl("settling_time = 2")).settling_time, 2.0);
+        assert!(!c(&ctl("settling_time = 1.5")).settling_time_fastest);
+        let f = c(&ctl("settling_time = \"fastest\""));
+        assert!(f.settling_time_fastest);
+        assert_eq!(f.settling_time, 17.0 * f.motor_time_constant);
+        expect_err(
+            &ctl("settling_time = \"quick\""),
+            Some("controller.settling_time"),
+            "must be a time in s or \"fastest\", got \"quick\"",
+        );
+        expect_err(
+            &ctl("settling_time = -1.0"),
+            Some("controller.settling_time"),
+            "must be positive, got -1",
+        );
     }
 
     /// `[estimator] observer_time`: 0.1 s by default, 0 switches the
