@@ -63,9 +63,7 @@ pub fn discretized(name: &str) -> estimator_codegen::Discretized {
 /// instruction-count workloads (`fxbench icount`) never make. The design
 /// takes seconds natively and minutes under valgrind.
 pub fn discretized_estimator(name: &str) -> estimator_codegen::Discretized {
-    let m = model_derive::Model::from_path(&models_dir().join(format!("{name}.toml")))
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
-    estimator_codegen::discretize_default(&m).unwrap_or_else(|e| panic!("{name}: {e}"))
+    discretized(name)
 }
 
 #[cfg(test)]

@@ -1082,19 +1082,38 @@ fn design_table(model: &Model, early: bool) -> Result<Option<ControllerDesign>, 
     let best = match ctl.structure {
         Structure::Paper => design_with(None)?,
         Structure::Observer => {
-            let mut best: Option<ControllerDesign> = None;
-            for f in OMEGA_P_FACTORS {
-                let wp = f / (2.0 * ctl.motor_time_constant);
-                if wp >= 0.5 * nyquist {
-                    continue;
+            let filters: Vec<Prefilter> = OMEGA_P_FACTORS
+                .iter()
+                .map(|f| f / (2.0 * ctl.motor_time_constant))
+                .filter(|&wp| wp < 0.5 * nyquist)
+                .map(|wp| prefilter(wp, t))
+                .collect();
+            // Each Γc low-pass is designed on its own: in parallel for the
+            // table (the choice below is made in the same order, so it is
+            // the sequential one), in order for a verdict, which stops at
+            // the first verified.
+            let designs: Vec<ControllerDesign> = if early {
+                let mut v = Vec::new();
+                for pf in &filters {
+                    let d = design_with(Some(pf))?;
+                    let verified = score(&d).0;
+                    v.push(d);
+                    if verified {
+                        break;
+                    }
                 }
-                let d = design_with(Some(&prefilter(wp, t)))?;
-                let verified = score(&d).0;
+                v
+            } else {
+                use rayon::prelude::*;
+                filters
+                    .par_iter()
+                    .map(|pf| design_with(Some(pf)))
+                    .collect::<Result<Vec<_>, _>>()?
+            };
+            let mut best: Option<ControllerDesign> = None;
+            for d in designs {
                 if best.as_ref().is_none_or(|b| score(&d) > score(b)) {
                     best = Some(d);
-                }
-                if early && verified {
-                    break;
                 }
             }
             let Some(best) = best else {
