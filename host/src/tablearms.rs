@@ -233,7 +233,9 @@ pub struct Summary {
     pub reasons: Vec<(String, usize)>,
 }
 
-/// The reason's kind: the key it names, or its first clause.
+/// The reason's kind: the key it names, or its first clause. A failed
+/// check on the arm is a lost mode's damping when its least damping is
+/// below what it needs, else a missed step.
 fn reason_kind(reason: &str) -> String {
     if reason.starts_with("estimator:") {
         return "estimator (the model file discretises badly)".into();
@@ -241,20 +243,35 @@ fn reason_kind(reason: &str) -> String {
     for (needle, kind) in [
         (
             "too short for the motor time constant",
-            "t_s too short for α",
+            "t_s too short for α (the paper rule needs t_s > 16 α)",
         ),
-        (
-            "overshoot",
-            "a paper-rule row or a verified step misses its step specification",
-        ),
-        ("least damping", "a bending mode loses damping"),
         ("outside 1e-6", "loop frequencies out of range"),
     ] {
         if reason.contains(needle) {
             return kind.into();
         }
     }
+    if reason.contains("fail on the arm") {
+        return if lost_damping(reason) == Some(true) {
+            "a bending mode loses damping on the arm".into()
+        } else {
+            "a row's step (or switched step) misses its specification on the arm".into()
+        };
+    }
+    if reason.contains("overshoot") {
+        return "a paper-rule row misses its step specification on the design model".into();
+    }
     reason.chars().take(60).collect()
+}
+
+/// Whether the failed check of a design error ("least damping ζ = X at …
+/// (need ≥ Y)") lost damping: X < Y.
+fn lost_damping(reason: &str) -> Option<bool> {
+    let (_, rest) = reason.split_once("least damping ζ = ")?;
+    let (zeta, rest) = rest.split_once(' ')?;
+    let (_, rest) = rest.split_once("(need ≥ ")?;
+    let (need, _) = rest.split_once(')')?;
+    Some(zeta.parse::<f64>().ok()? < need.parse::<f64>().ok()?)
 }
 
 /// The summary of `rows`.
@@ -398,4 +415,31 @@ pub fn figure(rows: &[Row]) -> crate::figure::Figure {
         vec![lo.min(hi), hi],
     ));
     Figure::new("Table arms: what each family arm's controller can reach").with_panel(panel)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reasons_are_told_apart() {
+        let arm = |zeta: &str| {
+            format!(
+                "a.toml: key `controller.payloads`: the gains for 0.1 kg (Kp = -0.8, Kv = 0.1) fail on the arm: lumped:2 (ζ = 0, delay 0 s) at 0.1 kg: spectral radius 1.000024 at 48 rad/s, least damping ζ = {zeta} at 48 rad/s (need ≥ -0.00005), overshoot 0.637 %, 2 % settling 2.574 s"
+            )
+        };
+        assert_eq!(
+            reason_kind(&arm("-4.19e-4")),
+            "a bending mode loses damping on the arm"
+        );
+        assert!(reason_kind(&arm("1.2e-3")).starts_with("a row's step"));
+        assert!(
+            reason_kind("a.toml: key `controller`: payload 0.02 kg (Kp = -0.96, Kv = -0.02): overshoot 0.691 % (allowed 0.5 %)")
+                .starts_with("a paper-rule row")
+        );
+        assert!(
+            reason_kind("a.toml: key `controller`: settling time ts = 0.2 s is too short for the motor time constant α = 0.02 s")
+                .starts_with("t_s too short")
+        );
+    }
 }
