@@ -341,18 +341,18 @@ fn real(s: f64, t: f64) -> nalgebra::Complex<f64> {
     nalgebra::Complex::new((s * t).exp(), 0.0)
 }
 
-/// Designs the observer of one row.
-#[allow(clippy::too_many_arguments)]
-pub fn observer(
+/// The observers' design model — the motor loop M(s) and the massless beam
+/// carrying `payload`, its Γc through the prefilter at ω_p, state
+/// `[θm, θ̇m, δ, δ̇, g1, g2]` — sampled over `period` with θm_ref held:
+/// (Φ, Γ).
+fn design_model(
     stiffness: f64,
     length: f64,
     payload: f64,
     alpha: f64,
     period: f64,
     omega_p: f64,
-    omega_d: f64,
-    zeta_d: f64,
-) -> Option<ObserverDesign> {
+) -> (M6, SVector<f64, 6>) {
     let w2 = stiffness / (payload * length * length);
     let ia2 = 1.0 / (alpha * alpha);
     let mut a = M6::zeros();
@@ -370,7 +370,22 @@ pub fn observer(
     a[(5, 4)] = omega_p;
     a[(5, 5)] = -omega_p;
     let b = SVector::<f64, 6>::from_column_slice(&[0.0, ia2, 0.0, -ia2, 0.0, 0.0]);
-    let (phi, gam) = zoh(&a, &b, period);
+    zoh(&a, &b, period)
+}
+
+/// Designs the observer of one row.
+#[allow(clippy::too_many_arguments)]
+pub fn observer(
+    stiffness: f64,
+    length: f64,
+    payload: f64,
+    alpha: f64,
+    period: f64,
+    omega_p: f64,
+    omega_d: f64,
+    zeta_d: f64,
+) -> Option<ObserverDesign> {
+    let (phi, gam) = design_model(stiffness, length, payload, alpha, period, omega_p);
     let wm = 2.0 / alpha;
     let pm: SMatrix<f64, 2, 2> = phi.fixed_view::<2, 2>(0, 0).into_owned();
     let lm = ackermann(
@@ -426,9 +441,7 @@ pub fn observer_ltr(
     q: f64,
     rho: f64,
 ) -> Option<ObserverDesign> {
-    let base = observer(stiffness, length, payload, alpha, period, omega_p, 1.0, 0.7)?;
-    let phi = M6::from_fn(|i, j| base.phi[i][j]);
-    let gam = SVector::<f64, 6>::from_fn(|i, _| base.gamma[i]);
+    let (phi, gam) = design_model(stiffness, length, payload, alpha, period, omega_p);
     let mut c = SMatrix::<f64, 2, 6>::zeros();
     c[(0, 0)] = 1.0;
     c[(1, 5)] = 1.0;
@@ -472,8 +485,8 @@ pub fn observer_ltr(
         omega_d,
         zeta_d,
         recovery: Some([q, rho]),
-        phi: base.phi,
-        gamma: base.gamma,
+        phi: std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)])),
+        gamma: std::array::from_fn(|i| gam[i]),
         gain: std::array::from_fn(|i| [l[(i, 0)], l[(i, 1)]]),
     })
 }
