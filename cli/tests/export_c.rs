@@ -106,13 +106,19 @@ fn pipe(exe: &Path, args: &[&str], input: &[u8]) -> String {
 /// reading, NaN, is refused by `flexid estimate`'s trace reader; the
 /// control test feeds one): `flexid estimate`'s CSV.
 fn arm_trace(model: &str, dir: &Path, closed_loop: bool) -> PathBuf {
-    let raw = dir.join(format!("{model}-raw.csv"));
+    arm_trace_at(model, model, "0.08", dir, closed_loop)
+}
+
+/// [`arm_trace`] of `model` (a name or a file) carrying `payload`, written
+/// as `{tag}.csv`.
+fn arm_trace_at(model: &str, tag: &str, payload: &str, dir: &Path, closed_loop: bool) -> PathBuf {
+    let raw = dir.join(format!("{tag}-raw.csv"));
     let mut cmd = flexid();
     cmd.args([
         "simulate",
         model,
         "--payload",
-        "0.08",
+        payload,
         "--plant",
         "distributed:5",
     ])
@@ -149,7 +155,7 @@ fn arm_trace(model: &str, dir: &Path, closed_loop: bool) -> PathBuf {
         out.push_str(&f.join(","));
         out.push('\n');
     }
-    let p = dir.join(format!("{model}.csv"));
+    let p = dir.join(format!("{tag}.csv"));
     std::fs::write(&p, out).unwrap();
     p
 }
@@ -313,55 +319,7 @@ fn control_equals_flexid_control() {
             continue;
         }
         models += 1;
-        let trace = arm_trace(&model, &dir, true);
-        let text = std::fs::read_to_string(&trace).unwrap();
-        let mut lines = text.lines();
-        let cols: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let (th, g) = (
-            cols.iter().position(|c| *c == "theta_m").unwrap(),
-            cols.iter().position(|c| *c == "gamma_c").unwrap(),
-        );
-        let mut input = String::new();
-        for (i, l) in lines.enumerate() {
-            let f: Vec<&str> = l.split(',').collect();
-            let r = if i < 5 {
-                0.0
-            } else if i < 700 {
-                1.0
-            } else {
-                0.5
-            };
-            let rearm = if i == 750 { ",1" } else { "" };
-            // A missing reading (θm and Γc) besides the trace's spikes.
-            let (t, gc) = if i == 400 {
-                ("nan", "nan")
-            } else {
-                (f[th], f[g])
-            };
-            input.push_str(&format!("{r},{t},{gc}{rearm}\n"));
-        }
-        for float in ["f32", "f64"] {
-            let out = dir.join(format!("{model}-{float}"));
-            export(&model, &out, float, &[]);
-            let exe = dir.join(format!("control-{model}-{float}"));
-            compile(&out, "control.c", &exe);
-            let c = parse_control(&pipe(&exe, &[], input.as_bytes()));
-            let mut cmd = flexid();
-            cmd.args(["control", &model]);
-            if float == "f32" {
-                cmd.arg("--f32");
-            }
-            let r = parse_control(&pipe(
-                Path::new(env!("CARGO_BIN_EXE_flexid")),
-                &cmd.get_args()
-                    .map(|a| a.to_str().unwrap())
-                    .collect::<Vec<_>>(),
-                input.as_bytes(),
-            ));
-            assert_eq!(c.len(), r.len());
-            for (k, (a, b)) in c.iter().zip(&r).enumerate() {
-                assert_eq!(a, b, "{model} {float}: sample {k}");
-            }
+        for (float, r) in control_matches(&model, &model, "0.08", &dir) {
             assert!(
                 r.iter().any(|x| x.3 == "converged"),
                 "{model} {float}: the run must converge to test the switch"
@@ -370,6 +328,88 @@ fn control_equals_flexid_control() {
     }
     assert!(models >= 2, "{models} shipped models with a controller");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The same for an arm of structure `modal` (`tests/arms/steel_rod.toml`):
+/// its rows' state feedback beside the PD law, in C as in Rust.
+#[test]
+fn modal_control_equals_flexid_control() {
+    let dir = scratch("control-modal");
+    let file = root().join("tests/arms/steel_rod.toml");
+    let file = file.to_str().unwrap();
+    let out = export(file, &dir.join("probe"), "f64", &[]);
+    assert_eq!(out["controller"], true, "{out}");
+    let runs = control_matches(file, "steel_rod", "0.2", &dir);
+    assert_eq!(runs.len(), 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The parsed lines of a control run ([`parse_control`]).
+type ControlLines = Vec<(u64, u64, u64, String)>;
+
+/// Runs the exported controller (f32 and f64) and `flexid control` on
+/// `model`'s closed-loop trace at `payload`; asserts every line equal and
+/// returns the Rust lines per float.
+fn control_matches(
+    model: &str,
+    tag: &str,
+    payload: &str,
+    dir: &Path,
+) -> Vec<(&'static str, ControlLines)> {
+    let trace = arm_trace_at(model, tag, payload, dir, true);
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let mut lines = text.lines();
+    let cols: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (th, g) = (
+        cols.iter().position(|c| *c == "theta_m").unwrap(),
+        cols.iter().position(|c| *c == "gamma_c").unwrap(),
+    );
+    let mut input = String::new();
+    for (i, l) in lines.enumerate() {
+        let f: Vec<&str> = l.split(',').collect();
+        let r = if i < 5 {
+            0.0
+        } else if i < 700 {
+            1.0
+        } else {
+            0.5
+        };
+        let rearm = if i == 750 { ",1" } else { "" };
+        // A missing reading (θm and Γc) besides the trace's spikes.
+        let (t, gc) = if i == 400 {
+            ("nan", "nan")
+        } else {
+            (f[th], f[g])
+        };
+        input.push_str(&format!("{r},{t},{gc}{rearm}\n"));
+    }
+    let mut runs = Vec::new();
+    for float in ["f32", "f64"] {
+        let out = dir.join(format!("{tag}-{float}"));
+        export(model, &out, float, &[]);
+        let exe = dir.join(format!("control-{tag}-{float}"));
+        compile(&out, "control.c", &exe);
+        let c = parse_control(&pipe(&exe, &[], input.as_bytes()));
+        let mut cmd = flexid();
+        cmd.args(["control", model]);
+        if float == "f32" {
+            cmd.arg("--f32");
+        }
+        let r = parse_control(&pipe(
+            Path::new(env!("CARGO_BIN_EXE_flexid")),
+            &cmd.get_args()
+                .map(|a| a.to_str().unwrap())
+                .collect::<Vec<_>>(),
+            input.as_bytes(),
+        ));
+        assert_eq!(c.len(), r.len());
+        assert!(!r.is_empty(), "{tag} {float}: no output");
+        for (k, (a, b)) in c.iter().zip(&r).enumerate() {
+            assert_eq!(a, b, "{tag} {float}: sample {k}");
+        }
+        runs.push((float, r));
+    }
+    runs
 }
 
 /// Pick and place with change detection (`--change-detection`): the

@@ -423,7 +423,8 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                             let (a, b) = (lit(g[0]), lit(g[1]));
                             quote!([#a, #b])
                         });
-                        quote!(crate::gains::Observer { phi: [#(#phi),*], gamma: [#(#gam),*], gain: [#(#gain),*] })
+                        let fb = o.feedback.iter().map(|x| lit(*x));
+                        quote!(crate::gains::Observer { phi: [#(#phi),*], gamma: [#(#gam),*], gain: [#(#gain),*], feedback: [#(#fb),*] })
                     }
                     None => quote!(crate::gains::Observer::ZERO),
                 };
@@ -457,7 +458,9 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             let dg = lit(lv.derivative_gain);
             let decay = lit(lv.offset_decay);
             let structure = match lv.structure {
-                model_derive::Structure::Observer => quote!(crate::adaptive::Structure::Observer),
+                model_derive::Structure::Observer | model_derive::Structure::Modal => {
+                    quote!(crate::adaptive::Structure::Observer)
+                }
                 model_derive::Structure::Paper => quote!(crate::adaptive::Structure::Paper),
             };
             let (pphi, pgam) = (lv.prefilter_phi, lv.prefilter_gamma);

@@ -51,6 +51,16 @@
 //! one arm: every candidate is scaled by the model's own α and ω₁, and
 //! the choice is made by the verification itself.
 //!
+//! # The modal structure
+//!
+//! [`Structure::Modal`] designs each row on the arm's own modal model
+//! instead ([`crate::modal`]: the first two bending modes of the beam the
+//! file describes, full-state feedback by pole placement, a Kalman
+//! observer), searched over [`MODAL_KAPPA`] × [`MODAL_ZETA`] ×
+//! [`RECOVERY_Q`] × [`RECOVERY_RHO`] per row and
+//! [`MODAL_OMEGA_P_FACTORS`] per table, chosen by the same verification;
+//! its step is checked on the plants of [`verification_plants`].
+//!
 //! # The verification ([`verify`])
 //!
 //! Every row (and the nominal gains) runs, as the runtime runs it — period
@@ -83,8 +93,13 @@ pub use crate::switching::SWITCH_FACTORS;
 use crate::switching::switched_step;
 pub use crate::switching::{SwitchFrom, SwitchRow};
 
-/// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`.
-pub const OBSERVER_STATES: usize = 6;
+/// Observer states (the runtime's): `[θm, θ̇m, δ₁, δ̇₁, g1, g2, δ₂, δ̇₂]`;
+/// the one-mode design model has the first six ([`ONE_MODE_STATES`]),
+/// the modal design ([`crate::modal`]) all of them.
+pub const OBSERVER_STATES: usize = 8;
+
+/// States of the one-mode design model `[θm, θ̇m, δ, δ̇, g1, g2]`.
+pub const ONE_MODE_STATES: usize = 6;
 
 /// The most damping ratio the loop may take from a mode of a verification
 /// plant: every closed-loop pole must be at least as damped as
@@ -125,12 +140,56 @@ pub struct ObserverDesign {
     /// `[q, ρ]` of a loop-transfer-recovery observer ([`observer_ltr`]);
     /// `None` for placed poles ([`observer`]).
     pub recovery: Option<[f64; 2]>,
+    /// The state feedback of a row of the modal design ([`crate::modal`]);
+    /// `None` for the one-mode design.
+    pub modal: Option<crate::modal::ModalDesign>,
+    /// States in use: [`ONE_MODE_STATES`] or [`OBSERVER_STATES`] (the rest
+    /// of the arrays is zero).
+    pub order: usize,
     /// Design model's transition over T (zero-order hold).
     pub phi: [[f64; OBSERVER_STATES]; OBSERVER_STATES],
     /// Its input column (θm_ref).
     pub gamma: [f64; OBSERVER_STATES],
     /// Current-estimator gains on the innovations of θm and the filtered Γc.
     pub gain: [[f64; 2]; OBSERVER_STATES],
+    /// State feedback beside the PD law on the tip estimate (the runtime's
+    /// `Observer::feedback`; zero for the one-mode design).
+    pub feedback: [f64; OBSERVER_STATES],
+}
+
+impl ObserverDesign {
+    /// Σ fⱼ xⱼ: the feedback beside the PD law (as the runtime sums it).
+    pub fn correction(&self, x: &[f64; OBSERVER_STATES]) -> f64 {
+        self.feedback
+            .iter()
+            .zip(x)
+            .fold(0.0, |acc, (f, v)| acc + f * v)
+    }
+
+    /// A one-mode design's six-state arrays, padded with zeros.
+    fn one_mode(
+        omega_d: f64,
+        zeta_d: f64,
+        recovery: Option<[f64; 2]>,
+        phi: &M6,
+        gamma: &SVector<f64, 6>,
+        gain: impl Fn(usize) -> [f64; 2],
+    ) -> ObserverDesign {
+        let n = ONE_MODE_STATES;
+        ObserverDesign {
+            omega_d,
+            zeta_d,
+            recovery,
+            modal: None,
+            order: n,
+            phi: std::array::from_fn(|i| {
+                std::array::from_fn(|j| if i < n && j < n { phi[(i, j)] } else { 0.0 })
+            }),
+            gamma: std::array::from_fn(|i| if i < n { gamma[i] } else { 0.0 }),
+            gain: std::array::from_fn(|i| if i < n { gain(i) } else { [0.0; 2] }),
+            feedback: [0.0; OBSERVER_STATES],
+        }
+    }
 }
 
 /// The low-pass on the measured Γc (shared by every row).
@@ -411,14 +470,14 @@ pub fn observer(
     for i in 0..4 {
         gain[2 + i][1] = ld[i];
     }
-    Some(ObserverDesign {
+    Some(ObserverDesign::one_mode(
         omega_d,
         zeta_d,
-        recovery: None,
-        phi: std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)])),
-        gamma: std::array::from_fn(|i| gam[i]),
-        gain,
-    })
+        None,
+        &phi,
+        &gam,
+        |i| gain[i],
+    ))
 }
 
 /// The observer of one row by loop-transfer recovery at the plant input: the
@@ -481,14 +540,14 @@ pub fn observer_ltr(
     if !omega_d.is_finite() || omega_d <= 0.0 || !zeta_d.is_finite() {
         return None;
     }
-    Some(ObserverDesign {
+    Some(ObserverDesign::one_mode(
         omega_d,
         zeta_d,
-        recovery: Some([q, rho]),
-        phi: std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)])),
-        gamma: std::array::from_fn(|i| gam[i]),
-        gain: std::array::from_fn(|i| [l[(i, 0)], l[(i, 1)]]),
-    })
+        Some([q, rho]),
+        &phi,
+        &gam,
+        |i| [l[(i, 0)], l[(i, 1)]],
+    ))
 }
 
 /// q of the recovery observers tried ([`observer_ltr`]), rad⁻² of θm_ref
@@ -517,9 +576,11 @@ pub fn paper_controller(
 }
 
 /// The observer structure (the runtime's `Structure::Observer`) as a linear
-/// controller: state [x̂(k|k−1) (6), prefilter (2)].
+/// controller: state [x̂(k|k−1) (the observer's order), prefilter (2)].
+/// The law is the runtime's: θm_ref = θt_ref + Kp(θt_ref − θ̂t) − Kv·dθ̂t/dt
+/// − Σ fⱼ x̂ⱼ(k|k), θ̂t = x̂₀ + x̂₂ + x̂₆.
 pub fn observer_controller(gains: Gains, obs: &ObserverDesign, pf: &Prefilter) -> LinearController {
-    let n = OBSERVER_STATES;
+    let n = obs.order;
     let phi = DMatrix::from_fn(n, n, |i, j| obs.phi[i][j]);
     let gam = DVector::from_fn(n, |i, _| obs.gamma[i]);
     let l1 = DVector::from_fn(n, |i, _| obs.gain[i][0]);
@@ -530,7 +591,11 @@ pub fn observer_controller(gains: Gains, obs: &ObserverDesign, pf: &Prefilter) -
         m[(i, 0)] -= l1[i];
         m[(i, 5)] -= l2[i];
     }
-    let kvec = DVector::from_column_slice(&[-gains.kp, -gains.kv, -gains.kp, -gains.kv, 0.0, 0.0]);
+    // u = (1 + Kp) r + kvecᵀ x̂(k|k)
+    let pd = [
+        gains.kp, gains.kv, gains.kp, gains.kv, 0.0, 0.0, gains.kp, gains.kv,
+    ];
+    let kvec = DVector::from_fn(n, |i, _| -pd[i] - obs.feedback[i]);
     let km = m.transpose() * &kvec; // kvecᵀ M as a column
     let k_l1 = kvec.dot(&l1);
     let k_l2 = kvec.dot(&l2);
@@ -568,11 +633,23 @@ pub fn observer_controller(gains: Gains, obs: &ObserverDesign, pf: &Prefilter) -
     }
 }
 
-/// The verification plants of a model at `payload`: (label, config).
-pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantConfig)> {
+/// The verification plants of a model at `payload`: (label, config,
+/// whether the step specification is checked on it).
+///
+/// Structures `observer` and `paper`: the model's own n-mass plant and the
+/// distributed beam without and with damping, the step on each. Structure
+/// `modal` designs on the distributed beam's first two modes, so its step
+/// is checked on the distributed beam with the five modes the design does
+/// not all have and on that beam with E off by ±[`MODAL_E_OFF`] (the
+/// modes' frequencies off by about half as much): the arm it was not
+/// designed on. The n-mass plant, a coarser model of the same beam (at
+/// n ≤ 2 its first mode is several per cent off the beam's), is checked
+/// for damping only: no mode of it may lose damping.
+pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantConfig, bool)> {
     let Some(ctl) = &model.controller else {
         return Vec::new();
     };
+    let modal = ctl.structure == Structure::Modal;
     let beam = model.plant_beam();
     let mk = |kind, zeta| PlantConfig {
         beam,
@@ -585,26 +662,42 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
     let n = model.beam.masses;
     let mut out = Vec::new();
     if n == 1 {
-        out.push(("single".to_string(), mk(PlantKind::Single, 0.0)));
+        out.push(("single".to_string(), mk(PlantKind::Single, 0.0), !modal));
     } else {
-        out.push((format!("lumped:{n}"), mk(PlantKind::Lumped(n), 0.0)));
+        out.push((format!("lumped:{n}"), mk(PlantKind::Lumped(n), 0.0), !modal));
     }
     if model.beam.mass > 0.0 {
         for z in VERIFY_DAMPING {
             out.push((
                 format!("distributed:{VERIFY_MODES}"),
                 mk(PlantKind::Distributed(VERIFY_MODES), z),
+                true,
             ));
+        }
+        if modal {
+            for (sign, f) in [("-", 1.0 - MODAL_E_OFF), ("+", 1.0 + MODAL_E_OFF)] {
+                let mut cfg = mk(PlantKind::Distributed(VERIFY_MODES), VERIFY_DAMPING[1]);
+                cfg.beam.ei *= f;
+                out.push((
+                    format!("distributed:{VERIFY_MODES} E{sign}{}%", MODAL_E_OFF * 100.0),
+                    cfg,
+                    true,
+                ));
+            }
         }
     }
     out
 }
 
+/// The relative error of E (EI) the modal structure's step is verified
+/// with.
+pub const MODAL_E_OFF: f64 = 0.05;
+
 /// The verification plants of a model at one payload, sampled once (the
 /// zero-order hold of a plant does not depend on the controller).
 pub struct SampledPlants {
     payload: f64,
-    plants: Vec<(String, PlantConfig, SampledPlant)>,
+    plants: Vec<(String, PlantConfig, SampledPlant, bool)>,
 }
 
 impl SampledPlants {
@@ -615,7 +708,7 @@ impl SampledPlants {
             .as_ref()
             .map_or(0.0, |c| c.computation_delay);
         let mut plants = Vec::new();
-        for (label, cfg) in verification_plants(model, payload) {
+        for (label, cfg, step) in verification_plants(model, payload) {
             let err = |e: simulator::SimError| {
                 ControllerError(format!("{}: verification plant {label}: {e}", model.file))
             };
@@ -624,10 +717,10 @@ impl SampledPlants {
             // once, and as late as the file says it can be.
             if delay > 0.0 {
                 let late = plant.with_delay(delay).map_err(err)?;
-                plants.push((label.clone(), cfg, plant));
-                plants.push((label, cfg, late));
+                plants.push((label.clone(), cfg, plant, step));
+                plants.push((label, cfg, late, step));
             } else {
-                plants.push((label, cfg, plant));
+                plants.push((label, cfg, plant, step));
             }
         }
         Ok(SampledPlants { payload, plants })
@@ -666,7 +759,8 @@ pub fn verify_on(
     let ts = ctl.settling_time;
     let payload = plants.payload;
     let mut out = Vec::new();
-    for (label, cfg, plant) in &plants.plants {
+    for (label, cfg, plant, on_plant) in &plants.plants {
+        let step = step && *on_plant;
         let cl = ClosedLoop::new(plant, ctrl)
             .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
         let p = cl.poles();
@@ -789,6 +883,9 @@ fn design_row(
 ) -> Result<RowDesign, ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let b = &model.beam;
+    if let (Structure::Modal, Some(pf)) = (structure, pf) {
+        return design_modal_row(model, payload, pf, own, robust, from);
+    }
     let gains = design(
         b.stiffness,
         b.length,
@@ -904,6 +1001,105 @@ fn design_row(
     }
 }
 
+/// Settling-pole factors κ of the modal design (p = κ/t_s), in the order
+/// tried: a double real pole at −p settles (2 %) in about 5.8/p, so κ = 5
+/// aims at 1.17 t_s and leaves the rest of the 1.6 t_s allowed to the
+/// arm's differences from the design model; the others (1.46 t_s and
+/// 0.9 t_s) where it verifies no row.
+pub const MODAL_KAPPA: [f64; 3] = [5.0, 4.0, 6.5];
+
+/// Damping the modal design places on the second mode.
+pub const MODAL_ZETA: [f64; 3] = [0.02, 0.1, 0.3];
+
+/// ω_p candidates of the modal design, multiples of 1/(2α).
+pub const MODAL_OMEGA_P_FACTORS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+
+/// One row of the modal structure ([`crate::modal`]): for each settling
+/// factor of [`MODAL_KAPPA`] in turn, every (ζ_a, q, ρ) candidate's margin
+/// from the poles alone, then the full checks in order of margin until one
+/// passes; the best failure is kept for the error message.
+fn design_modal_row(
+    model: &Model,
+    payload: f64,
+    pf: &Prefilter,
+    own: &SampledPlants,
+    robust: &[&SampledPlants],
+    from: Option<SwitchFrom<'_>>,
+) -> Result<RowDesign, ControllerError> {
+    let ctl = model.controller.as_ref().expect("controller");
+    let alpha = ctl.motor_time_constant;
+    let ts = ctl.settling_time;
+    let mut first: Option<RowDesign> = None;
+    for kappa in MODAL_KAPPA {
+        let p = kappa / ts;
+        let f = (1.0 / alpha).max(2.0 * p);
+        let mut cands = Vec::new();
+        for za in MODAL_ZETA {
+            for q in RECOVERY_Q {
+                for rho in RECOVERY_RHO {
+                    let Some((gains, obs)) =
+                        crate::modal::modal_row(model, payload, alpha, pf.omega, p, f, za, q, rho)
+                    else {
+                        continue;
+                    };
+                    let ctrl = observer_controller(gains, &obs, pf);
+                    let mut margin = f64::INFINITY;
+                    for pl in std::iter::once(&own).chain(robust) {
+                        for c in verify_on(model, pl, &ctrl, false, None)? {
+                            margin = margin.min(c.min_damping - c.required_damping);
+                        }
+                    }
+                    cands.push((margin, gains, obs, ctrl));
+                }
+            }
+        }
+        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (margin, gains, obs, ctrl) in cands {
+            if margin < 0.0 && first.is_some() {
+                break;
+            }
+            if first.is_some()
+                && !verify_on(model, own, &ctrl, true, None)?
+                    .iter()
+                    .all(|c| c.ok)
+            {
+                continue;
+            }
+            let switch = from.map(|f| {
+                (
+                    f,
+                    SwitchRow {
+                        gains,
+                        observer: &obs,
+                    },
+                )
+            });
+            let mut checks = verify_on(model, own, &ctrl, true, switch)?;
+            for pl in robust {
+                if pl.payload != payload {
+                    checks.extend(verify_on(model, pl, &ctrl, false, None)?);
+                }
+            }
+            let row = RowDesign {
+                payload,
+                gains,
+                observer: Some(obs),
+                checks,
+            };
+            if row.ok() {
+                return Ok(row);
+            }
+            first.get_or_insert(row);
+        }
+    }
+    first.ok_or_else(|| {
+        ControllerError(format!(
+            "{}: payload {payload} kg: the modal design model could not be built or placed",
+            model.file
+        ))
+    })
+}
+
 /// Designs and verifies the outer loop of `model` (`None` without a
 /// `[controller]`). Structure `observer`: a row that misses its margin or
 /// its step specification on any plant is an error naming the file, the
@@ -956,7 +1152,21 @@ pub fn ladder(model: &Model) -> Vec<f64> {
     let Some(ctl) = &model.controller else {
         return Vec::new();
     };
-    let t0 = 17.0 * ctl.motor_time_constant;
+    let t0 = if ctl.structure == Structure::Modal {
+        // The modal design places its own poles: from 8 α, or a quarter of
+        // the slowest first-mode period of the table's design models.
+        let b = &model.beam;
+        let heaviest = ctl
+            .payloads
+            .iter()
+            .chain(std::iter::once(&ctl.nominal_payload))
+            .fold(0.0_f64, |a, &m| a.max(m));
+        let w1 = (b.stiffness / (heaviest * b.length * b.length)).sqrt();
+        let quarter = 0.25 * 2.0 * std::f64::consts::PI / w1;
+        (8.0 * ctl.motor_time_constant).max(if quarter.is_finite() { quarter } else { 0.0 })
+    } else {
+        17.0 * ctl.motor_time_constant
+    };
     (0..FASTEST_STEPS)
         .map(|k| {
             let t = t0 * FASTEST_RATIO.powi(k);
@@ -977,14 +1187,15 @@ pub fn fastest_settling_time(model: &Model) -> Result<Option<f64>, ControllerErr
     let rungs: Vec<f64> = ladder(model)
         .into_iter()
         .filter(|&ts| {
-            model_derive::gains::gain_table(
-                model.beam.stiffness,
-                model.beam.length,
-                ctl.motor_time_constant,
-                ts,
-                &ctl.payloads,
-            )
-            .is_ok()
+            ctl.structure == Structure::Modal
+                || model_derive::gains::gain_table(
+                    model.beam.stiffness,
+                    model.beam.length,
+                    ctl.motor_time_constant,
+                    ts,
+                    &ctl.payloads,
+                )
+                .is_ok()
         })
         .collect();
     let verified = |ts: f64| {
@@ -1003,7 +1214,10 @@ pub fn fastest_settling_time(model: &Model) -> Result<Option<f64>, ControllerErr
 /// [`design_controller`] without the fastest settling time in its error;
 /// `early`: stop at the first row that fails and at the first verified
 /// Γc low-pass (a verdict, not the best design).
-fn design_table(model: &Model, early: bool) -> Result<Option<ControllerDesign>, ControllerError> {
+pub fn design_table(
+    model: &Model,
+    early: bool,
+) -> Result<Option<ControllerDesign>, ControllerError> {
     let Some(ctl) = &model.controller else {
         return Ok(None);
     };
@@ -1013,14 +1227,17 @@ fn design_table(model: &Model, early: bool) -> Result<Option<ControllerDesign>, 
     let fault_samples = (ctl.fault_time / t).round().clamp(1.0, 1e6) as u32;
     // The paper's design and exact check on the design model first: its
     // errors (a too-short settling time, a row that misses) name the key.
-    model_derive::gains::gain_table(
-        model.beam.stiffness,
-        model.beam.length,
-        ctl.motor_time_constant,
-        ctl.settling_time,
-        &ctl.payloads,
-    )
-    .map_err(|e| ControllerError(format!("{}: key `controller`: {e}", model.file)))?;
+    // The modal design places its own poles and does not use the rule.
+    if ctl.structure != Structure::Modal {
+        model_derive::gains::gain_table(
+            model.beam.stiffness,
+            model.beam.length,
+            ctl.motor_time_constant,
+            ctl.settling_time,
+            &ctl.payloads,
+        )
+        .map_err(|e| ControllerError(format!("{}: key `controller`: {e}", model.file)))?;
+    }
     check_frequencies(model)?;
     let mut robust_payloads = ctl.payloads.clone();
     if !robust_payloads.contains(&ctl.nominal_payload) {
@@ -1094,8 +1311,13 @@ fn design_table(model: &Model, early: bool) -> Result<Option<ControllerDesign>, 
     };
     let best = match ctl.structure {
         Structure::Paper => design_with(None)?,
-        Structure::Observer => {
-            let filters: Vec<Prefilter> = OMEGA_P_FACTORS
+        Structure::Observer | Structure::Modal => {
+            let factors: &[f64] = if ctl.structure == Structure::Modal {
+                &MODAL_OMEGA_P_FACTORS
+            } else {
+                &OMEGA_P_FACTORS
+            };
+            let filters: Vec<Prefilter> = factors
                 .iter()
                 .map(|f| f / (2.0 * ctl.motor_time_constant))
                 .filter(|&wp| wp < 0.5 * nyquist)

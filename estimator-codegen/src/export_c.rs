@@ -127,7 +127,10 @@ fn state_sizes(d: &Discretized, ft: CFloat, has_controller: bool) -> StateSizes 
     est.push((4 + 6, 1)); // the enums as bytes, the flags
     let estimator = layout(&est);
     let controller = if has_controller {
-        layout(&[(estimator, r.max(4)), (17 * r, r), (5 * 4, 4), (2 + 3, 1)])
+        // The reals: kp, kv, source_payload, prev_theta, dtheta, offset;
+        // the observer's 8 states; the low-pass's 2; gamma_held, last_u,
+        // last_ref.
+        layout(&[(estimator, r.max(4)), (19 * r, r), (5 * 4, 4), (2 + 3, 1)])
     } else {
         0
     };
@@ -446,10 +449,15 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
     if let (Ok(Some(cd)), Some(_)) = (d.controller(), &d.model.controller) {
         let row = |r: &crate::controller::RowDesign, what: &str| -> Result<String, ExportError> {
             let mut o = String::new();
-            let (phi, gamma, gain) = match &r.observer {
-                Some(ob) => (ob.phi, ob.gamma, ob.gain),
-                None => ([[0.0; 6]; 6], [0.0; 6], [[0.0; 2]; 6]),
+            const N: usize = crate::controller::OBSERVER_STATES;
+            let (phi, gamma, gain, feedback) = match &r.observer {
+                Some(ob) => (ob.phi, ob.gamma, ob.gain, ob.feedback),
+                None => ([[0.0; N]; N], [0.0; N], [[0.0; 2]; N], [0.0; N]),
             };
+            let feedback: Vec<String> = feedback
+                .iter()
+                .map(|&v| l.lit(what, v))
+                .collect::<Result<_, _>>()?;
             let phi: Vec<String> = phi
                 .iter()
                 .map(|row| {
@@ -475,13 +483,14 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
                 .collect::<Result<_, ExportError>>()?;
             let _ = write!(
                 o,
-                "{{{}, {}, {}, {{\n        {{{}}},\n        {{{}}},\n        {{{}}}}}}}",
+                "{{{}, {}, {}, {{\n        {{{}}},\n        {{{}}},\n        {{{}}},\n        {{{}}}}}}}",
                 l.lit(what, r.payload)?,
                 l.lit(what, r.gains.kp)?,
                 l.lit(what, r.gains.kv)?,
                 phi.join(",\n         "),
                 gamma.join(", "),
-                gain.join(", ")
+                gain.join(", "),
+                feedback.join(", ")
             );
             Ok(o)
         };
@@ -504,7 +513,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
             .collect();
         let _ = writeln!(
             s,
-            "\n/* The PD gain table (§4.4, Table 7), each row {{payload, Kp, Kv, observer\n * {{phi, gamma, gain}}}} designed and verified at export time on the model's\n * plant and on the distributed beam:\n{docs} */\nstatic const fx_gain_row FX_GAINS[{}] = {{\n    {}}};",
+            "\n/* The PD gain table (§4.4, Table 7), each row {{payload, Kp, Kv, observer\n * {{phi, gamma, gain, feedback}}}} designed and verified at export time on the model's\n * plant and on the distributed beam:\n{docs} */\nstatic const fx_gain_row FX_GAINS[{}] = {{\n    {}}};",
             rows.len().max(1),
             rows.join(",\n    ")
         );
@@ -522,7 +531,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
             l.lit(w, lv.inv_period)?,
             l.lit(w, lv.derivative_gain)?,
             l.lit(w, lv.offset_decay)?,
-            if lv.structure == model_derive::Structure::Observer {
+            if lv.structure.uses_observer() {
                 "true"
             } else {
                 "false"

@@ -28,6 +28,7 @@ pub mod constants;
 pub mod controller;
 pub mod discretize;
 pub mod export_c;
+pub mod modal;
 pub mod review;
 pub mod sos;
 pub mod switching;
@@ -160,7 +161,9 @@ pub struct Discretized {
 /// design model) and the design verified on the arm.
 #[derive(Clone, Debug)]
 pub struct ControllerParts {
-    /// The paper rule's gain table and the nominal gains (§4.4).
+    /// The paper rule's gain table and the nominal gains (§4.4); for
+    /// structure `modal`, which does not use the rule, the verified rows'
+    /// own gains and their worst step on the arm.
     pub gains: (
         Vec<model_derive::gains::GainRow>,
         model_derive::gains::Gains,
@@ -249,9 +252,15 @@ pub fn resolve_fastest(model: &Model) -> Result<Option<Model>, CodegenError> {
 
 /// The checks of `model`'s `[controller]` that need no design on the arm:
 /// its loop frequencies, and the paper rule's table on the design model
-/// (a settling time too short for α, a row that overshoots). Milliseconds:
+/// (a settling time too short for α, a row that overshoots; not for
+/// structure `modal`, which does not use the rule). Milliseconds:
 /// the commands that do not run the loop say these as a warning.
 pub fn controller_precheck(model: &Model) -> Result<(), CodegenError> {
+    if let Some(c) = &model.controller
+        && c.structure == model_derive::Structure::Modal
+    {
+        return controller::check_frequencies(model).map_err(|e| CodegenError::Controller(e.0));
+    }
     paper_table(model).map(|_| ())
 }
 
@@ -298,6 +307,32 @@ fn paper_table(
 
 /// The paper rule's table and the verified design of `model`'s `[controller]`.
 pub fn design_parts(model: &Model) -> Result<Option<ControllerParts>, CodegenError> {
+    if let Some(c) = &model.controller
+        && c.structure == model_derive::Structure::Modal
+    {
+        // The modal design does not use the paper rule: its table is the
+        // verified rows themselves, with the worst step over their checks.
+        controller::check_frequencies(model).map_err(|e| CodegenError::Controller(e.0))?;
+        let design = controller::design_controller(model)
+            .map_err(|e| CodegenError::Controller(e.0))?
+            .ok_or_else(|| CodegenError::Controller(format!("{}: no [controller]", model.file)))?;
+        let row = |r: &controller::RowDesign| {
+            let stepped = r.checks.iter().filter(|c| c.step_checked);
+            model_derive::gains::GainRow {
+                payload: r.payload,
+                gains: r.gains,
+                overshoot_pct: stepped
+                    .clone()
+                    .filter_map(|c| c.overshoot_pct)
+                    .fold(0.0, f64::max),
+                settling_s: stepped
+                    .map(|c| c.settling_s)
+                    .try_fold(0.0_f64, |a, s| s.map(|s| a.max(s))),
+            }
+        };
+        let gains = (design.rows.iter().map(row).collect(), design.nominal.gains);
+        return Ok(Some(ControllerParts { gains, design }));
+    }
     let gains = match paper_table(model) {
         Ok(Some(g)) => g,
         Ok(None) => return Ok(None),

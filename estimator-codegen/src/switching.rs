@@ -98,13 +98,14 @@ pub fn switched_step(
         let e1 = theta_m - xhat[0];
         let e2 = xf[1] - xhat[5];
         let xc: [f64; N] = std::array::from_fn(|i| xhat[i] + o.gain[i][0] * e1 + o.gain[i][1] * e2);
-        let (theta_hat, rate) = (xc[0] + xc[2], xc[1] + xc[3]);
+        let (theta_hat, rate) = (xc[0] + xc[2] + xc[6], xc[1] + xc[3] + xc[7]);
+        let command =
+            |r: SwitchRow<'_>| law(r.gains, angle, theta_hat, rate) - r.observer.correction(&xc);
         if k == switch_sample {
-            offset +=
-                law(row.gains, angle, theta_hat, rate) - law(second.gains, angle, theta_hat, rate);
+            offset += command(row) - command(second);
             row = second;
         }
-        let u = law(row.gains, angle, theta_hat, rate) + offset;
+        let u = command(row) + offset;
         offset *= offset_decay;
         let o = row.observer;
         xhat = std::array::from_fn(|i| {

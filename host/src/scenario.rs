@@ -505,6 +505,7 @@ pub fn host_loop<T: runtime::real::Real>(
                 phi: o.phi.map(|row| row.map(T::from_f64)),
                 gamma: o.gamma.map(T::from_f64),
                 gain: o.gain.map(|g| g.map(T::from_f64)),
+                feedback: o.feedback.map(T::from_f64),
             },
             None => Observer::ZERO,
         },
@@ -516,7 +517,9 @@ pub fn host_loop<T: runtime::real::Real>(
         derivative_gain: T::from_f64(v.derivative_gain),
         offset_decay: T::from_f64(v.offset_decay),
         structure: match v.structure {
-            model_derive::Structure::Observer => runtime::Structure::Observer,
+            model_derive::Structure::Observer | model_derive::Structure::Modal => {
+                runtime::Structure::Observer
+            }
             model_derive::Structure::Paper => runtime::Structure::Paper,
         },
         prefilter_phi: v.prefilter_phi.map(|r| r.map(T::from_f64)),

@@ -206,6 +206,13 @@ pub enum Structure {
     /// reproducible. Verified on the design model only (the arm's checks are
     /// reported, not enforced).
     Paper,
+    /// Full-state feedback on the arm's own modal model (the motor loop and the first two bending modes of
+    /// the beam the file describes, at the row's payload) with a Kalman
+    /// observer, the Γc channel low-passed. It places the step's poles and
+    /// damps the second mode, where the one-mode model of `observer` cannot
+    /// see it; verified on the arm as `observer` is
+    /// (`estimator_codegen::modal`). Its gains are not the paper's Table 7.
+    Modal,
 }
 
 impl Structure {
@@ -214,15 +221,22 @@ impl Structure {
         match self {
             Structure::Observer => "observer",
             Structure::Paper => "paper",
+            Structure::Modal => "modal",
         }
     }
-    /// Parses `observer` or `paper`.
+    /// Parses `observer`, `paper` or `modal`.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "observer" => Some(Self::Observer),
             "paper" => Some(Self::Paper),
+            "modal" => Some(Self::Modal),
             _ => None,
         }
+    }
+    /// Whether the runtime runs the structure's observer (`observer` and
+    /// `modal`: the same runtime law, different designs).
+    pub fn uses_observer(self) -> bool {
+        matches!(self, Structure::Observer | Structure::Modal)
     }
 }
 

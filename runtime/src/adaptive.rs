@@ -47,7 +47,7 @@
 
 use crate::estimator::{Config, Estimator, Identification, Settings, Status, Step};
 use crate::filters::EstimatorFilters;
-use crate::gains::{GainRow, Gains, OBSERVER_STATES, interpolate, nearest};
+use crate::gains::{GainRow, Gains, OBSERVER_STATES, interpolate, nearest, tip_estimate};
 use crate::real::Real;
 
 /// Why the gains in use were chosen.
@@ -260,6 +260,19 @@ impl<
         theta_t_ref + g.kp * (theta_t_ref - theta_hat) - g.kv * rate
     }
 
+    /// The state feedback of row `row` (`None`: the nominal row) beside
+    /// the PD law; zero for the paper structure.
+    fn correction(&self, row: Option<usize>, xc: &[T; OBSERVER_STATES]) -> T {
+        if self.config.structure != Structure::Observer {
+            return T::ZERO;
+        }
+        let r = match row {
+            Some(i) => self.table.as_ref().get(i).unwrap_or(&self.nominal),
+            None => &self.nominal,
+        };
+        r.observer.correction(xc)
+    }
+
     fn row_ref(&self) -> &GainRow<T> {
         match self.row {
             Some(i) => self.table.as_ref().get(i).unwrap_or(&self.nominal),
@@ -307,6 +320,8 @@ impl<
                 T::ZERO,
                 gamma_in,
                 gamma_in,
+                T::ZERO,
+                T::ZERO,
             ];
             self.xf = [gamma_in, gamma_in];
             self.last_u = th;
@@ -326,7 +341,7 @@ impl<
                 for (i, x) in xc.iter_mut().enumerate() {
                     *x = *x + o.gain[i][0] * e1 + o.gain[i][1] * e2;
                 }
-                (xc[0] + xc[2], xc[1] + xc[3])
+                tip_estimate(&xc)
             }
             Structure::Paper => {
                 let mut theta_hat = theta_m - gamma_c / c;
@@ -362,8 +377,9 @@ impl<
                 Structure::Paper => interpolate(table, estimate).map(|g| (None, g)),
             };
             if let Some((row, g)) = chosen {
-                let before = Self::law(self.gains, theta_t_ref, theta_hat, rate);
-                let after = Self::law(g, theta_t_ref, theta_hat, rate);
+                let before = Self::law(self.gains, theta_t_ref, theta_hat, rate)
+                    - self.correction(self.row, &xc);
+                let after = Self::law(g, theta_t_ref, theta_hat, rate) - self.correction(row, &xc);
                 let jump = before - after;
                 if jump.is_finite() {
                     self.offset = self.offset + jump;
@@ -381,7 +397,8 @@ impl<
         let mut u = if self.is_fault() {
             self.last_u
         } else {
-            Self::law(self.gains, theta_t_ref, theta_hat, rate) + self.offset
+            Self::law(self.gains, theta_t_ref, theta_hat, rate) - self.correction(self.row, &xc)
+                + self.offset
         };
         self.offset = self.offset * self.config.offset_decay;
         if !u.is_finite() {

@@ -13,9 +13,19 @@ pub struct Gains<T> {
     pub kv: T,
 }
 
-/// Observer states: `[θm, θ̇m, δ, δ̇, g1, g2]`, δ = θt − θm, g the Γc
-/// low-pass's states (`estimator_codegen::controller`).
-pub const OBSERVER_STATES: usize = 6;
+/// Observer states: `[θm, θ̇m, δ₁, δ̇₁, g1, g2, δ₂, δ̇₂]`: the motor, the
+/// first mode's share δ₁ of θt − θm, the Γc low-pass's states and the
+/// second mode's share δ₂ (`estimator_codegen::modal`). A row designed on
+/// the one-mode model (`estimator_codegen::controller`) leaves δ₂ at zero
+/// (its Φ, Γ and gains are zero there), so it computes exactly what a
+/// six-state observer would.
+pub const OBSERVER_STATES: usize = 8;
+
+/// The tip angle and its rate estimated from an observer state:
+/// θ̂t = θm + Σ δ_j (δ₁ = x₂, δ₂ = x₆).
+pub fn tip_estimate<T: Real>(x: &[T; OBSERVER_STATES]) -> (T, T) {
+    (x[0] + x[2] + x[6], x[1] + x[3] + x[7])
+}
 
 /// The discrete current-estimator observer of one gain row (structure
 /// `observer`): the design model (motor loop + massless beam at the row's
@@ -30,6 +40,11 @@ pub struct Observer<T> {
     pub gamma: [T; OBSERVER_STATES],
     /// Gains on the innovations `[θm − x̂0, g − x̂5]`.
     pub gain: [[T; 2]; OBSERVER_STATES],
+    /// State feedback beside the PD law on the tip estimate: the row
+    /// commands θm_ref = θt_ref + Kp(θt_ref − θ̂t) − Kv·dθ̂t/dt − Σ fⱼ x̂ⱼ
+    /// (zero for a row of the one-mode design; the modal design's rows
+    /// damp the second mode through it).
+    pub feedback: [T; OBSERVER_STATES],
 }
 
 impl<T: Real> Observer<T> {
@@ -38,7 +53,17 @@ impl<T: Real> Observer<T> {
         phi: [[T::ZERO; OBSERVER_STATES]; OBSERVER_STATES],
         gamma: [T::ZERO; OBSERVER_STATES],
         gain: [[T::ZERO; 2]; OBSERVER_STATES],
+        feedback: [T::ZERO; OBSERVER_STATES],
     };
+
+    /// Σ fⱼ x̂ⱼ: the feedback beside the PD law.
+    pub fn correction(&self, x: &[T; OBSERVER_STATES]) -> T {
+        let mut acc = T::ZERO;
+        for (f, v) in self.feedback.iter().zip(x) {
+            acc = acc + *f * *v;
+        }
+        acc
+    }
 }
 
 /// One row of the table: the gains designed for `payload` (kg), and the

@@ -206,3 +206,45 @@ fn table_8d_reduced_meets_the_controller_goals() {
         );
     }
 }
+
+/// A row of structure `modal` in the runtime's own loop (the PD law, the
+/// eight-state observer and the row's feedback, `flexid::scenario::run`)
+/// steps as the design's verification says it does: the steel test arm's
+/// nominal row on the damped distributed beam, its output applied
+/// `computation_delay` late, against the design's check on that plant.
+#[test]
+fn a_modal_row_runs_in_the_runtime_as_it_was_verified() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/steel_rod.toml");
+    let m = Model::from_path(&path).unwrap();
+    let d = estimator_codegen::discretize_default(&m).unwrap();
+    let cd = d.controller().unwrap().expect("a verified modal table");
+    let ctl = m.controller.as_ref().unwrap();
+    let check = cd
+        .nominal
+        .checks
+        .iter()
+        .find(|c| {
+            c.plant == "distributed:5"
+                && c.damping == 0.01
+                && c.delay_s == ctl.computation_delay
+                && c.payload == ctl.nominal_payload
+        })
+        .expect("the design's check on the damped beam");
+    let mut sc = scenario(
+        &m,
+        ctl.nominal_payload,
+        PlantKind::Distributed(5),
+        0.01,
+        4.0 * ctl.settling_time,
+    );
+    sc.outer = Loop::Pd;
+    let o = run::<f64>(&d, &sc, None, true).unwrap();
+    let (os, st) = (o.overshoot_pct.unwrap(), o.settling_s.unwrap());
+    let (vos, vst) = (check.overshoot_pct.unwrap(), check.settling_s.unwrap());
+    println!("runtime: overshoot {os:.6} %, settling {st} s; design: {vos:.6} %, {vst} s");
+    assert!((os - vos).abs() <= 1e-6, "overshoot {os} % against {vos} %");
+    assert!(
+        (st - vst).abs() <= 1.5 * m.period,
+        "settling {st} s against {vst} s"
+    );
+}

@@ -204,7 +204,7 @@ typedef struct {
 typedef struct {
     flexid_MODEL_estimator estimator;
     flexid_MODEL_real kp, kv, source_payload, prev_theta, dtheta, offset;
-    flexid_MODEL_real xhat[6];
+    flexid_MODEL_real xhat[8];
     flexid_MODEL_real xf[2];
     flexid_MODEL_real gamma_held, last_u, last_ref;
     uint32_t source_sample, fault_sample, rejects, k;

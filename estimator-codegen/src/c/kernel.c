@@ -45,10 +45,13 @@ typedef struct {
 } fx_bank_estimate;
 
 /* ---- The PD gain table's types (runtime::gains) ---- */
+/* Observer state [θm, θ̇m, δ1, δ̇1, g1, g2, δ2, δ̇2] (runtime::gains). */
+#define FX_OBSERVER_STATES 8
 typedef struct {
-    fx_real phi[6][6];
-    fx_real gamma[6];
-    fx_real gain[6][2];
+    fx_real phi[FX_OBSERVER_STATES][FX_OBSERVER_STATES];
+    fx_real gamma[FX_OBSERVER_STATES];
+    fx_real gain[FX_OBSERVER_STATES][2];
+    fx_real feedback[FX_OBSERVER_STATES];
 } fx_observer;
 typedef struct {
     fx_real payload, kp, kv;
@@ -1066,6 +1069,15 @@ static fx_real fx_law(fx_real kp, fx_real kv, fx_real theta_t_ref, fx_real theta
     return theta_t_ref + kp * (theta_t_ref - theta_hat) - kv * rate;
 }
 
+/* The row's state feedback beside the PD law (runtime::gains::Observer::correction). */
+static fx_real fx_correction(const fx_gain_row *r, const fx_real *xc) {
+    fx_real acc = FX_ZERO;
+    uint32_t j;
+    if (!FX_LOOP.observer_structure) return FX_ZERO;
+    for (j = 0; j < FX_OBSERVER_STATES; j++) acc = acc + r->observer.feedback[j] * xc[j];
+    return acc;
+}
+
 static void fx_controller_clear(flexid_MODEL_controller *c) {
     uint32_t i;
     c->kp = FX_NOMINAL.kp;
@@ -1080,7 +1092,7 @@ static void fx_controller_clear(flexid_MODEL_controller *c) {
     c->dtheta = FX_ZERO;
     c->started = false;
     c->offset = FX_ZERO;
-    for (i = 0; i < 6; i++) c->xhat[i] = FX_ZERO;
+    for (i = 0; i < FX_OBSERVER_STATES; i++) c->xhat[i] = FX_ZERO;
     c->xf[0] = FX_ZERO;
     c->xf[1] = FX_ZERO;
     c->gamma_held = FX_ZERO;
@@ -1122,7 +1134,7 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
     bool accepted, theta_ok;
     uint32_t k, i, j;
     fx_real gamma_in, theta_hat, rate, u;
-    fx_real xc[6];
+    fx_real xc[FX_OBSERVER_STATES];
     if (c->started && theta_t_ref != c->last_ref) flexid_MODEL_move_started(&c->estimator);
     c->last_ref = theta_t_ref;
     step = flexid_MODEL_update(&c->estimator, theta_m, gamma_c);
@@ -1152,18 +1164,20 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
         c->xhat[3] = FX_ZERO;
         c->xhat[4] = gamma_in;
         c->xhat[5] = gamma_in;
+        c->xhat[6] = FX_ZERO;
+        c->xhat[7] = FX_ZERO;
         c->xf[0] = gamma_in;
         c->xf[1] = gamma_in;
         c->last_u = th;
     }
-    for (i = 0; i < 6; i++) xc[i] = c->xhat[i];
+    for (i = 0; i < FX_OBSERVER_STATES; i++) xc[i] = c->xhat[i];
     if (FX_LOOP.observer_structure) {
         const fx_observer *o = &fx_row(c)->observer;
         fx_real e1 = theta_ok ? theta_m - c->xhat[0] : FX_ZERO;
         fx_real e2 = c->xf[1] - c->xhat[5];
-        for (i = 0; i < 6; i++) xc[i] = xc[i] + o->gain[i][0] * e1 + o->gain[i][1] * e2;
-        theta_hat = xc[0] + xc[2];
-        rate = xc[1] + xc[3];
+        for (i = 0; i < FX_OBSERVER_STATES; i++) xc[i] = xc[i] + o->gain[i][0] * e1 + o->gain[i][1] * e2;
+        theta_hat = xc[0] + xc[2] + xc[6];
+        rate = xc[1] + xc[3] + xc[7];
     } else {
         theta_hat = theta_m - gamma_c / cs;
         if (!fx_finite(theta_hat) || !accepted) theta_hat = c->prev_theta;
@@ -1193,8 +1207,9 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
             chosen = fx_interpolate(estimate, &kp, &kv);
         }
         if (chosen) {
-            fx_real before = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate);
-            fx_real after = fx_law(kp, kv, theta_t_ref, theta_hat, rate);
+            const fx_gain_row *next_row = row >= 0 ? &FX_GAINS[row] : &FX_NOMINAL;
+            fx_real before = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate) - fx_correction(fx_row(c), xc);
+            fx_real after = fx_law(kp, kv, theta_t_ref, theta_hat, rate) - fx_correction(next_row, xc);
             fx_real jump = before - after;
             if (fx_finite(jump)) c->offset = c->offset + jump;
             c->kp = kp;
@@ -1209,23 +1224,23 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
     if (c->source == FLEXID_MODEL_GAINS_FAULT) {
         u = c->last_u;
     } else {
-        u = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate) + c->offset;
+        u = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate) - fx_correction(fx_row(c), xc) + c->offset;
     }
     c->offset = c->offset * FX_LOOP.offset_decay;
     if (!fx_finite(u)) u = fx_finite(c->last_u) ? c->last_u : theta_t_ref;
     c->last_u = u;
     if (FX_LOOP.observer_structure) {
         const fx_observer *o = &fx_row(c)->observer;
-        fx_real next[6], f0, f1;
+        fx_real next[FX_OBSERVER_STATES], f0, f1;
         bool finite = true;
-        for (i = 0; i < 6; i++) {
+        for (i = 0; i < FX_OBSERVER_STATES; i++) {
             fx_real acc = o->gamma[i] * u;
-            for (j = 0; j < 6; j++) acc = acc + o->phi[i][j] * xc[j];
+            for (j = 0; j < FX_OBSERVER_STATES; j++) acc = acc + o->phi[i][j] * xc[j];
             next[i] = acc;
             finite = finite && fx_finite(acc);
         }
         if (finite) {
-            for (i = 0; i < 6; i++) c->xhat[i] = next[i];
+            for (i = 0; i < FX_OBSERVER_STATES; i++) c->xhat[i] = next[i];
         }
         f0 = FX_LOOP.prefilter_phi[0][0] * c->xf[0] + FX_LOOP.prefilter_phi[0][1] * c->xf[1] +
              FX_LOOP.prefilter_gamma[0] * gamma_in;
