@@ -698,6 +698,11 @@ fn restore_sigpipe() {
 
 fn main() -> ExitCode {
     restore_sigpipe();
+    // Designed outer loops are kept between runs (keyed by the model and
+    // this executable; `FLEXID_CACHE=off` turns it off).
+    if let Some(dir) = estimator_codegen::cache::default_dir() {
+        estimator_codegen::cache::enable(dir);
+    }
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         // clap's format and exit code 2, as for a value clap itself refuses.

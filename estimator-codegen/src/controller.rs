@@ -130,7 +130,7 @@ pub const VERIFY_MODES: usize = 5;
 pub const VERIFY_DAMPING: [f64; 2] = [0.0, 0.01];
 
 /// The discrete observer of one row (the runtime's `Observer`).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ObserverDesign {
     /// ω_d, rad/s, of the deflection pair (placed; for a recovery observer
     /// the slowest pole of its error dynamics).
@@ -193,7 +193,7 @@ impl ObserverDesign {
 }
 
 /// The low-pass on the measured Γc (shared by every row).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Prefilter {
     /// ω_p, rad/s (a double real pole).
     pub omega: f64,
@@ -204,7 +204,7 @@ pub struct Prefilter {
 }
 
 /// One verification of one row on one plant.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlantCheck {
     /// `lumped:N`, `single` or `distributed:5`.
     pub plant: String,
@@ -239,7 +239,7 @@ pub struct PlantCheck {
 }
 
 /// The worst case of a row's step over the switch times.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SwitchCheck {
     /// The switch times simulated, s.
     pub switch_times_s: Vec<f64>,
@@ -256,7 +256,7 @@ pub struct SwitchCheck {
 }
 
 /// A designed and verified row.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RowDesign {
     /// kg.
     pub payload: f64,
@@ -283,7 +283,7 @@ impl RowDesign {
 }
 
 /// The outer loop of a model: structure, shared filters and the verified rows.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ControllerDesign {
     /// Observer or paper.
     pub structure: Structure,
@@ -528,18 +528,7 @@ pub fn observer_ltr(
     }
     // The slowest pole of the error dynamics e⁺ = (I − L C)Φ e, as ω and ζ.
     let err = (M6::identity() - l * c) * phi;
-    let (mut omega_d, mut zeta_d) = (f64::INFINITY, 1.0);
-    for z in err.complex_eigenvalues().iter() {
-        let s = z.ln() / period;
-        let w = s.norm();
-        if w < omega_d {
-            omega_d = w;
-            zeta_d = if w > 0.0 { -s.re / w } else { 1.0 };
-        }
-    }
-    if !omega_d.is_finite() || omega_d <= 0.0 || !zeta_d.is_finite() {
-        return None;
-    }
+    let (omega_d, zeta_d) = slowest_pole(err.complex_eigenvalues().iter().copied(), period)?;
     Some(ObserverDesign::one_mode(
         omega_d,
         zeta_d,
@@ -548,6 +537,24 @@ pub fn observer_ltr(
         &gam,
         |i| [l[(i, 0)], l[(i, 1)]],
     ))
+}
+
+/// The slowest of discrete poles `z` at `period`, as (ω, ζ) of
+/// s = ln z / T; `None` when it is not a finite positive frequency.
+pub(crate) fn slowest_pole(
+    poles: impl IntoIterator<Item = nalgebra::Complex<f64>>,
+    period: f64,
+) -> Option<(f64, f64)> {
+    let (mut omega, mut zeta) = (f64::INFINITY, 1.0);
+    for z in poles {
+        let s = z.ln() / period;
+        let w = s.norm();
+        if w < omega {
+            omega = w;
+            zeta = if w > 0.0 { -s.re / w } else { 1.0 };
+        }
+    }
+    (omega.is_finite() && omega > 0.0 && zeta.is_finite()).then_some((omega, zeta))
 }
 
 /// q of the recovery observers tried ([`observer_ltr`]), rad⁻² of θm_ref
@@ -942,44 +949,18 @@ fn design_row(
                 let mut cands = Vec::new();
                 for obs in family.flatten() {
                     let ctrl = observer_controller(gains, &obs, pf);
-                    let mut margin = f64::INFINITY;
-                    for p in std::iter::once(&own).chain(robust) {
-                        for c in verify_on(model, p, &ctrl, false, None)? {
-                            margin = margin.min(c.min_damping - c.required_damping);
-                        }
-                    }
-                    cands.push((margin, obs, ctrl));
-                }
-                // Largest margin first: the candidate that adds the most
-                // damping to the least damped mode. The first that passes every
-                // check (its steps, switched steps too) is the row; once the
-                // margin is missed so is it by the rest, and the best is kept
-                // for the error message.
-                cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-                for (margin, obs, ctrl) in cands {
-                    if margin < 0.0 && first.is_some() {
-                        break;
-                    }
-                    // The row's own steps first (a few simulations): a
-                    // candidate that misses them is not simulated further.
-                    if first.is_some()
-                        && !verify_on(model, own, &ctrl, true, None)?
-                            .iter()
-                            .all(|c| c.ok)
-                    {
-                        continue;
-                    }
-                    let checks = check_all(&ctrl, Some(&obs))?;
-                    let row = RowDesign {
-                        payload,
+                    let margin = candidate_margin(model, own, robust, &ctrl)?;
+                    cands.push(Candidate {
+                        margin,
                         gains,
-                        observer: Some(obs),
-                        checks,
-                    };
-                    if row.ok() {
-                        return Ok(row);
-                    }
-                    first.get_or_insert(row);
+                        observer: obs,
+                        ctrl,
+                    });
+                }
+                if let Some(row) =
+                    first_verified(model, payload, own, robust, from, cands, &mut first)?
+                {
+                    return Ok(row);
                 }
             }
             first.ok_or_else(|| {
@@ -999,6 +980,89 @@ fn design_row(
             })
         }
     }
+}
+
+/// One candidate loop of a row: its gains, observer, linear controller and
+/// damping margin over the row's plants.
+struct Candidate {
+    margin: f64,
+    gains: Gains,
+    observer: ObserverDesign,
+    ctrl: LinearController,
+}
+
+/// The smallest damping margin (ζ − required) of `ctrl` from the poles
+/// alone, on the row's own plants and the robust payloads'.
+fn candidate_margin(
+    model: &Model,
+    own: &SampledPlants,
+    robust: &[&SampledPlants],
+    ctrl: &LinearController,
+) -> Result<f64, ControllerError> {
+    let mut margin = f64::INFINITY;
+    for p in std::iter::once(&own).chain(robust) {
+        for c in verify_on(model, p, ctrl, false, None)? {
+            margin = margin.min(c.min_damping - c.required_damping);
+        }
+    }
+    Ok(margin)
+}
+
+/// The first of `cands`, largest margin first (the candidate that adds the
+/// most damping to the least damped mode), that passes every check of the
+/// row: its steps, its switched steps, the robust payloads' margins. Once
+/// the margin is missed so is it by the rest. The best failure is kept in
+/// `first` for the error message.
+fn first_verified(
+    model: &Model,
+    payload: f64,
+    own: &SampledPlants,
+    robust: &[&SampledPlants],
+    from: Option<SwitchFrom<'_>>,
+    mut cands: Vec<Candidate>,
+    first: &mut Option<RowDesign>,
+) -> Result<Option<RowDesign>, ControllerError> {
+    cands.sort_by(|a, b| b.margin.total_cmp(&a.margin));
+    for c in cands {
+        if c.margin < 0.0 && first.is_some() {
+            break;
+        }
+        // The row's own steps first (a few simulations): a candidate that
+        // misses them is not simulated further.
+        if first.is_some()
+            && !verify_on(model, own, &c.ctrl, true, None)?
+                .iter()
+                .all(|c| c.ok)
+        {
+            continue;
+        }
+        let switch = from.map(|f| {
+            (
+                f,
+                SwitchRow {
+                    gains: c.gains,
+                    observer: &c.observer,
+                },
+            )
+        });
+        let mut checks = verify_on(model, own, &c.ctrl, true, switch)?;
+        for p in robust {
+            if p.payload != payload {
+                checks.extend(verify_on(model, p, &c.ctrl, false, None)?);
+            }
+        }
+        let row = RowDesign {
+            payload,
+            gains: c.gains,
+            observer: Some(c.observer),
+            checks,
+        };
+        if row.ok() {
+            return Ok(Some(row));
+        }
+        first.get_or_insert(row);
+    }
+    Ok(None)
 }
 
 /// Settling-pole factors κ of the modal design (p = κ/t_s), in the order
@@ -1043,53 +1107,18 @@ fn design_modal_row(
                         continue;
                     };
                     let ctrl = observer_controller(gains, &obs, pf);
-                    let mut margin = f64::INFINITY;
-                    for pl in std::iter::once(&own).chain(robust) {
-                        for c in verify_on(model, pl, &ctrl, false, None)? {
-                            margin = margin.min(c.min_damping - c.required_damping);
-                        }
-                    }
-                    cands.push((margin, gains, obs, ctrl));
+                    let margin = candidate_margin(model, own, robust, &ctrl)?;
+                    cands.push(Candidate {
+                        margin,
+                        gains,
+                        observer: obs,
+                        ctrl,
+                    });
                 }
             }
         }
-        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-        for (margin, gains, obs, ctrl) in cands {
-            if margin < 0.0 && first.is_some() {
-                break;
-            }
-            if first.is_some()
-                && !verify_on(model, own, &ctrl, true, None)?
-                    .iter()
-                    .all(|c| c.ok)
-            {
-                continue;
-            }
-            let switch = from.map(|f| {
-                (
-                    f,
-                    SwitchRow {
-                        gains,
-                        observer: &obs,
-                    },
-                )
-            });
-            let mut checks = verify_on(model, own, &ctrl, true, switch)?;
-            for pl in robust {
-                if pl.payload != payload {
-                    checks.extend(verify_on(model, pl, &ctrl, false, None)?);
-                }
-            }
-            let row = RowDesign {
-                payload,
-                gains,
-                observer: Some(obs),
-                checks,
-            };
-            if row.ok() {
-                return Ok(row);
-            }
-            first.get_or_insert(row);
+        if let Some(row) = first_verified(model, payload, own, robust, from, cands, &mut first)? {
+            return Ok(row);
         }
     }
     first.ok_or_else(|| {

@@ -23,6 +23,7 @@
 //! zoh delays every path by the same T/2 and is nearly as good. Tustin is the
 //! default.
 
+pub mod cache;
 pub mod codegen;
 pub mod constants;
 pub mod controller;
@@ -159,7 +160,7 @@ pub struct Discretized {
 
 /// The outer loop of a model: the paper rule's gain table (checked on the
 /// design model) and the design verified on the arm.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ControllerParts {
     /// The paper rule's gain table and the nominal gains (§4.4); for
     /// structure `modal`, which does not use the rule, the verified rows'
@@ -179,7 +180,16 @@ impl Discretized {
     /// `[controller]` that cannot be met is an error here only.
     pub fn controller_parts(&self) -> Result<Option<&ControllerParts>, CodegenError> {
         self.controller_cell
-            .get_or_init(|| design_parts(&self.model))
+            .get_or_init(|| {
+                if let Some(parts) = cache::load(&self.model) {
+                    return Ok(Some(parts));
+                }
+                let r = design_parts(&self.model);
+                if let Ok(Some(parts)) = &r {
+                    cache::store(&self.model, parts);
+                }
+                r
+            })
             .as_ref()
             .map(Option::as_ref)
             .map_err(Clone::clone)

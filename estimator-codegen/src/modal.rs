@@ -296,7 +296,7 @@ pub fn kalman(mm: &ModalModel, q: f64, rho: f64) -> Option<DMatrix<f64>> {
 }
 
 /// The parameters of one modal row (reported in `derive_report.json`).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ModalDesign {
     /// The dominant double pole −p, rad/s (placed at −p·1.05 and −p/1.05).
     pub settling_pole: f64,
@@ -342,18 +342,8 @@ pub fn modal_row(
     c[(0, 0)] = 1.0;
     c[(1, 5)] = 1.0;
     let err = (DMatrix::<f64>::identity(n, n) - &l * &c) * &mm.phi;
-    let (mut omega_d, mut zeta_d) = (f64::INFINITY, 1.0);
-    for z in err.complex_eigenvalues().iter() {
-        let s = z.ln() / model.period;
-        let w = s.norm();
-        if w < omega_d {
-            omega_d = w;
-            zeta_d = if w > 0.0 { -s.re / w } else { 1.0 };
-        }
-    }
-    if !omega_d.is_finite() || omega_d <= 0.0 || !zeta_d.is_finite() {
-        return None;
-    }
+    let (omega_d, zeta_d) =
+        crate::controller::slowest_pole(err.complex_eigenvalues().iter().copied(), model.period)?;
     let obs = ObserverDesign {
         omega_d,
         zeta_d,

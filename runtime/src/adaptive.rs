@@ -25,7 +25,11 @@
 //!   are chosen per row at build time so that no bending mode of the arm
 //!   loses damping (`estimator_codegen::controller`; verified on the
 //!   distributed beam). The gains switch to the verified row nearest to the
-//!   identified payload.
+//!   identified payload. A row of the modal design
+//!   (`estimator_codegen::modal`: the motor and the first two bending
+//!   modes) runs through the same code: its observer fills all eight
+//!   states, and its `feedback` row acts beside the PD law
+//!   (`θm_ref = … − Σ fⱼ x̂ⱼ`); a one-mode row leaves both at zero.
 //! - `Paper`: θ̂t = θm − Γc/c (Eq. 41) and a backward difference through a
 //!   first-order low-pass; gains interpolated. Unstable in the second
 //!   bending mode of a real arm (spillover, §5.2); kept to show that.

@@ -128,7 +128,7 @@ impl SampledPlant {
     /// The same plant with the controller's output applied `delay` s after
     /// the sample it was computed from (τ ∈ [0, T]): the previous output is
     /// held over [kT, kT + τ), the new one over [kT + τ, (k+1)T), so
-    /// x[k+1] = Φ x[k] + Γ u[k] + Γ_prev u[k−1] with Γ + Γ_prev the
+    /// `x[k+1] = Φ x[k] + Γ u[k] + Γ_prev u[k−1]` with Γ + Γ_prev the
     /// undelayed column. τ = 0 returns the plant unchanged.
     pub fn with_delay(&self, delay: f64) -> Result<SampledPlant, SimError> {
         if !(delay.is_finite() && (0.0..=self.period).contains(&delay)) {
