@@ -948,14 +948,7 @@ fn design_row(
             for family in families {
                 let mut cands = Vec::new();
                 for obs in family.flatten() {
-                    let ctrl = observer_controller(gains, &obs, pf);
-                    let margin = candidate_margin(model, own, robust, &ctrl)?;
-                    cands.push(Candidate {
-                        margin,
-                        gains,
-                        observer: obs,
-                        ctrl,
-                    });
+                    cands.push(Candidate::new(model, own, robust, gains, obs, pf)?);
                 }
                 if let Some(row) =
                     first_verified(model, payload, own, robust, from, cands, &mut first)?
@@ -991,21 +984,32 @@ struct Candidate {
     ctrl: LinearController,
 }
 
-/// The smallest damping margin (ζ − required) of `ctrl` from the poles
-/// alone, on the row's own plants and the robust payloads'.
-fn candidate_margin(
-    model: &Model,
-    own: &SampledPlants,
-    robust: &[&SampledPlants],
-    ctrl: &LinearController,
-) -> Result<f64, ControllerError> {
-    let mut margin = f64::INFINITY;
-    for p in std::iter::once(&own).chain(robust) {
-        for c in verify_on(model, p, ctrl, false, None)? {
-            margin = margin.min(c.min_damping - c.required_damping);
+impl Candidate {
+    /// The candidate of `gains` and `observer` with the Γc low-pass `pf`,
+    /// its margin the smallest (ζ − required) from the poles alone on the
+    /// row's own plants and the robust payloads'.
+    fn new(
+        model: &Model,
+        own: &SampledPlants,
+        robust: &[&SampledPlants],
+        gains: Gains,
+        observer: ObserverDesign,
+        pf: &Prefilter,
+    ) -> Result<Candidate, ControllerError> {
+        let ctrl = observer_controller(gains, &observer, pf);
+        let mut margin = f64::INFINITY;
+        for p in std::iter::once(&own).chain(robust) {
+            for c in verify_on(model, p, &ctrl, false, None)? {
+                margin = margin.min(c.min_damping - c.required_damping);
+            }
         }
+        Ok(Candidate {
+            margin,
+            gains,
+            observer,
+            ctrl,
+        })
     }
-    Ok(margin)
 }
 
 /// The first of `cands`, largest margin first (the candidate that adds the
@@ -1106,14 +1110,7 @@ fn design_modal_row(
                     else {
                         continue;
                     };
-                    let ctrl = observer_controller(gains, &obs, pf);
-                    let margin = candidate_margin(model, own, robust, &ctrl)?;
-                    cands.push(Candidate {
-                        margin,
-                        gains,
-                        observer: obs,
-                        ctrl,
-                    });
+                    cands.push(Candidate::new(model, own, robust, gains, obs, pf)?);
                 }
             }
         }
