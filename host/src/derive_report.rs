@@ -141,7 +141,7 @@ pub fn gains_json(m: &model_derive::Model, d: &Discretized) -> Result<Value, Str
                     "payload_kg": r.payload,
                     "kp": r.gains.kp,
                     "kv": r.gains.kv,
-                    "observer": r.observer.as_ref().map(|o| json!({"omega_d": o.omega_d, "zeta_d": o.zeta_d, "recovery": o.recovery})),
+                    "observer": r.observer.as_ref().map(|o| json!({"omega_d": o.omega_d, "zeta_d": o.zeta_d, "recovery": o.recovery, "states": o.order, "modal": o.modal, "feedback": &o.feedback[..o.order]})),
                     "plants": r.checks,
                 }))
                 .collect::<Vec<_>>()
