@@ -504,28 +504,13 @@ pub fn observer_ltr(
     let mut c = SMatrix::<f64, 2, 6>::zeros();
     c[(0, 0)] = 1.0;
     c[(1, 5)] = 1.0;
-    let r = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, rho * stiffness * stiffness);
-    // A small floor on every state keeps the Riccati recursion regular.
-    let qd = gam * gam.transpose() * q + M6::identity() * (1e-12 * q.max(1.0));
-    let mut p = qd;
-    let mut l = SMatrix::<f64, 6, 2>::zeros();
-    for _ in 0..20_000 {
-        let s = c * p * c.transpose() + r;
-        let si = s.try_inverse()?;
-        let nl = p * c.transpose() * si;
-        let post = (M6::identity() - nl * c) * p;
-        let next = phi * post * phi.transpose() + qd;
-        let next = (next + next.transpose()) * 0.5;
-        let done = (nl - l).norm() <= 1e-13 * nl.norm().max(1e-300);
-        l = nl;
-        p = next;
-        if done {
-            break;
-        }
-    }
-    if !l.iter().all(|v| v.is_finite()) {
-        return None;
-    }
+    let ld = kalman_gain(
+        &DMatrix::from_fn(6, 6, |i, j| phi[(i, j)]),
+        &DVector::from_fn(6, |i, _| gam[i]),
+        q,
+        rho * stiffness * stiffness,
+    )?;
+    let l = SMatrix::<f64, 6, 2>::from_fn(|i, j| ld[(i, j)]);
     // The slowest pole of the error dynamics e⁺ = (I − L C)Φ e, as ω and ζ.
     let err = (M6::identity() - l * c) * phi;
     let (omega_d, zeta_d) = slowest_pole(err.complex_eigenvalues().iter().copied(), period)?;
@@ -537,6 +522,44 @@ pub fn observer_ltr(
         &gam,
         |i| [l[(i, 0)], l[(i, 1)]],
     ))
+}
+
+/// The steady-state current-estimator Kalman gain (N × 2) of a design
+/// model (Φ, Γ) whose measurements are θm (state 0, variance 1) and the
+/// low-passed Γc (state 5, variance `r_gamma`), with a fictitious process
+/// noise `q`·ΓΓᵀ entering with θm_ref (the recovery form; shared by the
+/// one-mode [`observer_ltr`] and the modal design).
+pub(crate) fn kalman_gain(
+    phi: &DMatrix<f64>,
+    gam: &DVector<f64>,
+    q: f64,
+    r_gamma: f64,
+) -> Option<DMatrix<f64>> {
+    let n = phi.nrows();
+    let mut c = DMatrix::<f64>::zeros(2, n);
+    c[(0, 0)] = 1.0;
+    c[(1, 5)] = 1.0;
+    let r = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, r_gamma]);
+    let id = DMatrix::<f64>::identity(n, n);
+    // A small floor on every state keeps the Riccati recursion regular.
+    let qd = gam * gam.transpose() * q + &id * (1e-12 * q.max(1.0));
+    let mut p = qd.clone();
+    let mut l = DMatrix::<f64>::zeros(n, 2);
+    for _ in 0..20_000 {
+        let s = &c * &p * c.transpose() + &r;
+        let si = s.try_inverse()?;
+        let nl = &p * c.transpose() * si;
+        let post = (&id - &nl * &c) * &p;
+        let next = phi * post * phi.transpose() + &qd;
+        let next = (&next + next.transpose()) * 0.5;
+        let done = (&nl - &l).norm() <= 1e-13 * nl.norm().max(1e-300);
+        l = nl;
+        p = next;
+        if done {
+            break;
+        }
+    }
+    l.iter().all(|v| v.is_finite()).then_some(l)
 }
 
 /// The slowest of discrete poles `z` at `period`, as (ω, ζ) of

@@ -266,33 +266,8 @@ pub fn target_poles(
 /// Steady-state current-estimator Kalman gain (N × 2) of `mm` with process
 /// noise `q`·ΓΓᵀ, measurement variances 1 on θm and `rho`·c² on g2.
 pub fn kalman(mm: &ModalModel, q: f64, rho: f64) -> Option<DMatrix<f64>> {
-    let n = mm.order();
-    let phi = &mm.phi;
-    let gam = &mm.gamma;
     let c0 = mm.modes[0][2];
-    let mut c = DMatrix::<f64>::zeros(2, n);
-    c[(0, 0)] = 1.0;
-    c[(1, 5)] = 1.0;
-    let r = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, rho * c0 * c0]);
-    let id = DMatrix::<f64>::identity(n, n);
-    let qd = gam * gam.transpose() * q + &id * (1e-12 * q.max(1.0));
-    let mut p = qd.clone();
-    let mut l = DMatrix::<f64>::zeros(n, 2);
-    for _ in 0..20_000 {
-        let s = &c * &p * c.transpose() + &r;
-        let si = s.try_inverse()?;
-        let nl = &p * c.transpose() * si;
-        let post = (&id - &nl * &c) * &p;
-        let next = phi * post * phi.transpose() + &qd;
-        let next = (&next + next.transpose()) * 0.5;
-        let done = (&nl - &l).norm() <= 1e-13 * nl.norm().max(1e-300);
-        l = nl;
-        p = next;
-        if done {
-            break;
-        }
-    }
-    l.iter().all(|v| v.is_finite()).then_some(l)
+    crate::controller::kalman_gain(&mm.phi, &mm.gamma, q, rho * c0 * c0)
 }
 
 /// The parameters of one modal row (reported in `derive_report.json`).

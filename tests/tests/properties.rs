@@ -575,7 +575,7 @@ fn zoh_discretization_terminates_on_a_huge_mass() {
     }
 }
 
-/// Found by `parser_never_panics_on_mutated_valid_files` (CI, session 4):
+/// Found by `parser_never_panics_on_mutated_valid_files` in CI:
 /// `lab_arm.toml` with `youngs_modulus = 3.455443920505741e290` (finite,
 /// valid) made the outer loop's design run for minutes: the design model's
 /// mode ω₁ = √(c/(m l²)) ≈ 6.5e140 rad/s, and every candidate observer's
