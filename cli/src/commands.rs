@@ -198,13 +198,19 @@ pub fn reproduce(
     duration: f64,
     seeds: Option<usize>,
     pp_model: Option<&model_derive::Model>,
+    arms_structure: Option<model_derive::Structure>,
     json_out: bool,
 ) -> Result<(), String> {
     std::fs::create_dir_all(out)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", out.display()))?;
-    let r = flexid::reproduce::reproduce_all(tables, duration, seeds, pp_model, &|msg| {
-        eprintln!("{msg}")
-    })?;
+    let r = flexid::reproduce::reproduce_all(
+        tables,
+        duration,
+        seeds,
+        pp_model,
+        arms_structure,
+        &|msg| eprintln!("{msg}"),
+    )?;
     let json = json_out.then(|| r.json());
     let flexid::reproduce::Reproduction {
         tables: tabs,
@@ -494,6 +500,7 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
             "identified",
             "payloads",
             "reason",
+            "structure",
         ],
         rows.iter().map(|r| {
             vec![
@@ -519,6 +526,7 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
                 format!("{}", r.identified),
                 format!("{}", r.payloads),
                 r.reason.clone().unwrap_or_default(),
+                r.structure.unwrap_or_default().to_string(),
             ]
         }),
     )

@@ -137,6 +137,12 @@ fn at_least_one(s: &str) -> Result<usize, String> {
     }
 }
 
+/// A `[controller] structure` name.
+fn structure(s: &str) -> Result<model_derive::Structure, String> {
+    model_derive::Structure::parse(s)
+        .ok_or_else(|| format!("`{s}` is not a structure (observer, modal or paper)"))
+}
+
 /// A damping ratio in [0, 1).
 fn damping_ratio(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -183,6 +189,10 @@ enum Command {
         /// moves them.
         #[arg(long)]
         pp_model: Option<PathBuf>,
+        /// For table arms: the `[controller] structure` every family file
+        /// asks for (observer, modal or paper; default: the files' default).
+        #[arg(long, value_parser = structure)]
+        structure: Option<model_derive::Structure>,
         /// One JSON document on stdout instead of text.
         #[arg(long)]
         json: bool,
@@ -435,6 +445,7 @@ fn run() -> Result<(), Failure> {
             duration,
             seeds,
             pp_model,
+            structure,
             json,
         } => {
             let tables = flexid::reproduce::parse_tables(&tables).map_err(usage)?;
@@ -442,7 +453,7 @@ fn run() -> Result<(), Failure> {
                 Some(p) => Some(load(p, &Default::default())?),
                 None => None,
             };
-            commands::reproduce(&out, &tables, duration, seeds, pp.as_ref(), json)?;
+            commands::reproduce(&out, &tables, duration, seeds, pp.as_ref(), structure, json)?;
         }
         Command::ExportC {
             model,

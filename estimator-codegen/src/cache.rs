@@ -23,7 +23,7 @@ use model_derive::Model;
 use crate::ControllerParts;
 
 /// The layout of a cache entry; bumped when [`ControllerParts`] changes.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 static DIR: OnceLock<(PathBuf, String)> = OnceLock::new();
 

@@ -472,6 +472,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             );
             let (g0, g1) = (lit(pgam[0]), lit(pgam[1]));
             let fault = Literal::u32_unsuffixed(lv.fault_samples);
+            let exact = lv.exact_handover;
             let nom_doc = format!(
                 " The nominal row, designed at {} kg (§4.4), verified on the arm at every payload of the table.",
                 c.nominal_payload
@@ -494,6 +495,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                     prefilter_phi: [[#p00, #p01], [#p10, #p11]],
                     prefilter_gamma: [#g0, #g1],
                     fault_samples: #fault,
+                    exact_handover: #exact,
                 };
                 /// The adaptive controller of Fig. 10 for this model.
                 /// (The gain table stays in flash: the controller holds a

@@ -106,6 +106,9 @@ pub struct LoopValues {
     pub prefilter_gamma: [f64; 2],
     /// Samples of a bad Γc before the controller faults.
     pub fault_samples: u32,
+    /// Every row's observer runs and a switch hands the identified row its
+    /// own state (the modal structure, [`crate::switching`]).
+    pub exact_handover: bool,
 }
 
 /// The outer loop's constants of `d` with the controller design `cd`.
@@ -123,5 +126,6 @@ pub fn loop_values(d: &Discretized, cd: &ControllerDesign) -> LoopValues {
         prefilter_phi,
         prefilter_gamma,
         fault_samples: cd.fault_samples,
+        exact_handover: cd.structure == model_derive::Structure::Modal,
     }
 }

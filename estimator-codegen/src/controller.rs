@@ -101,6 +101,11 @@ pub const OBSERVER_STATES: usize = 8;
 /// States of the one-mode design model `[θm, θ̇m, δ, δ̇, g1, g2]`.
 pub const ONE_MODE_STATES: usize = 6;
 
+/// The largest table of the modal structure: its runtime runs every row's
+/// observer (exact handover, [`crate::switching`]), and keeps room for this
+/// many (`runtime::gains::HANDOVER_ROWS`).
+pub const HANDOVER_ROWS: usize = 8;
+
 /// The most damping ratio the loop may take from a mode of a verification
 /// plant: every closed-loop pole must be at least as damped as
 /// ζ_plant − `DAMPING_MARGIN`.
@@ -253,6 +258,21 @@ pub struct SwitchCheck {
     pub worst_switch_s: f64,
     /// 1.6 t_s: the settling allowed after a switch, s.
     pub allowed_after_switch_s: f64,
+}
+
+impl PlantCheck {
+    /// The nominal row's criterion on a plant whose step is checked: the
+    /// margins, the overshoot within the specification and a step that
+    /// settles (2 %) within the simulated 4 t_s; not the 1.6 t_s of a row
+    /// (the identified row's switched steps own the settling).
+    pub fn carry(&mut self) {
+        if self.step_checked {
+            self.ok = self.min_damping >= self.required_damping
+                && self.spectral_radius.is_finite()
+                && self.overshoot_pct.is_some_and(|o| o <= MAX_OVERSHOOT_PCT)
+                && self.settling_s.is_some();
+        }
+    }
 }
 
 /// A designed and verified row.
@@ -974,7 +994,7 @@ fn design_row(
                     cands.push(Candidate::new(model, own, robust, gains, obs, pf)?);
                 }
                 if let Some(row) =
-                    first_verified(model, payload, own, robust, from, cands, &mut first)?
+                    first_verified(model, payload, own, robust, from, false, cands, &mut first)?
                 {
                     return Ok(row);
                 }
@@ -1039,13 +1059,17 @@ impl Candidate {
 /// most damping to the least damped mode), that passes every check of the
 /// row: its steps, its switched steps, the robust payloads' margins. Once
 /// the margin is missed so is it by the rest. The best failure is kept in
-/// `first` for the error message.
+/// `first` for the error message. With `carry` (the modal design's
+/// nominal row) the checks are [`PlantCheck::carry`]'s, and the step is
+/// checked at every robust payload too.
+#[allow(clippy::too_many_arguments)]
 fn first_verified(
     model: &Model,
     payload: f64,
     own: &SampledPlants,
     robust: &[&SampledPlants],
     from: Option<SwitchFrom<'_>>,
+    carry: bool,
     mut cands: Vec<Candidate>,
     first: &mut Option<RowDesign>,
 ) -> Result<Option<RowDesign>, ControllerError> {
@@ -1057,6 +1081,7 @@ fn first_verified(
         // The row's own steps first (a few simulations): a candidate that
         // misses them is not simulated further.
         if first.is_some()
+            && !carry
             && !verify_on(model, own, &c.ctrl, true, None)?
                 .iter()
                 .all(|c| c.ok)
@@ -1075,7 +1100,12 @@ fn first_verified(
         let mut checks = verify_on(model, own, &c.ctrl, true, switch)?;
         for p in robust {
             if p.payload != payload {
-                checks.extend(verify_on(model, p, &c.ctrl, false, None)?);
+                checks.extend(verify_on(model, p, &c.ctrl, carry, None)?);
+            }
+        }
+        if carry {
+            for c in &mut checks {
+                c.carry();
             }
         }
         let row = RowDesign {
@@ -1099,6 +1129,17 @@ fn first_verified(
 /// 0.9 t_s) where it verifies no row.
 pub const MODAL_KAPPA: [f64; 3] = [5.0, 4.0, 6.5];
 
+/// Settling-pole factors of the modal design's nominal row, in the order
+/// tried: [`MODAL_KAPPA`]'s first two, then slower ones. The nominal row
+/// runs the arm at whatever payload it carries until the estimator
+/// converges, so it is held to the overshoot and the margins at every
+/// payload of the table ([`PlantCheck::carry`]); on the family of arms no
+/// candidate at κ ≥ 4 kept the overshoot at the lightest and the heaviest
+/// payload of a 5× range, and a slower one often does. Its own settling is
+/// not the identified rows' 1.6 t_s: once identified, a row takes over
+/// (exact handover) and the switched steps check that settling.
+pub const MODAL_NOMINAL_KAPPA: [f64; 5] = [5.0, 4.0, 3.0, 2.5, 2.0];
+
 /// Damping the modal design places on the second mode.
 pub const MODAL_ZETA: [f64; 3] = [0.02, 0.1, 0.3];
 
@@ -1121,7 +1162,14 @@ fn design_modal_row(
     let alpha = ctl.motor_time_constant;
     let ts = ctl.settling_time;
     let mut first: Option<RowDesign> = None;
-    for kappa in MODAL_KAPPA {
+    // The nominal row carries every payload until it is identified.
+    let carry = from.is_none();
+    let kappas: &[f64] = if carry {
+        &MODAL_NOMINAL_KAPPA
+    } else {
+        &MODAL_KAPPA
+    };
+    for &kappa in kappas {
         let p = kappa / ts;
         let f = (1.0 / alpha).max(2.0 * p);
         let mut cands = Vec::new();
@@ -1137,7 +1185,9 @@ fn design_modal_row(
                 }
             }
         }
-        if let Some(row) = first_verified(model, payload, own, robust, from, cands, &mut first)? {
+        if let Some(row) =
+            first_verified(model, payload, own, robust, from, carry, cands, &mut first)?
+        {
             return Ok(row);
         }
     }
@@ -1288,6 +1338,13 @@ pub fn design_table(
         .map_err(|e| ControllerError(format!("{}: key `controller`: {e}", model.file)))?;
     }
     check_frequencies(model)?;
+    if ctl.structure == Structure::Modal && ctl.payloads.len() > HANDOVER_ROWS {
+        return Err(ControllerError(format!(
+            "{}: key `controller.payloads`: structure = \"modal\" runs every row's observer and has room for {HANDOVER_ROWS} rows, got {}",
+            model.file,
+            ctl.payloads.len()
+        )));
+    }
     let mut robust_payloads = ctl.payloads.clone();
     if !robust_payloads.contains(&ctl.nominal_payload) {
         robust_payloads.push(ctl.nominal_payload);
@@ -1318,6 +1375,7 @@ pub fn design_table(
                 },
                 prefilter: pf,
                 offset_decay,
+                exact: ctl.structure == Structure::Modal,
             })
         });
         let mut rows = Vec::new();

@@ -105,7 +105,22 @@ fn layout(fields: &[(usize, usize)]) -> usize {
     off.div_ceil(align) * align
 }
 
-fn state_sizes(d: &Discretized, ft: CFloat, has_controller: bool) -> StateSizes {
+/// Rows of the controller state's exact-handover observers: every row of a
+/// table that asks for it (the modal structure), else 1 (room kept, unused:
+/// C has no empty arrays).
+fn handover_rows(design: Option<&crate::controller::ControllerDesign>) -> usize {
+    match design {
+        Some(cd) if cd.structure == model_derive::Structure::Modal => cd.rows.len().max(1),
+        _ => 1,
+    }
+}
+
+fn state_sizes(
+    d: &Discretized,
+    ft: CFloat,
+    has_controller: bool,
+    handover_rows: usize,
+) -> StateSizes {
     let r = match ft {
         CFloat::F32 => 4,
         CFloat::F64 => 8,
@@ -128,9 +143,14 @@ fn state_sizes(d: &Discretized, ft: CFloat, has_controller: bool) -> StateSizes 
     let estimator = layout(&est);
     let controller = if has_controller {
         // The reals: kp, kv, source_payload, prev_theta, dtheta, offset;
-        // the observer's 8 states; the low-pass's 2; gamma_held, last_u,
-        // last_ref.
-        layout(&[(estimator, r.max(4)), (19 * r, r), (5 * 4, 4), (2 + 3, 1)])
+        // the observer's 8 states; the exact handover's 8 states per row;
+        // the low-pass's 2; gamma_held, last_u, last_ref.
+        layout(&[
+            (estimator, r.max(4)),
+            ((19 + 8 * handover_rows) * r, r),
+            (5 * 4, 4),
+            (2 + 3, 1),
+        ])
     } else {
         0
     };
@@ -526,7 +546,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
         let w = "the outer loop";
         let _ = writeln!(
             s,
-            "/* The outer loop's constants (runtime::LoopConfig). */\nstatic const fx_loop FX_LOOP = {{\n    {}, /* stiffness c = 3EI/l, N m/rad */\n    {}, /* 1/T */\n    {}, /* derivative_gain */\n    {}, /* offset_decay */\n    {}, /* observer structure */\n    {{{{{}, {}}}, {{{}, {}}}}}, /* prefilter_phi */\n    {{{}, {}}}, /* prefilter_gamma */\n    {}u, /* fault_samples */\n}};",
+            "/* The outer loop's constants (runtime::LoopConfig). */\nstatic const fx_loop FX_LOOP = {{\n    {}, /* stiffness c = 3EI/l, N m/rad */\n    {}, /* 1/T */\n    {}, /* derivative_gain */\n    {}, /* offset_decay */\n    {}, /* observer structure */\n    {{{{{}, {}}}, {{{}, {}}}}}, /* prefilter_phi */\n    {{{}, {}}}, /* prefilter_gamma */\n    {}u, /* fault_samples */\n    {}, /* exact_handover */\n}};",
             l.lit(w, lv.stiffness)?,
             l.lit(w, lv.inv_period)?,
             l.lit(w, lv.derivative_gain)?,
@@ -543,6 +563,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
             l.lit(w, lv.prefilter_gamma[0])?,
             l.lit(w, lv.prefilter_gamma[1])?,
             lv.fault_samples,
+            lv.exact_handover,
         );
     }
     Ok(s)
@@ -644,7 +665,8 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
             d.source_label
         )));
     }
-    let sizes = state_sizes(d, ft, has_controller);
+    let handover = handover_rows(design);
+    let sizes = state_sizes(d, ft, has_controller, handover);
     let (sqrt, fabs) = match ft {
         CFloat::F32 => ("sqrtf", "fabsf"),
         CFloat::F64 => ("sqrt", "fabs"),
@@ -677,6 +699,7 @@ pub fn export_c(d: &Discretized, ft: CFloat, cmsis: bool) -> Result<CExport, Exp
         )
         .replace("@HAS_CONTROLLER@", if has_controller { "1" } else { "0" })
         .replace("@GAIN_ROWS@", &gain_rows.to_string())
+        .replace("@HANDOVER_ROWS@", &handover.to_string())
         .replace("@SECTION_STORAGE@", &total.max(1).to_string())
         .replace(
             "@BANK_SECTION_STORAGE@",

@@ -13,7 +13,22 @@
 //!
 //! [`switched_step`] runs that sequence sample for sample, as the runtime
 //! does: the nominal row from rest, the switch at a given sample, then the
-//! identified row. [`crate::controller`] requires, of every row and for
+//! identified row.
+//!
+//! # Exact handover
+//!
+//! A modal row's state (two modes, each the share of the tip angle of a
+//! mode shape that depends on the payload) is not the nominal row's: on
+//! the family of arms, the nominal observer's state handed to the
+//! identified row made most rows overshoot right after an early switch
+//! (0.5–8 % at 0.05 t_s) although each row's own loop overshoots by less
+//! than 0.1 %. Mapping the state through what both rows estimate alike
+//! (the tip deflection and Γc) did not help: the nominal observer's error
+//! is in its dynamics, not in its coordinates. So the modal structure's
+//! runtime runs every row's observer on the command it issues (each row's
+//! own innovations), and a switch takes the identified row's own state
+//! ([`SwitchFrom::exact`]); the bumpless offset then only carries the
+//! difference of the two laws. [`crate::controller`] requires, of every row and for
 //! every switch time t_sw of [`SWITCH_FACTORS`]: overshoot within the
 //! specification, and 2 % settling by t_sw + 1.6 t_s.
 //!
@@ -48,6 +63,11 @@ pub struct SwitchFrom<'a> {
     pub prefilter: &'a Prefilter,
     /// e^(−T/τ_b).
     pub offset_decay: f64,
+    /// Every row's observer runs from the start and the switch takes the
+    /// identified row's own state (the modal structure;
+    /// `runtime::adaptive::LoopConfig::exact_handover`); otherwise the
+    /// nominal observer's state is kept.
+    pub exact: bool,
 }
 
 /// One row of the observer structure: its PD gains and its observer.
@@ -82,6 +102,7 @@ pub fn switched_step(
     let mut x = nalgebra::DVector::<f64>::zeros(plant.order());
     // From rest: the runtime's first-sample initialisation gives zeros.
     let mut xhat = [0.0; N];
+    let mut xhat2 = [0.0; N];
 
     let mut xf = [0.0; 2];
     let mut offset = 0.0;
@@ -97,20 +118,37 @@ pub fn switched_step(
         let o = row.observer;
         let e1 = theta_m - xhat[0];
         let e2 = xf[1] - xhat[5];
-        let xc: [f64; N] = std::array::from_fn(|i| xhat[i] + o.gain[i][0] * e1 + o.gain[i][1] * e2);
-        let (theta_hat, rate) = (xc[0] + xc[2] + xc[6], xc[1] + xc[3] + xc[7]);
-        let command =
-            |r: SwitchRow<'_>| law(r.gains, angle, theta_hat, rate) - r.observer.correction(&xc);
+        let mut xc: [f64; N] =
+            std::array::from_fn(|i| xhat[i] + o.gain[i][0] * e1 + o.gain[i][1] * e2);
+        // The identified row's own observer (exact handover), run on the
+        // same command and measurements before its switch.
+        let o2 = second.observer;
+        let xc2: [f64; N] = std::array::from_fn(|i| {
+            xhat2[i] + o2.gain[i][0] * (theta_m - xhat2[0]) + o2.gain[i][1] * (xf[1] - xhat2[5])
+        });
+        let command = |r: SwitchRow<'_>, xc: &[f64; N]| {
+            let (theta_hat, rate) = (xc[0] + xc[2] + xc[6], xc[1] + xc[3] + xc[7]);
+            law(r.gains, angle, theta_hat, rate) - r.observer.correction(xc)
+        };
         if k == switch_sample {
-            offset += command(row) - command(second);
+            let before = command(row, &xc);
+            if from.exact {
+                xc = xc2;
+            }
             row = second;
+            offset += before - command(row, &xc);
         }
-        let u = command(row) + offset;
+        let u = command(row, &xc) + offset;
         offset *= offset_decay;
         let o = row.observer;
         xhat = std::array::from_fn(|i| {
             o.gamma[i] * u + (0..N).map(|j| o.phi[i][j] * xc[j]).sum::<f64>()
         });
+        if from.exact {
+            xhat2 = std::array::from_fn(|i| {
+                o2.gamma[i] * u + (0..N).map(|j| o2.phi[i][j] * xc2[j]).sum::<f64>()
+            });
+        }
         let p = &prefilter.phi;
         let g = &prefilter.gamma;
         xf = [

@@ -607,13 +607,15 @@ pub const DEFAULT_SEEDS: usize = 2000;
 /// Monte Carlo seeds (default [`DEFAULT_SEEDS`]; `min(seeds,
 /// tablepp::CYCLES)` pick-and-place cycles, on `pp_model` or else
 /// `tablepp::MODEL`; `seeds` family arms, default
-/// `tablearms::DEFAULT_ARMS`); `log` receives the announcements and the
+/// `tablearms::DEFAULT_ARMS`, each file asking for `arms_structure` where
+/// given); `log` receives the announcements and the
 /// progress lines the CLI prints on stderr.
 pub fn reproduce_all(
     tables: &[String],
     duration: f64,
     seeds: Option<usize>,
     pp_model: Option<&Model>,
+    arms_structure: Option<model_derive::Structure>,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Reproduction, String> {
     let arms = seeds.unwrap_or(crate::tablearms::DEFAULT_ARMS);
@@ -702,7 +704,7 @@ pub fn reproduce_all(
             100.0 * a::NOISE_SHARE,
             a::ENCODER_STEP
         ));
-        a::table(arms, &progress("arms"))
+        a::table(arms, arms_structure, &progress("arms"))
     } else {
         vec![]
     };

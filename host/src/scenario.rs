@@ -525,6 +525,7 @@ pub fn host_loop<T: runtime::real::Real>(
         prefilter_phi: v.prefilter_phi.map(|r| r.map(T::from_f64)),
         prefilter_gamma: v.prefilter_gamma.map(T::from_f64),
         fault_samples: v.fault_samples,
+        exact_handover: v.exact_handover,
     };
     (cd.rows.iter().map(row).collect(), row(&cd.nominal), cfg)
 }

@@ -78,6 +78,9 @@ pub struct Row {
     pub identified: usize,
     /// Payloads run.
     pub payloads: usize,
+    /// The `[controller] structure` designed (`None`: the file did not
+    /// parse).
+    pub structure: Option<&'static str>,
 }
 
 /// The scenario of one payload.
@@ -105,8 +108,9 @@ fn scenario(a: &Arm, payload: f64, noise_variance: f64) -> Scenario {
     }
 }
 
-/// The row of the arm of `seed`.
-pub fn row(seed: u64) -> Row {
+/// The row of the arm of `seed`, its file asking for `structure` where
+/// given (`[controller] structure`; else the file's default).
+pub fn row(seed: u64, structure: Option<model_derive::Structure>) -> Row {
     let a = arm(seed);
     let mut r = Row {
         seed,
@@ -133,8 +137,19 @@ pub fn row(seed: u64) -> Row {
         settling_ratio_max: None,
         identified: 0,
         payloads: 0,
+        structure: None,
     };
-    let model = a.model();
+    let model = a.model().map(|mut m| {
+        if let (Some(s), Some(c)) = (structure, m.controller.as_mut()) {
+            c.structure = s;
+        }
+        m
+    });
+    r.structure = model
+        .as_ref()
+        .ok()
+        .and_then(|m| m.controller.as_ref())
+        .map(|c| c.structure.as_str());
     let d = match model
         .clone()
         .and_then(|m| estimator_codegen::discretize_default(&m).map_err(|e| e.to_string()))
@@ -198,14 +213,18 @@ pub fn row(seed: u64) -> Row {
 }
 
 /// The family's first `arms` arms, in parallel; `progress(k, n)` after each.
-pub fn table(arms: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<Row> {
+pub fn table(
+    arms: usize,
+    structure: Option<model_derive::Structure>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<Row> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let done = AtomicUsize::new(0);
     (0..arms as u64)
         .into_par_iter()
         .map(|s| {
-            let r = row(s);
+            let r = row(s, structure);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, arms);
             r
         })

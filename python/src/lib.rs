@@ -575,7 +575,7 @@ fn reproduce(
         return Err(value_err("seeds: must be at least 1"));
     }
     py.allow_threads(move || {
-        let r = flexid::reproduce::reproduce_all(&tables, duration, seeds, None, &|_| {})?;
+        let r = flexid::reproduce::reproduce_all(&tables, duration, seeds, None, None, &|_| {})?;
         serde_json::to_string(&r.json()).map_err(|e| e.to_string())
     })
     .map_err(value_err)

@@ -30,6 +30,14 @@
 //!   modes) runs through the same code: its observer fills all eight
 //!   states, and its `feedback` row acts beside the PD law
 //!   (`θm_ref = … − Σ fⱼ x̂ⱼ`); a one-mode row leaves both at zero.
+//!   With [`LoopConfig::exact_handover`] (the modal structure) every
+//!   row's observer runs on the issued command from the start, each on its
+//!   own innovations, and a switch takes the identified row's own state
+//!   instead of the nominal observer's: a modal row's mode coordinates
+//!   depend on its payload, and the nominal observer's state, handed over,
+//!   made the arm overshoot after an early switch
+//!   (`estimator_codegen::switching`). The cost is one observer update
+//!   per row and sample, the same on every sample.
 //! - `Paper`: θ̂t = θm − Γc/c (Eq. 41) and a backward difference through a
 //!   first-order low-pass; gains interpolated. Unstable in the second
 //!   bending mode of a real arm (spillover, §5.2); kept to show that.
@@ -51,7 +59,9 @@
 
 use crate::estimator::{Config, Estimator, Identification, Settings, Status, Step};
 use crate::filters::EstimatorFilters;
-use crate::gains::{GainRow, Gains, OBSERVER_STATES, interpolate, nearest, tip_estimate};
+use crate::gains::{
+    GainRow, Gains, HANDOVER_ROWS, OBSERVER_STATES, Observer, interpolate, nearest, tip_estimate,
+};
 use crate::real::Real;
 
 /// Why the gains in use were chosen.
@@ -124,6 +134,11 @@ pub struct LoopConfig<T> {
     pub prefilter_gamma: [T; 2],
     /// Fault threshold: rejected samples (leaky count, see the module docs).
     pub fault_samples: u32,
+    /// Run every table row's observer (up to [`HANDOVER_ROWS`]) and hand
+    /// the identified row its own state at a switch (see the module docs);
+    /// `false` keeps the observer's state across a switch (the one-mode
+    /// rows, whose states mean the same in every row).
+    pub exact_handover: bool,
 }
 
 /// The adaptive controller: estimator + gain table + PD law. `G` stores the
@@ -145,6 +160,8 @@ pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
     offset: T,
     /// Observer prediction x̂(k|k−1).
     xhat: [T; OBSERVER_STATES],
+    /// Each table row's own prediction (exact handover).
+    xrows: [[T; OBSERVER_STATES]; HANDOVER_ROWS],
     /// Γc low-pass state.
     xf: [T; 2],
     /// The last accepted Γc.
@@ -197,6 +214,7 @@ impl<
             started: false,
             offset: T::ZERO,
             xhat: [T::ZERO; OBSERVER_STATES],
+            xrows: [[T::ZERO; OBSERVER_STATES]; HANDOVER_ROWS],
             xf: [T::ZERO; 2],
             gamma_held: T::ZERO,
             last_u: T::ZERO,
@@ -236,6 +254,7 @@ impl<
         self.started = false;
         self.offset = T::ZERO;
         self.xhat = [T::ZERO; OBSERVER_STATES];
+        self.xrows = [[T::ZERO; OBSERVER_STATES]; HANDOVER_ROWS];
         self.xf = [T::ZERO; 2];
         self.gamma_held = T::ZERO;
         self.last_u = T::ZERO;
@@ -328,22 +347,37 @@ impl<
                 T::ZERO,
             ];
             self.xf = [gamma_in, gamma_in];
+            self.xrows = [self.xhat; HANDOVER_ROWS];
             self.last_u = th;
         }
 
         // The tip estimate and its rate for the law.
         let mut xc = self.xhat;
-        let (theta_hat, rate) = match self.config.structure {
+        // Every row's own observer (exact handover), corrected in place.
+        let rows = if self.config.exact_handover && self.config.structure == Structure::Observer {
+            self.table.as_ref().len().min(HANDOVER_ROWS)
+        } else {
+            0
+        };
+        let (mut theta_hat, mut rate) = match self.config.structure {
             Structure::Observer => {
-                let o = &self.row_ref().observer;
-                let e1 = if theta_ok {
-                    theta_m - self.xhat[0]
-                } else {
-                    T::ZERO
+                let g = self.xf[1];
+                let correct = |o: &Observer<T>, x: &mut [T; OBSERVER_STATES]| {
+                    let e1 = if theta_ok { theta_m - x[0] } else { T::ZERO };
+                    let e2 = g - x[5];
+                    for (i, x) in x.iter_mut().enumerate() {
+                        *x = *x + o.gain[i][0] * e1 + o.gain[i][1] * e2;
+                    }
                 };
-                let e2 = self.xf[1] - self.xhat[5];
-                for (i, x) in xc.iter_mut().enumerate() {
-                    *x = *x + o.gain[i][0] * e1 + o.gain[i][1] * e2;
+                correct(&self.row_ref().observer, &mut xc);
+                for (r, x) in self
+                    .table
+                    .as_ref()
+                    .iter()
+                    .zip(self.xrows.iter_mut())
+                    .take(rows)
+                {
+                    correct(&r.observer, x);
                 }
                 tip_estimate(&xc)
             }
@@ -383,6 +417,10 @@ impl<
             if let Some((row, g)) = chosen {
                 let before = Self::law(self.gains, theta_t_ref, theta_hat, rate)
                     - self.correction(self.row, &xc);
+                if let Some(own) = row.filter(|&i| i < rows).map(|i| self.xrows[i]) {
+                    xc = own;
+                    (theta_hat, rate) = tip_estimate(&xc);
+                }
                 let after = Self::law(g, theta_t_ref, theta_hat, rate) - self.correction(row, &xc);
                 let jump = before - after;
                 if jump.is_finite() {
@@ -426,6 +464,26 @@ impl<
             }
             if next.iter().all(|v| v.is_finite()) {
                 self.xhat = next;
+            }
+            for (r, x) in self
+                .table
+                .as_ref()
+                .iter()
+                .zip(self.xrows.iter_mut())
+                .take(rows)
+            {
+                let o = &r.observer;
+                let mut next = [T::ZERO; OBSERVER_STATES];
+                for (i, n) in next.iter_mut().enumerate() {
+                    let mut acc = o.gamma[i] * u;
+                    for (j, v) in x.iter().enumerate() {
+                        acc = acc + o.phi[i][j] * *v;
+                    }
+                    *n = acc;
+                }
+                if next.iter().all(|v| v.is_finite()) {
+                    *x = next;
+                }
             }
             let p = &self.config.prefilter_phi;
             let g = &self.config.prefilter_gamma;

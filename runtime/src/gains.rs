@@ -21,6 +21,12 @@ pub struct Gains<T> {
 /// six-state observer would.
 pub const OBSERVER_STATES: usize = 8;
 
+/// Rows whose observers the adaptive loop runs side by side when its
+/// table asks for the exact handover (`LoopConfig::exact_handover`, the
+/// modal structure): a table of the modal structure has at most this many
+/// rows (checked at build time).
+pub const HANDOVER_ROWS: usize = 8;
+
 /// The tip angle and its rate estimated from an observer state:
 /// θ̂t = θm + Σ δ_j (δ₁ = x₂, δ₂ = x₆).
 pub fn tip_estimate<T: Real>(x: &[T; OBSERVER_STATES]) -> (T, T) {

@@ -248,3 +248,69 @@ fn a_modal_row_runs_in_the_runtime_as_it_was_verified() {
         "settling {st} s against {vst} s"
     );
 }
+
+/// The modal structure's gain switch in the runtime (every row's observer
+/// running, the identified row handed its own state) is the switch the
+/// design verified (`estimator_codegen::switching::switched_step` with
+/// `exact`): the steel test arm at its lightest payload, noise-free on the
+/// damped distributed beam with the computation delay, switched where the
+/// runtime's estimator converged, against the design's simulation of that
+/// switch at that sample.
+#[test]
+fn a_modal_switch_runs_in_the_runtime_as_it_was_verified() {
+    use estimator_codegen::switching::{SwitchFrom, SwitchRow, switched_step};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/steel_rod.toml");
+    let m = Model::from_path(&path).unwrap();
+    let d = estimator_codegen::discretize_default(&m).unwrap();
+    let cd = d.controller().unwrap().expect("a verified modal table");
+    let ctl = m.controller.as_ref().unwrap();
+    let payload = ctl.payloads[0];
+    let sc = scenario(
+        &m,
+        payload,
+        PlantKind::Distributed(5),
+        0.01,
+        4.0 * ctl.settling_time,
+    );
+    let o = run::<f64>(&d, &sc, None, true).unwrap();
+    let k = o.sample.expect("the runtime's estimator converges");
+    let row = cd
+        .rows
+        .iter()
+        .find(|r| Some((r.gains.kp, r.gains.kv)) == o.gains)
+        .expect("switched to a table row");
+    assert_eq!(row.payload, payload, "the identified row");
+    let plant = simulator::SampledPlant::new(&sc.plant, m.period)
+        .unwrap()
+        .with_delay(ctl.computation_delay)
+        .unwrap();
+    let from = SwitchFrom {
+        nominal: SwitchRow {
+            gains: cd.nominal.gains,
+            observer: cd.nominal.observer.as_ref().unwrap(),
+        },
+        prefilter: cd.prefilter.as_ref().unwrap(),
+        offset_decay: cd.offset_decay,
+        exact: true,
+    };
+    let to = SwitchRow {
+        gains: row.gains,
+        observer: row.observer.as_ref().unwrap(),
+    };
+    let v = switched_step(&plant, from, to, k, 1.0, 4.0 * ctl.settling_time);
+    let (os, st) = (o.overshoot_pct.unwrap(), o.settling_s.unwrap());
+    let vst = v.settling_s.unwrap();
+    println!(
+        "switch at sample {k}: runtime overshoot {os:.6} %, settling {st} s; design {:.6} %, {vst} s",
+        v.overshoot_pct
+    );
+    assert!(
+        (os - v.overshoot_pct).abs() <= 1e-6,
+        "overshoot {os} % against {} %",
+        v.overshoot_pct
+    );
+    assert!(
+        (st - vst).abs() <= 1.5 * m.period,
+        "settling {st} s against {vst} s"
+    );
+}

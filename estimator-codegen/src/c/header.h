@@ -44,6 +44,9 @@ typedef @REAL@ flexid_MODEL_real;
 #define FLEXID_MODEL_HAS_CONTROLLER @HAS_CONTROLLER@
 /** Rows of the PD gain table (§4.4, Table 7). */
 #define FLEXID_MODEL_GAIN_ROWS @GAIN_ROWS@u
+/** Rows whose observers run side by side (the modal structure's exact
+ *  handover: every row; 1 and unused otherwise). */
+#define FLEXID_MODEL_HANDOVER_ROWS @HANDOVER_ROWS@u
 
 /* Storage sizes (C99 has no zero-length arrays: at least 1). */
 #define FLEXID_MODEL_SECTION_STORAGE @SECTION_STORAGE@
@@ -205,6 +208,8 @@ typedef struct {
     flexid_MODEL_estimator estimator;
     flexid_MODEL_real kp, kv, source_payload, prev_theta, dtheta, offset;
     flexid_MODEL_real xhat[8];
+    /* Each gain row's observer (the exact handover of the modal structure). */
+    flexid_MODEL_real xrows[FLEXID_MODEL_HANDOVER_ROWS][8];
     flexid_MODEL_real xf[2];
     flexid_MODEL_real gamma_held, last_u, last_ref;
     uint32_t source_sample, fault_sample, rejects, k;

@@ -63,7 +63,11 @@ typedef struct {
     fx_real prefilter_phi[2][2];
     fx_real prefilter_gamma[2];
     uint32_t fault_samples;
+    bool exact_handover;
 } fx_loop;
+/* Rows whose observers run side by side with the exact handover
+ * (runtime::gains::HANDOVER_ROWS; the header sizes the state to the table). */
+#define FX_HANDOVER_ROWS FLEXID_MODEL_HANDOVER_ROWS
 
 /* @CONSTANTS@ */
 
@@ -1079,7 +1083,7 @@ static fx_real fx_correction(const fx_gain_row *r, const fx_real *xc) {
 }
 
 static void fx_controller_clear(flexid_MODEL_controller *c) {
-    uint32_t i;
+    uint32_t i, j;
     c->kp = FX_NOMINAL.kp;
     c->kv = FX_NOMINAL.kv;
     c->source = FLEXID_MODEL_GAINS_NOMINAL;
@@ -1093,6 +1097,8 @@ static void fx_controller_clear(flexid_MODEL_controller *c) {
     c->started = false;
     c->offset = FX_ZERO;
     for (i = 0; i < FX_OBSERVER_STATES; i++) c->xhat[i] = FX_ZERO;
+    for (j = 0; j < FX_HANDOVER_ROWS; j++)
+        for (i = 0; i < FX_OBSERVER_STATES; i++) c->xrows[j][i] = FX_ZERO;
     c->xf[0] = FX_ZERO;
     c->xf[1] = FX_ZERO;
     c->gamma_held = FX_ZERO;
@@ -1132,7 +1138,7 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
     flexid_MODEL_control out;
     flexid_MODEL_step step;
     bool accepted, theta_ok;
-    uint32_t k, i, j;
+    uint32_t k, i, j, r, rows;
     fx_real gamma_in, theta_hat, rate, u;
     fx_real xc[FX_OBSERVER_STATES];
     if (c->started && theta_t_ref != c->last_ref) flexid_MODEL_move_started(&c->estimator);
@@ -1168,14 +1174,26 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
         c->xhat[7] = FX_ZERO;
         c->xf[0] = gamma_in;
         c->xf[1] = gamma_in;
+        for (r = 0; r < FX_HANDOVER_ROWS; r++)
+            for (i = 0; i < FX_OBSERVER_STATES; i++) c->xrows[r][i] = c->xhat[i];
         c->last_u = th;
     }
+    rows = 0;
+    if (FX_LOOP.exact_handover && FX_LOOP.observer_structure)
+        rows = FLEXID_MODEL_GAIN_ROWS < FX_HANDOVER_ROWS ? FLEXID_MODEL_GAIN_ROWS : FX_HANDOVER_ROWS;
     for (i = 0; i < FX_OBSERVER_STATES; i++) xc[i] = c->xhat[i];
     if (FX_LOOP.observer_structure) {
         const fx_observer *o = &fx_row(c)->observer;
         fx_real e1 = theta_ok ? theta_m - c->xhat[0] : FX_ZERO;
         fx_real e2 = c->xf[1] - c->xhat[5];
         for (i = 0; i < FX_OBSERVER_STATES; i++) xc[i] = xc[i] + o->gain[i][0] * e1 + o->gain[i][1] * e2;
+        for (r = 0; r < rows; r++) {
+            const fx_observer *orow = &FX_GAINS[r].observer;
+            fx_real f1 = theta_ok ? theta_m - c->xrows[r][0] : FX_ZERO;
+            fx_real f2 = c->xf[1] - c->xrows[r][5];
+            for (i = 0; i < FX_OBSERVER_STATES; i++)
+                c->xrows[r][i] = c->xrows[r][i] + orow->gain[i][0] * f1 + orow->gain[i][1] * f2;
+        }
         theta_hat = xc[0] + xc[2] + xc[6];
         rate = xc[1] + xc[3] + xc[7];
     } else {
@@ -1209,7 +1227,13 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
         if (chosen) {
             const fx_gain_row *next_row = row >= 0 ? &FX_GAINS[row] : &FX_NOMINAL;
             fx_real before = fx_law(c->kp, c->kv, theta_t_ref, theta_hat, rate) - fx_correction(fx_row(c), xc);
-            fx_real after = fx_law(kp, kv, theta_t_ref, theta_hat, rate) - fx_correction(next_row, xc);
+            fx_real after;
+            if (row >= 0 && (uint32_t)row < rows) {
+                for (i = 0; i < FX_OBSERVER_STATES; i++) xc[i] = c->xrows[row][i];
+                theta_hat = xc[0] + xc[2] + xc[6];
+                rate = xc[1] + xc[3] + xc[7];
+            }
+            after = fx_law(kp, kv, theta_t_ref, theta_hat, rate) - fx_correction(next_row, xc);
             fx_real jump = before - after;
             if (fx_finite(jump)) c->offset = c->offset + jump;
             c->kp = kp;
@@ -1241,6 +1265,19 @@ flexid_MODEL_control flexid_MODEL_controller_update(flexid_MODEL_controller *c, 
         }
         if (finite) {
             for (i = 0; i < FX_OBSERVER_STATES; i++) c->xhat[i] = next[i];
+        }
+        for (r = 0; r < rows; r++) {
+            const fx_observer *orow = &FX_GAINS[r].observer;
+            finite = true;
+            for (i = 0; i < FX_OBSERVER_STATES; i++) {
+                fx_real acc = orow->gamma[i] * u;
+                for (j = 0; j < FX_OBSERVER_STATES; j++) acc = acc + orow->phi[i][j] * c->xrows[r][j];
+                next[i] = acc;
+                finite = finite && fx_finite(acc);
+            }
+            if (finite) {
+                for (i = 0; i < FX_OBSERVER_STATES; i++) c->xrows[r][i] = next[i];
+            }
         }
         f0 = FX_LOOP.prefilter_phi[0][0] * c->xf[0] + FX_LOOP.prefilter_phi[0][1] * c->xf[1] +
              FX_LOOP.prefilter_gamma[0] * gamma_in;
