@@ -40,6 +40,26 @@ pub fn load(name: &str) -> Result<Model, String> {
     Model::from_str_named(s.text, s.file, s.name).map_err(|e| e.to_string())
 }
 
+/// `text` (a model file) with the lines of `beam` added to `[beam]` and
+/// those of `estimator` to `[estimator]`, each replacing the file's own line
+/// of the same key (the shipped files write some defaults out).
+pub fn with_lines(text: &str, beam: &str, estimator: &str) -> String {
+    let key = |l: &str| l.split('=').next().map(|k| k.trim().to_string());
+    let given: Vec<String> = beam
+        .lines()
+        .chain(estimator.lines())
+        .filter(|l| l.contains('='))
+        .filter_map(key)
+        .collect();
+    let kept: String = text
+        .lines()
+        .filter(|l| !(l.contains('=') && key(l).is_some_and(|k| given.contains(&k))))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    kept.replace("[sampling]", &format!("{beam}\n[sampling]"))
+        .replace("[estimator]", &format!("[estimator]\n{estimator}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -105,9 +105,7 @@ fn lab_arm_variant(beam: &str, estimator: &str) -> Result<String, String> {
     let text = crate::models::shipped("lab_arm")
         .ok_or("the shipped models hold no lab_arm")?
         .text;
-    Ok(text
-        .replace("[sampling]", &format!("{beam}\n[sampling]"))
-        .replace("[estimator]", &format!("[estimator]\n{estimator}")))
+    Ok(crate::models::with_lines(text, beam, estimator))
 }
 
 fn parse(text: &str, name: &str) -> Result<Model, String> {

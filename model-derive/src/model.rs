@@ -15,8 +15,8 @@
 //! mass = 0.0069               # m_b, kg -- or lambda with [controller].nominal_payload
 //! [sampling]
 //! period = 0.002              # T, s
-//! [filter]
-//! cutoff = 10.0               # omega_f, rad/s
+//! [filter]                    # optional
+//! cutoff = 10.0               # omega_f, rad/s (default: `default_cutoff`)
 //! ```
 
 use crate::error::{Location, ModelError};
@@ -112,11 +112,12 @@ impl Form {
 #[serde(rename_all = "lowercase")]
 pub enum BeamModel {
     /// The paper's lumped beam of `beam.masses` masses (n = 1: the massless
-    /// beam of §3.1). The default.
+    /// beam of §3.1). The default where the file gives no beam mass.
     Lumped,
     /// The Euler–Bernoulli beam of uniform mass `beam.mass` clamped at the
     /// hub with the payload at its tip (§4.3): its modes from the
-    /// clamped–mass frequency equation (`crate::output_error`).
+    /// clamped–mass frequency equation (`crate::output_error`). The default
+    /// where the file gives the beam's mass.
     Distributed,
 }
 
@@ -179,6 +180,11 @@ pub const DEFAULT_CHANGE_MIN: f64 = 0.05;
 
 /// The default `[estimator] observer_time`, s.
 pub const DEFAULT_OBSERVER_TIME: f64 = 0.1;
+
+/// The damping range the output-error bank identifies ζ over when the file
+/// gives no `beam.damping` (`damping = "estimate"` with this
+/// `damping_range`): lightly damped metal and composite beams.
+pub const DEFAULT_DAMPING_RANGE: [f64; 2] = [0.0, 0.05];
 
 /// The largest number of per-mode damping ratios a file may list.
 pub const MAX_DAMPING_ENTRIES: usize = 16;
@@ -290,7 +296,7 @@ struct RawFile {
     description: Option<String>,
     beam: RawBeam,
     sampling: RawSampling,
-    filter: RawFilter,
+    filter: Option<RawFilter>,
     estimator: Option<RawEstimator>,
     controller: Option<RawController>,
     sensors: Option<RawSensors>,
@@ -326,7 +332,7 @@ struct RawSampling {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawFilter {
-    cutoff: f64,
+    cutoff: Option<f64>,
     order: Option<i64>,
     discretization: Option<Discretization>,
     extra_cutoff: Option<f64>,
@@ -336,6 +342,7 @@ struct RawFilter {
 #[serde(deny_unknown_fields)]
 struct RawEstimator {
     window: Option<i64>,
+    window_time: Option<f64>,
     sigma_limit: Option<f64>,
     initial: Option<f64>,
     beam_mass_correction: Option<f64>,
@@ -438,7 +445,9 @@ impl Filter {
 /// The stopping rule and on-line estimate (paper §4.1).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Estimator {
-    /// Samples in the moving mean/std (40 in the paper).
+    /// Samples in the moving mean/std (40 in the paper): the file's
+    /// `window`, or `window_time`/T, or a tenth of the loaded first mode's
+    /// period at the middle of the payload range (40 without a range).
     pub window: usize,
     /// σ_m, kg: converged when the window std falls below it (10⁻³ in the paper).
     pub sigma_limit: f64,
@@ -513,7 +522,8 @@ pub struct Estimator {
     /// [m_b/2, 50·m_b]; `None` when none of these exists (then `oe` is
     /// refused with this key named).
     pub payload_range: Option<[f64; 2]>,
-    /// The beam the bank's predictors are built on (default lumped).
+    /// The beam the bank's predictors are built on: the file's, or
+    /// distributed where the file gives the beam's mass (else lumped).
     pub beam_model: BeamModel,
     /// Loaded modes the bank keeps as they are (the rest merged into one
     /// residual mode): the file's `modes`, or `None` for those below half
@@ -969,12 +979,12 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     };
     let mass = beam_mass(&ck, b, g.masses, controller.as_ref())?;
     let (stiffness, ei) = stiffness(&ck, b, &g)?;
-    let damping = beam_damping(&ck, b)?;
-    let filter = filter_section(&ck, &raw.filter, period)?;
+    let mut damping = beam_damping(&ck, b)?;
     let estimator = estimator_section(
         &ck,
         raw.estimator.as_ref(),
         &Arm {
+            length: g.length,
             masses: g.masses,
             mass,
             stiffness,
@@ -983,6 +993,23 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
             period,
         },
     )?;
+    // No damping in the file: where the output-error bank runs, it
+    // identifies ζ over DEFAULT_DAMPING_RANGE with the payload (an arm's
+    // damping is rarely known; measured on the family of arms with ζ ∈
+    // {0, 0.01, 0.03} unknown to the file: 216 of 300 cases within 1 %,
+    // against 170 with ζ taken as 0).
+    if b.damping.is_none()
+        && estimator.method == Method::Oe
+        && estimator.hypotheses * estimator.damping_hypotheses <= MAX_HYPOTHESES * 4
+    {
+        damping = Damping::Estimate {
+            range: DEFAULT_DAMPING_RANGE,
+        };
+    }
+    let default_cutoff = estimator
+        .payload_range
+        .map(|[lo, _]| default_cutoff(ei, g.length, mass, lo, period));
+    let filter = filter_section(&ck, raw.filter.as_ref(), period, default_cutoff)?;
     let sensors = sensors_section(&ck, raw.sensors.as_ref())?;
     let model = Model {
         sensors,
@@ -1247,8 +1274,33 @@ fn stiffness(ck: &Checker, b: &RawBeam, g: &Geometry) -> Result<(f64, f64), Mode
 }
 
 /// `[filter]`: the low-pass F of Eq. 34, below the Nyquist frequency.
-fn filter_section(ck: &Checker, f: &RawFilter, period: f64) -> Result<Filter, ModelError> {
-    let cutoff = ck.positive("filter.cutoff", f.cutoff)?;
+/// The default `[filter] cutoff` ω_f, rad/s: the paper's rule (§3.3), half
+/// a decade above the highest loaded first-mode frequency of the payload
+/// range, ω₁ at its lightest payload `lo` (Rayleigh: the tip mass plus
+/// 33/140 of the beam's), and at most a fifth of the Nyquist frequency
+/// (the filter's poles stay well resolved at T).
+pub fn default_cutoff(ei: f64, length: f64, beam_mass: f64, lo: f64, period: f64) -> f64 {
+    let w1 = (3.0 * ei / (length.powi(3) * (lo + 33.0 / 140.0 * beam_mass))).sqrt();
+    (10f64.sqrt() * w1).min(0.2 * std::f64::consts::PI / period)
+}
+
+fn filter_section(
+    ck: &Checker,
+    f: Option<&RawFilter>,
+    period: f64,
+    default_cutoff: Option<f64>,
+) -> Result<Filter, ModelError> {
+    let cutoff = match (f.and_then(|f| f.cutoff), default_cutoff) {
+        (Some(w), _) => w,
+        (None, Some(w)) => w,
+        (None, None) => {
+            return Err(ck.err(
+                "filter.cutoff",
+                "missing: give ω_f (rad/s), or the beam's mass (`beam.mass`) or `[controller].payloads` so that it can be derived from the payload range",
+            ));
+        }
+    };
+    let cutoff = ck.positive("filter.cutoff", cutoff)?;
     let nyquist = std::f64::consts::PI / period;
     if cutoff >= nyquist {
         return Err(ck.err(
@@ -1258,7 +1310,7 @@ fn filter_section(ck: &Checker, f: &RawFilter, period: f64) -> Result<Filter, Mo
             ),
         ));
     }
-    let order = match f.order {
+    let order = match f.and_then(|f| f.order) {
         None => None,
         Some(o) => {
             if o < 1 {
@@ -1274,7 +1326,7 @@ fn filter_section(ck: &Checker, f: &RawFilter, period: f64) -> Result<Filter, Mo
             Some(o as usize)
         }
     };
-    let extra_cutoff = match f.extra_cutoff {
+    let extra_cutoff = match f.and_then(|f| f.extra_cutoff) {
         None => None,
         Some(w) => {
             let w = ck.positive("filter.extra_cutoff", w)?;
@@ -1292,13 +1344,17 @@ fn filter_section(ck: &Checker, f: &RawFilter, period: f64) -> Result<Filter, Mo
     Ok(Filter {
         cutoff,
         order,
-        discretization: f.discretization.unwrap_or(Discretization::DEFAULT),
+        discretization: f
+            .and_then(|f| f.discretization)
+            .unwrap_or(Discretization::DEFAULT),
         extra_cutoff,
     })
 }
 
 /// What `[estimator]`'s defaults and checks depend on in the rest of the file.
 struct Arm<'a> {
+    /// l, m.
+    length: f64,
     masses: usize,
     mass: f64,
     stiffness: f64,
@@ -1315,18 +1371,35 @@ fn estimator_section(
     e: Option<&RawEstimator>,
     arm: &Arm,
 ) -> Result<Estimator, ModelError> {
-    let window = e.and_then(|e| e.window).unwrap_or(40);
-    if window < 1 {
-        return Err(ck.err(
-            "estimator.window",
-            format!("must be at least 1 sample, got {window}"),
-        ));
-    }
-    if window as usize > MAX_WINDOW {
-        return Err(ck.err(
-            "estimator.window",
-            format!("{window} samples is unreasonably large (at most {MAX_WINDOW})"),
-        ));
+    let window_time = match e.and_then(|e| e.window_time) {
+        None => None,
+        Some(w) => {
+            if e.and_then(|e| e.window).is_some() {
+                return Err(ck.err(
+                    "estimator.window_time",
+                    "give the stopping rule's window once: `window` (samples) or `window_time` (s), not both",
+                ));
+            }
+            let w = ck.positive("estimator.window_time", w)?;
+            Some((w / arm.period).round().max(1.0) as i64)
+        }
+    };
+    let window = e.and_then(|e| e.window).or(window_time);
+    if let Some(window) = window {
+        let key = if window_time.is_some() {
+            "estimator.window_time"
+        } else {
+            "estimator.window"
+        };
+        if window < 1 {
+            return Err(ck.err(key, format!("must be at least 1 sample, got {window}")));
+        }
+        if window as usize > MAX_WINDOW {
+            return Err(ck.err(
+                key,
+                format!("{window} samples is unreasonably large (at most {MAX_WINDOW})"),
+            ));
+        }
     }
     let sigma_limit = ck.positive(
         "estimator.sigma_limit",
@@ -1346,9 +1419,19 @@ fn estimator_section(
     // m + 0.25…0.34 m_b at the stopping rule; the paper's m_b/4 (§4.2.1)
     // lies in both ranges. Models that carry the beam's mass (n ≥ 2, or
     // `beam_model = "distributed"`) need none.
-    let default_correction = if arm.masses == 1
-        && arm.mass > 0.0
-        && e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped) == BeamModel::Lumped
+    // The bank's beam: the file's, or the distributed beam wherever the
+    // file gives the beam's mass. Measured on the family of arms (files
+    // with the beam and the period only, distributed:5 with ζ ∈ {0, 0.01,
+    // 0.03}, noise at 1.5 % of the peak Γc, encoder steps): the lumped
+    // n-mass bank reads +2 … +15 % (a coarser model of the same beam, the
+    // more so the heavier the beam is against the payload); the distributed
+    // bank puts 170 of 300 cases within 1 %, against 13.
+    let beam_model = e.and_then(|e| e.beam_model).unwrap_or(if arm.mass > 0.0 {
+        BeamModel::Distributed
+    } else {
+        BeamModel::Lumped
+    });
+    let default_correction = if arm.masses == 1 && arm.mass > 0.0 && beam_model == BeamModel::Lumped
     {
         DEFAULT_BEAM_MASS_CORRECTION
     } else {
@@ -1419,7 +1502,7 @@ fn estimator_section(
     // phase moves faster with m than the first mode's: 20 hypotheses left
     // −0.06 % at 21 g between them (noise-free, 1 s of the §4.1 ramp), 40
     // leave 0.002 %.
-    let default_hypotheses = match e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped) {
+    let default_hypotheses = match beam_model {
         BeamModel::Lumped => 20,
         BeamModel::Distributed => 40,
     };
@@ -1449,6 +1532,23 @@ fn estimator_section(
     // The default: output error where a payload range is known (at the
     // Cramér–Rao bound, BENCHMARKS.md and table 8+), else instrumental
     // variables.
+    // Without `window` or `window_time`: a tenth of the loaded first
+    // mode's period at the middle (geometric) of the payload range, so that
+    // the window spans the same part of the arm's motion on a fast arm and
+    // on a slow one (40 samples without a range). Measured on the family of
+    // arms (distributed bank, ζ estimated, the spike test off): 40 samples
+    // stopped the rule at 0.35–0.5 periods on the slow, finely sampled
+    // arms, 1–5 % off; a tenth of a period put 300 of 300 cases within 1 %.
+    let window = window.unwrap_or_else(|| {
+        payload_range.map_or(40, |[lo, hi]| {
+            let m = (lo * hi).sqrt();
+            let w1 =
+                (arm.stiffness / (arm.length * arm.length * (m + 33.0 / 140.0 * arm.mass))).sqrt();
+            (0.1 * std::f64::consts::TAU / w1 / arm.period)
+                .round()
+                .clamp(1.0, MAX_WINDOW as f64) as i64
+        })
+    });
     let method = e
         .and_then(|e| e.method)
         .unwrap_or(if payload_range.is_some() {
@@ -1462,7 +1562,6 @@ fn estimator_section(
             "missing: method = \"oe\" needs the payload range [lo, hi] (kg) of its hypotheses (or [controller].payloads, or beam.mass)",
         ));
     }
-    let beam_model = e.and_then(|e| e.beam_model).unwrap_or(BeamModel::Lumped);
     if beam_model == BeamModel::Distributed && arm.mass <= 0.0 {
         return Err(ck.err(
             "estimator.beam_model",
@@ -1633,13 +1732,91 @@ cutoff = 10.0
         Model::from_str_named(text, "m.toml", "lab-arm")
     }
 
+    /// A file with the beam and the sampling period only: the cut-off
+    /// comes from the payload range (the beam's mass gives it), by the
+    /// paper's rule; without a mass or payloads nothing gives it, and the
+    /// error names the key.
+    #[test]
+    fn the_filter_section_is_optional_where_the_arm_gives_the_cutoff() {
+        let short = "[beam]\nlength = 0.7\nyoungs_modulus = 123.0e9\nradius = 1.4e-3\nmasses = 2\nmass = 0.0069\n[sampling]\nperiod = 0.002\n";
+        let m = parse(short).unwrap();
+        let [lo, _] = m.estimator.payload_range.unwrap();
+        assert_eq!(lo, 0.5 * 0.0069);
+        let w1 = (3.0 * m.beam.ei / (0.7f64.powi(3) * (lo + 33.0 / 140.0 * 0.0069))).sqrt();
+        assert!((m.filter.cutoff - 10f64.sqrt() * w1).abs() < 1e-9 * w1);
+        // Capped at a fifth of the Nyquist frequency on a slow sampling.
+        let slow = short.replace("period = 0.002", "period = 0.05");
+        let m = parse(&slow).unwrap();
+        assert_eq!(m.filter.cutoff, 0.2 * std::f64::consts::PI / 0.05);
+        let massless = short
+            .replace("masses = 2", "masses = 1")
+            .replace("mass = 0.0069\n", "");
+        let e = parse(&massless).unwrap_err().to_string();
+        assert!(e.contains("filter.cutoff") && e.contains("missing"), "{e}");
+    }
+
+    /// The stopping rule's window on the arm's time scale: a tenth of the
+    /// loaded first mode's period at the payload range's middle unless the
+    /// file gives it, in samples or in seconds (not both).
+    #[test]
+    fn the_window_is_on_the_arms_time_scale() {
+        let m = parse(GOOD).unwrap();
+        let [lo, hi] = m.estimator.payload_range.unwrap();
+        let mid = (lo * hi).sqrt();
+        let w1 = (m.beam.stiffness / (0.49 * (mid + 33.0 / 140.0 * 0.0069))).sqrt();
+        let want = (0.1 * std::f64::consts::TAU / w1 / 0.002).round() as usize;
+        assert_eq!(m.estimator.window, want);
+        let slow = GOOD.replace("length = 0.7", "length = 1.4");
+        assert!(parse(&slow).unwrap().estimator.window > 2 * want);
+        let timed = format!("{GOOD}[estimator]\nwindow_time = 0.1\n");
+        assert_eq!(parse(&timed).unwrap().estimator.window, 50);
+        let counted = format!("{GOOD}[estimator]\nwindow = 40\n");
+        assert_eq!(parse(&counted).unwrap().estimator.window, 40);
+        let both = format!("{GOOD}[estimator]\nwindow = 40\nwindow_time = 0.1\n");
+        let e = parse(&both).unwrap_err().to_string();
+        assert!(
+            e.contains("estimator.window_time") && e.contains("not both"),
+            "{e}"
+        );
+        let zero = format!("{GOOD}[estimator]\nwindow_time = 0.0\n");
+        assert!(
+            parse(&zero)
+                .unwrap_err()
+                .to_string()
+                .contains("estimator.window_time")
+        );
+    }
+
+    /// Defaults where the file gives the beam's mass and no damping: the
+    /// distributed beam's bank, ζ identified over DEFAULT_DAMPING_RANGE;
+    /// the file's own choices win.
+    #[test]
+    fn a_file_with_the_beams_mass_gets_the_distributed_bank_and_damping_estimated() {
+        let m = parse(GOOD).unwrap();
+        assert_eq!(m.estimator.beam_model, BeamModel::Distributed);
+        assert_eq!(
+            m.beam.damping,
+            Damping::Estimate {
+                range: DEFAULT_DAMPING_RANGE
+            }
+        );
+        let own = GOOD.replace("mass = 0.0069", "mass = 0.0069\ndamping = 0.0");
+        let own = format!("{own}[estimator]\nbeam_model = \"lumped\"\n");
+        let m = parse(&own).unwrap();
+        assert_eq!(m.estimator.beam_model, BeamModel::Lumped);
+        assert_eq!(m.beam.damping, Damping::Known(vec![0.0]));
+        // Without the bank (instrumental variables) there is nothing to
+        // identify ζ with: it stays 0.
+        let iv = format!("{GOOD}[estimator]\nmethod = \"iv\"\n");
+        assert_eq!(parse(&iv).unwrap().beam.damping, Damping::Known(vec![0.0]));
+    }
+
     #[test]
     fn good_file_and_default_name() {
         let m = parse(GOOD).unwrap();
         assert_eq!(m.name, "lab_arm");
         assert!((m.beam.second_moment - 3.0172e-12).abs() < 1e-15);
         assert_eq!(m.filter_order(Form::Stable), 4);
-        assert_eq!(m.estimator.window, 40);
     }
 
     #[test]
@@ -1781,6 +1958,12 @@ cutoff = 10.0
         };
         let m = parse(&with("damping = 0.01", "")).unwrap();
         assert_eq!(m.beam.damping, Damping::Known(vec![0.01]));
+        // The beam's mass is given: the distributed bank by default.
+        assert_eq!(
+            (m.estimator.beam_model, m.estimator.hypotheses),
+            (BeamModel::Distributed, 40)
+        );
+        let m = parse(&with("damping = 0.01", "beam_model = \"lumped\"")).unwrap();
         assert_eq!(
             (m.estimator.beam_model, m.estimator.hypotheses),
             (BeamModel::Lumped, 20)
@@ -1802,10 +1985,20 @@ cutoff = 10.0
         .unwrap();
         assert_eq!(m.beam.damping, Damping::Estimate { range: [0.0, 0.05] });
         assert_eq!(m.estimator.damping_hypotheses, 6);
-        // n = 2 models its beam: no default correction; n = 1 with m_b: m_b/4.
+        // n = 2 models its beam: no default correction; n = 1 with m_b and
+        // the lumped bank: m_b/4; the distributed bank (the default with
+        // m_b) models the beam's mass.
         assert_eq!(m.estimator.beam_mass_correction, 0.0);
         let one = GOOD.replace("masses = 2", "masses = 1");
-        assert_eq!(parse(&one).unwrap().estimator.beam_mass_correction, 0.25);
+        assert_eq!(parse(&one).unwrap().estimator.beam_mass_correction, 0.0);
+        let one_lumped = one.replace(
+            "[sampling]",
+            "[estimator]\nbeam_model = \"lumped\"\n[sampling]",
+        );
+        assert_eq!(
+            parse(&one_lumped).unwrap().estimator.beam_mass_correction,
+            0.25
+        );
         let one_dist = one.replace(
             "[sampling]",
             "[estimator]\nbeam_model = \"distributed\"\n[sampling]",
@@ -1865,7 +2058,11 @@ cutoff = 10.0
             Some("beam.damping_range"),
             "only used with",
         );
-        expect_err(&with("", "modes = 3"), Some("estimator.modes"), "1..=2");
+        expect_err(
+            &with("", "beam_model = \"lumped\"\nmodes = 3"),
+            Some("estimator.modes"),
+            "1..=2",
+        );
         expect_err(
             &with("", "beam_model = \"beam\""),
             Some("beam_model"),

@@ -20,7 +20,7 @@ const GAUGE_RIG: f64 = 0.97;
 fn file_text() -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/lab_arm.toml"))
         .unwrap()
-        .replace("[estimator]", "[estimator]\nbeam_model = \"distributed\"")
+        .replace("beam_model = \"lumped\"", "beam_model = \"distributed\"")
 }
 
 fn model(text: &str) -> Model {

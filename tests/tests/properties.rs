@@ -141,11 +141,13 @@ impl Arm {
         self.ratio * self.beam_mass()
     }
     /// The model file (`{:e}` prints the shortest text that parses back to
-    /// the same f64, so file and plant agree to the last bit).
+    /// the same f64, so file and plant agree to the last bit): the n-mass
+    /// beam's own bank, ζ known (the plant is that beam, undamped).
     fn toml(&self, cutoff: f64, poles: Poles) -> String {
         let mut text = format!(
             "[beam]\nlength = {:e}\nyoungs_modulus = {:e}\nradius = {:e}\nmasses = {}\nmass = {:e}\n\
-             [sampling]\nperiod = {:e}\n[filter]\ncutoff = {:e}\n",
+             damping = 0.0\n[sampling]\nperiod = {:e}\n[estimator]\nbeam_model = \"lumped\"\n\
+             [filter]\ncutoff = {:e}\n",
             self.length,
             self.youngs,
             self.radius,

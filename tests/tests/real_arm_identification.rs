@@ -26,9 +26,7 @@ fn lab_arm_text() -> String {
 
 /// The lab arm's file with `[beam]` and `[estimator]` lines added.
 fn variant(beam: &str, estimator: &str) -> Model {
-    let text = lab_arm_text()
-        .replace("[sampling]", &format!("{beam}\n[sampling]"))
-        .replace("[estimator]", &format!("[estimator]\n{estimator}"));
+    let text = flexid::models::with_lines(&lab_arm_text(), beam, estimator);
     Model::from_str_named(&text, "variant.toml", "variant").unwrap()
 }
 
