@@ -64,6 +64,24 @@ use crate::gains::{
 };
 use crate::real::Real;
 
+/// The observer's prediction x̂(k+1|k) = Φ x̂(k|k) + Γ u, `None` when a
+/// state is not finite (the caller keeps its last prediction).
+fn predict<T: Real>(
+    o: &Observer<T>,
+    x: &[T; OBSERVER_STATES],
+    u: T,
+) -> Option<[T; OBSERVER_STATES]> {
+    let mut next = [T::ZERO; OBSERVER_STATES];
+    for (i, n) in next.iter_mut().enumerate() {
+        let mut acc = o.gamma[i] * u;
+        for (j, v) in x.iter().enumerate() {
+            acc = acc + o.phi[i][j] * *v;
+        }
+        *n = acc;
+    }
+    next.iter().all(|v| v.is_finite()).then_some(next)
+}
+
 /// Why the gains in use were chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GainSource<T> {
@@ -453,16 +471,7 @@ impl<
         self.last_u = u;
 
         if self.config.structure == Structure::Observer {
-            let o = &self.row_ref().observer;
-            let mut next = [T::ZERO; OBSERVER_STATES];
-            for (i, n) in next.iter_mut().enumerate() {
-                let mut acc = o.gamma[i] * u;
-                for (j, x) in xc.iter().enumerate() {
-                    acc = acc + o.phi[i][j] * *x;
-                }
-                *n = acc;
-            }
-            if next.iter().all(|v| v.is_finite()) {
+            if let Some(next) = predict(&self.row_ref().observer, &xc, u) {
                 self.xhat = next;
             }
             for (r, x) in self
@@ -472,16 +481,7 @@ impl<
                 .zip(self.xrows.iter_mut())
                 .take(rows)
             {
-                let o = &r.observer;
-                let mut next = [T::ZERO; OBSERVER_STATES];
-                for (i, n) in next.iter_mut().enumerate() {
-                    let mut acc = o.gamma[i] * u;
-                    for (j, v) in x.iter().enumerate() {
-                        acc = acc + o.phi[i][j] * *v;
-                    }
-                    *n = acc;
-                }
-                if next.iter().all(|v| v.is_finite()) {
+                if let Some(next) = predict(&r.observer, x, u) {
                     *x = next;
                 }
             }
