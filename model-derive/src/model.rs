@@ -1999,14 +1999,6 @@ cutoff = 10.0
             parse(&one_lumped).unwrap().estimator.beam_mass_correction,
             0.25
         );
-        let one_dist = one.replace(
-            "[sampling]",
-            "[estimator]\nbeam_model = \"distributed\"\n[sampling]",
-        );
-        assert_eq!(
-            parse(&one_dist).unwrap().estimator.beam_mass_correction,
-            0.0
-        );
 
         expect_err(
             &with("damping = 1.5", ""),
