@@ -137,8 +137,8 @@ fn state_sizes(
         est.push((4, 4)); // the observer's row
     }
     est.push((d.model.estimator.window * r, r));
-    est.push((17 * r, r)); // the sums, the fault state, the detector, the shadow
-    est.push((6 * 4, 4)); // counters
+    est.push((19 * r, r)); // the sums, the fault state, the detector, the shadow
+    est.push((7 * 4, 4)); // counters
     est.push((4 + 6, 1)); // the enums as bytes, the flags
     let estimator = layout(&est);
     let controller = if has_controller {

@@ -60,6 +60,35 @@ pub enum Method {
     Oe,
 }
 
+/// The spike test's limit in units of the innovation's spread (its running
+/// mean absolute deviation from Γc's trend, 0.80 σ for a Gaussian
+/// innovation): 10 spreads are 8 σ. The spread measured over about 64
+/// samples varies by some 7 %, so the limit falls to about 7.4 σ at times,
+/// which plain noise exceeds less than once in 10¹² samples.
+pub const SPIKE_SPREADS: f64 = 10.0;
+
+/// The weight of each new sample in the innovation's spread (a memory of
+/// about 64 samples): short enough to follow the noise's level within a
+/// fraction of any arm's first-mode period; a rejected spike moves the
+/// limit by at most 1/64.
+pub const SPIKE_RATE: f64 = 1.0 / 64.0;
+
+/// Innovations the spike test sees before it is armed. Until then no
+/// reading is rejected and the spread is their plain mean: the noise's
+/// level is learned from the data, not from the floor, so noise above the
+/// floor is not rejected at the start of a run (a fault count on clean
+/// data). The mean stays plain (weight 1/k) up to 1/[`SPIKE_RATE`]
+/// innovations, then forgets at that rate.
+pub const SPIKE_WARMUP: u32 = 8;
+
+/// Once the spread is learned, the most the spike limit rises per sample
+/// (relative; it falls freely): it doubles in no less than 710 samples, so
+/// noise that really grows is accepted again after a while (the rejections
+/// counted as faults), while a signal growing faster than that, such as the
+/// oscillation of an unstable loop, is rejected until the controller's
+/// fault state ends it.
+pub const SPIKE_GROWTH: f64 = 1.0 / 1024.0;
+
 /// Estimator settings (from the model file's `[estimator]` section).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Config<T> {
@@ -83,8 +112,9 @@ pub struct Config<T> {
     /// The rule is armed only while ρ² = (ΣλᵏÑD̃)²/(ΣλᵏÑ²·ΣλᵏD̃²) is at
     /// least this (0 = off): Ñ = m·D̃ on data that carry the payload.
     pub min_correlation: T,
-    /// Largest plausible change of Γc between two samples, N m; a larger
-    /// jump is a sensor fault (a spike) and the sample is rejected. 0 = off.
+    /// The spike test's floor, N m: a jump of Γc from its trend larger than
+    /// this and than [`SPIKE_SPREADS`] times the innovation's measured
+    /// spread is a sensor fault (a spike) and the sample is rejected. 0 = off.
     pub gamma_step_limit: T,
     /// Samples after a fault during which the window and sums keep
     /// restarting (the filters' transient from the fault dies out first):
@@ -245,6 +275,13 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     /// The trend of Γc per sample (smoothed change between accepted
     /// readings): the spike test extrapolates the last good reading by it.
     slope: T,
+    /// The innovation's spread: a running mean of |Γc − trend|, each term
+    /// clipped at the limit in force ([`SPIKE_SPREADS`], [`SPIKE_RATE`]).
+    spread: T,
+    /// Innovations seen by the spread (saturating at 1/[`SPIKE_RATE`]).
+    innovations: u32,
+    /// The spike limit in force at the last sample ([`SPIKE_GROWTH`]).
+    limit: T,
     candidate: Option<T>,
     blank: u32,
     /// Why the current identification runs.
@@ -308,6 +345,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             status: Status::Running,
             last_good: None,
             slope: T::ZERO,
+            spread: T::ZERO,
+            innovations: 0,
+            limit: T::ZERO,
             candidate: None,
             blank: 0,
             cause: Identification::Initial,
@@ -358,6 +398,9 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.status = Status::Running;
         self.last_good = None;
         self.slope = T::ZERO;
+        self.spread = T::ZERO;
+        self.innovations = 0;
+        self.limit = T::ZERO;
         self.candidate = None;
         self.blank = 0;
         self.theta_zero = None;
@@ -546,9 +589,34 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         // 1 rad step: 0.06 N m per sample against the default limit of
         // 0.032), but its change from one sample to the next is smooth; a
         // spike is not.
-        let limit = self.config.config().gamma_step_limit;
+        //
+        // The limit is relative to the innovation's own spread, measured
+        // robustly: the larger of `gamma_step_limit` and SPIKE_SPREADS times
+        // a running mean of |Γc − trend| whose every term is clipped at the
+        // limit in force. Plain gauge noise is then never rejected (see
+        // SPIKE_SPREADS). The test is armed after SPIKE_WARMUP
+        // innovations, so noise larger than the floor is measured before it
+        // is judged; should it grow later, the rejected readings still feed
+        // the mean (see below) until the noise passes.
+        //
+        // Once the spread is learned (the first 1/SPIKE_RATE innovations)
+        // the limit rises by at most SPIKE_GROWTH per sample (it falls
+        // freely): a signal that grows faster (the oscillation of an
+        // unstable loop, a gauge going bad) outruns it and is rejected, and
+        // rejection that goes on is the controller's fault state.
+        let floor = self.config.config().gamma_step_limit;
         let two = T::ONE + T::ONE;
-        let jump = match self.last_good {
+        let cap = (1.0 / SPIKE_RATE) as u32;
+        let scaled = T::from_f64(SPIKE_SPREADS) * self.spread;
+        let mut limit = if scaled > floor { scaled } else { floor };
+        if self.innovations >= cap {
+            let most = self.limit * T::from_f64(1.0 + SPIKE_GROWTH);
+            if limit > most {
+                limit = most;
+            }
+        }
+        self.limit = limit;
+        let innovation = match self.last_good {
             Some((_, g)) => {
                 // One sample held (a candidate) puts the trend two periods on.
                 let steps = if self.candidate.is_some() {
@@ -556,10 +624,36 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
                 } else {
                     T::ONE
                 };
-                limit > T::ZERO && (gamma_c - (g + self.slope * steps)).abs() > limit
+                (gamma_c - (g + self.slope * steps)).abs()
             }
-            None => false,
+            None => T::NAN,
         };
+        let armed = self.innovations >= SPIKE_WARMUP;
+        let jump = floor > T::ZERO && armed && innovation > limit;
+        if floor > T::ZERO && innovation.is_finite() {
+            // Before the test is armed a term is clipped at SPIKE_SPREADS
+            // times the limit: one spike among the first readings raises
+            // the limit by a bounded amount, which the mean then dilutes.
+            // A rejected reading counts as at most twice the spread, so the
+            // spread grows by at most SPIKE_RATE per rejected sample: spikes,
+            // however many, do not teach the test to accept them (a spike
+            // clipped at the limit would add (SPIKE_SPREADS − 1)·SPIKE_RATE,
+            // and at one spike in ten the limit would climb until they
+            // passed).
+            let clip = if !armed {
+                T::from_f64(SPIKE_SPREADS) * limit
+            } else if jump {
+                two * self.spread
+            } else {
+                limit
+            };
+            let term = if innovation > clip { clip } else { innovation };
+            if self.innovations < cap {
+                self.innovations += 1;
+            }
+            let weight = T::ONE / T::from_u32(self.innovations);
+            self.spread = self.spread + weight * (term - self.spread);
+        }
         // A jump confirmed by the next sample is real, not a spike: a new
         // level (e.g. the end of a dropout: the next reading stays at the
         // candidate), accepted with the window restarted and blanked; or a

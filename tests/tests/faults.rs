@@ -75,3 +75,118 @@ fn bad_fault_specs_are_refused() {
     );
     assert!(Fault::parse("melt:1").is_err());
 }
+
+/// A Gaussian sample stream (SplitMix64 through Box–Muller), seeded.
+struct Gauss(u64);
+
+impl Gauss {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f64 {
+        let u = 1.0 - self.unit();
+        let v = self.unit();
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// The spike test's limit follows the innovation's measured spread, so
+/// plain gauge noise is never rejected: white Γc noise from a hundredth of
+/// the floor (`gamma_step_limit`) to a hundred times it, on an arm at rest
+/// and on a slow sine, in f64 and f32. Before the limit followed the noise
+/// (it was the floor alone), noise at a third of the floor lost samples and
+/// noise at the floor never converged.
+#[test]
+fn plain_gauge_noise_is_never_rejected() {
+    let floor = runtime::models::lab_arm::f64::CONFIG.gamma_step_limit;
+    assert!(floor > 0.0);
+    let mut g = Gauss(7);
+    for share in [0.01, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0] {
+        let sigma = share * floor;
+        for moving in [false, true] {
+            let mut e64 = runtime::models::lab_arm::f64::estimator();
+            let mut e32 = runtime::models::lab_arm::f32::estimator();
+            for k in 0..50_000 {
+                let t = k as f64 * 2e-3;
+                let signal = if moving {
+                    0.2 * (2.0 * std::f64::consts::PI * 0.5 * t).sin()
+                } else {
+                    0.0
+                };
+                let theta = if moving { 0.5 * signal } else { 0.0 };
+                let gamma = signal + sigma * g.next();
+                let a = e64.update(theta, gamma);
+                let b = e32.update(theta as f32, gamma as f32);
+                assert!(
+                    a.accepted && b.accepted,
+                    "noise σ = {share} × the floor ({}): sample {k} rejected (f64 {}, f32 {})",
+                    if moving { "moving" } else { "at rest" },
+                    a.accepted,
+                    b.accepted
+                );
+            }
+            assert_eq!(
+                (e64.faults(), e32.faults()),
+                (0, 0),
+                "σ = {share} × the floor"
+            );
+        }
+    }
+}
+
+/// Rejection that goes on is counted as faults, and the spikes do not
+/// teach the test to accept them: a spike of 50 σ every tenth sample on
+/// noise above the floor is rejected to the last.
+#[test]
+fn persistent_spikes_stay_rejected_and_are_counted() {
+    let floor = runtime::models::lab_arm::f64::CONFIG.gamma_step_limit;
+    let sigma = 3.0 * floor;
+    let mut g = Gauss(11);
+    let mut e = runtime::models::lab_arm::f64::estimator();
+    let mut rejected = 0;
+    let spikes = 2_000;
+    for k in 0..10 * spikes {
+        let spike = k % 10 == 9;
+        let gamma = sigma * g.next() + if spike { 50.0 * sigma } else { 0.0 };
+        let s = e.update(0.0, gamma);
+        if spike {
+            rejected += usize::from(!s.accepted);
+        } else {
+            assert!(s.accepted, "noise sample {k} rejected");
+        }
+    }
+    assert_eq!(rejected, spikes, "every spike rejected");
+    assert_eq!(e.faults() as usize, spikes);
+}
+
+/// Noise that really grows (the gauge's noise ×20 from one sample on, far
+/// above the limit it had learned) is rejected at first, counted as faults,
+/// and accepted again once the limit has caught up, which it may do by
+/// SPIKE_GROWTH = 1/1024 per sample at most (measured: the last rejection
+/// 2,056 samples on): rejection is never permanent on a working sensor,
+/// never silent, and never over within a few samples.
+#[test]
+fn grown_noise_is_rejected_for_a_while_then_accepted() {
+    let floor = runtime::models::lab_arm::f64::CONFIG.gamma_step_limit;
+    let mut g = Gauss(13);
+    let mut e = runtime::models::lab_arm::f64::estimator();
+    for _ in 0..5_000 {
+        assert!(e.update(0.0, 3.0 * floor * g.next()).accepted);
+    }
+    let mut last_rejected = None;
+    for k in 0..20_000 {
+        if !e.update(0.0, 60.0 * floor * g.next()).accepted {
+            last_rejected = Some(k);
+        }
+    }
+    let last = last_rejected.expect("a 20-fold rise of the noise is first rejected");
+    assert!(e.faults() > 0);
+    assert!(
+        (1_000..10_000).contains(&last),
+        "the last rejection {last} samples after the noise grew"
+    );
+}

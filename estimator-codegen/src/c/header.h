@@ -136,10 +136,10 @@ typedef struct {
     flexid_MODEL_real window[FLEXID_MODEL_WINDOW];
     flexid_MODEL_real s_nd, s_dd, excitation, c_nn, c_dd, c_nd;
     flexid_MODEL_real theta_zero, converged_estimate;
-    flexid_MODEL_real last_theta, last_gamma, slope, candidate;
+    flexid_MODEL_real last_theta, last_gamma, slope, spread, spike_limit, candidate;
     flexid_MODEL_real detector_g, detector_h, detector_v;
     flexid_MODEL_real shadow_energy, shadow_weight;
-    uint32_t head, filled, samples, faults, converged_sample, blank;
+    uint32_t head, filled, samples, faults, converged_sample, blank, innovations;
     /* flexid_MODEL_method, _status, _identification ×2 as bytes: the
      * struct's size does not depend on the ABI's enum size. */
     uint8_t method, status, cause, event;

@@ -16,6 +16,12 @@ typedef flexid_MODEL_real fx_real;
 #define FX_ZERO ((fx_real)0)
 #define FX_ONE ((fx_real)1)
 #define FX_NAN ((fx_real)NAN)
+/* runtime::estimator::SPIKE_SPREADS, SPIKE_WARMUP and 1/SPIKE_RATE. */
+#define FX_SPIKE_SPREADS ((fx_real)10)
+#define FX_SPIKE_WARMUP 8u
+#define FX_SPIKE_MEMORY 64u
+/* 1 + runtime::estimator::SPIKE_GROWTH (1 + 1/1024, exact in f32). */
+#define FX_SPIKE_GROWTH ((fx_real)1.0009765625)
 
 /* isfinite is a classification macro (no libm call). */
 static bool fx_finite(fx_real x) { return isfinite(x) != 0; }
@@ -780,8 +786,10 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
 
 static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real theta_m,
                                          fx_real gamma_c) {
-    const fx_real limit = FX_CONFIG.gamma_step_limit;
+    const fx_real floor_limit = FX_CONFIG.gamma_step_limit;
     const fx_real two = FX_ONE + FX_ONE;
+    fx_real scaled, limit, innovation = FX_NAN;
+    bool armed;
     uint32_t k;
     fx_real raw_theta, n, d, z, inst, lam;
     bool jump = false, level = false, slew = false, confirmed, prev_has, new_level, spike;
@@ -797,10 +805,29 @@ static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real thet
     }
     if (e->has_theta_zero) theta_m = theta_m - e->theta_zero;
     raw_theta = theta_m;
-    /* Sensor faults: the spike test follows Γc's trend (runtime::estimator). */
+    /* Sensor faults: the spike test follows Γc's trend, its limit the larger
+     * of the floor and FX_SPIKE_SPREADS innovation spreads (runtime::estimator). */
+    scaled = FX_SPIKE_SPREADS * e->spread;
+    limit = scaled > floor_limit ? scaled : floor_limit;
+    if (e->innovations >= FX_SPIKE_MEMORY) {
+        fx_real most = e->spike_limit * FX_SPIKE_GROWTH;
+        if (limit > most) limit = most;
+    }
+    e->spike_limit = limit;
     if (e->has_last_good) {
         fx_real steps = e->has_candidate ? two : FX_ONE;
-        jump = limit > FX_ZERO && fx_abs(gamma_c - (e->last_gamma + e->slope * steps)) > limit;
+        innovation = fx_abs(gamma_c - (e->last_gamma + e->slope * steps));
+    }
+    armed = e->innovations >= FX_SPIKE_WARMUP;
+    jump = floor_limit > FX_ZERO && armed && innovation > limit;
+    if (floor_limit > FX_ZERO && fx_finite(innovation)) {
+        /* A rejected reading counts as at most twice the spread. */
+        fx_real clip = !armed ? FX_SPIKE_SPREADS * limit : (jump ? two * e->spread : limit);
+        fx_real term = innovation > clip ? clip : innovation;
+        fx_real weight;
+        if (e->innovations < FX_SPIKE_MEMORY) e->innovations += 1;
+        weight = FX_ONE / (fx_real)e->innovations;
+        e->spread = e->spread + weight * (term - e->spread);
     }
     if (jump && e->has_candidate && e->has_last_good) {
         fx_real c = e->candidate, g = e->last_gamma;
@@ -953,6 +980,9 @@ void flexid_MODEL_reset(flexid_MODEL_estimator *e) {
     e->last_theta = FX_ZERO;
     e->last_gamma = FX_ZERO;
     e->slope = FX_ZERO;
+    e->spread = FX_ZERO;
+    e->innovations = 0;
+    e->spike_limit = FX_ZERO;
     e->has_candidate = false;
     e->candidate = FX_ZERO;
     e->blank = 0;
