@@ -445,6 +445,7 @@ pub fn reproduce(
     }
     if !tarms.is_empty() {
         write_arms_csv(&out.join("tablearms.csv"), &tarms)?;
+        write_arms_identification_csv(&out.join("tablearms_identification.csv"), &tarms)?;
         render(
             &flexid::tablearms::figure(&tarms),
             &out.join("tablearms.svg"),
@@ -501,6 +502,19 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
             "payloads",
             "reason",
             "structure",
+            "id_cases",
+            "id_converged",
+            "id_within_1pct",
+            "id_within_3_bounds",
+            "id_within_1_5_periods",
+            "id_faulted",
+            "id_wrong_without_fault",
+            "id_worst_error_pct",
+            "id_median_error_pct",
+            "id_rms_over_bound",
+            "id_median_time_periods",
+            "id_worst_time_periods",
+            "id_error",
         ],
         rows.iter().map(|r| {
             vec![
@@ -527,7 +541,56 @@ fn write_arms_csv(path: &Path, rows: &[flexid::tablearms::Row]) -> Result<(), St
                 format!("{}", r.payloads),
                 r.reason.clone().unwrap_or_default(),
                 r.structure.unwrap_or_default().to_string(),
+                format!("{}", r.identification.cases),
+                format!("{}", r.identification.converged),
+                format!("{}", r.identification.within_1pct),
+                format!("{}", r.identification.within_3_bounds),
+                format!("{}", r.identification.within_1_5_periods),
+                format!("{}", r.identification.faulted),
+                format!("{}", r.identification.wrong_without_fault),
+                opt(r.identification.worst_error_pct),
+                opt(r.identification.median_error_pct),
+                opt(r.identification.rms_over_bound),
+                opt(r.identification.median_time_periods),
+                opt(r.identification.worst_time_periods),
+                r.identification_error.clone().unwrap_or_default(),
             ]
+        }),
+    )
+}
+
+/// `tablearms_identification.csv`: one line per identification case of
+/// every family arm.
+fn write_arms_identification_csv(
+    path: &Path,
+    rows: &[flexid::tablearms::Row],
+) -> Result<(), String> {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    flexid::csvout::write_table_csv(
+        path,
+        &[
+            "seed",
+            "payload_kg",
+            "damping",
+            "converged",
+            "error_pct",
+            "time_periods",
+            "bound_pct",
+            "faults",
+        ],
+        rows.iter().flat_map(|r| {
+            r.identification_cases.iter().map(move |c| {
+                vec![
+                    format!("{}", r.seed),
+                    format!("{}", c.payload_kg),
+                    format!("{}", c.damping),
+                    format!("{}", c.converged),
+                    format!("{}", c.error_pct),
+                    opt(c.time_periods),
+                    opt(c.bound_pct),
+                    format!("{}", c.faults),
+                ]
+            })
         }),
     )
 }

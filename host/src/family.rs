@@ -297,6 +297,43 @@ impl Arm {
         sig4(10f64.sqrt() * w)
     }
 
+    /// The loaded first mode at `payload`, rad/s (as [`Arm::omega1`]).
+    pub fn omega1_at(&self, payload: f64) -> f64 {
+        let ei = self.youngs_modulus * self.second_moment;
+        (3.0 * ei / (self.length.powi(3) * (payload + 33.0 / 140.0 * self.beam_mass))).sqrt()
+    }
+
+    /// The file a new user writes to identify payloads on this arm: the
+    /// beam and the sampling period only, every estimator setting (window,
+    /// cut-off, payload range, the distributed bank, the damping estimated)
+    /// at its default.
+    pub fn estimator_toml(&self) -> String {
+        format!(
+            "# A family arm (seed {seed}): {material} {section}, l = {l} m, n = {n}.\n\
+             name = \"{name}\"\n\
+             \n\
+             [beam]\n\
+             length = {l:e}\n\
+             youngs_modulus = {e:e}\n\
+             second_moment = {i:e}\n\
+             masses = {n}\n\
+             mass = {mb:e}\n\
+             \n\
+             [sampling]\n\
+             period = {t:e}\n",
+            seed = self.seed,
+            material = self.material.as_str(),
+            section = self.section.as_str(),
+            name = self.name(),
+            l = self.length,
+            e = self.youngs_modulus,
+            i = self.second_moment,
+            n = self.masses,
+            mb = self.beam_mass,
+            t = self.period,
+        )
+    }
+
     /// The arm's model, parsed and validated as a user's file is.
     pub fn model(&self) -> Result<Model, String> {
         Model::from_str_named(&self.toml(), &format!("{}.toml", self.name()), &self.name())

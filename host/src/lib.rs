@@ -16,6 +16,7 @@
 //! The shipped model files are embedded at build time ([`models`]), so an
 //! installed binary reproduces the paper from any directory.
 
+pub mod armident;
 pub mod calibrate;
 pub mod control;
 pub mod csvout;

@@ -213,6 +213,11 @@ pub struct Outcome {
     /// sample (or after the last one without convergence): ζ identified
     /// with the payload, NaN where the model gives it.
     pub damping: (f64, f64),
+    /// The estimator's fault count at the end ([`Estimator::faults`]:
+    /// rejected samples and filter resets; 0 on clean data).
+    ///
+    /// [`Estimator::faults`]: runtime::Estimator::faults
+    pub faults: u32,
 }
 
 /// The columns of a run's CSV (`flexid simulate --csv`): Ñ and D̃ (Eqs.
@@ -451,6 +456,10 @@ pub fn run<T: Real>(
         None => (None, None),
     };
     let settled = closed && target.is_finite() && target != 0.0;
+    let faults = match controller.as_ref() {
+        Some(c) => c.estimator().faults(),
+        None => est.faults(),
+    };
     Ok(Outcome {
         estimate_kg,
         converged,
@@ -474,6 +483,7 @@ pub fn run<T: Real>(
         delay,
         at_stop,
         damping,
+        faults,
     })
 }
 

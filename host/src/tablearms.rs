@@ -9,22 +9,18 @@
 //! beam ([`MODES`] modes, modal damping [`DAMPING`]), white noise on Γc at
 //! [`NOISE_SHARE`] of the noise-free run's peak |Γc|, the encoder quantised
 //! in steps of [`ENCODER_STEP`] rad, a step of 1 rad, [`DURATION_FACTOR`]·t_s
-//! long, at every payload of the table.
+//! long, at every payload of the table. And, apart from the controller,
+//! the identification a file with the beam and the sampling period only
+//! gets on that arm ([`crate::armident`]): its cases and their summary.
 
 use crate::family::{Arm, arm};
 use crate::scenario::{Loop, Scenario, run};
 use serde::Serialize;
 use simulator::{Measurement, PlantConfig, PlantKind, Reference};
 
-/// Modes of the distributed plant.
-pub const MODES: usize = 5;
-/// Its modal damping ratio.
+pub use crate::armident::{ENCODER_STEP, MODES, NOISE_SHARE};
+/// The closed loop's modal damping ratio.
 pub const DAMPING: f64 = 0.005;
-/// The gauge noise's standard deviation as a share of the peak |Γc| of the
-/// noise-free run (the lab arm's 1e-5 (N m)² is 1.4 % of its maneuver's).
-pub const NOISE_SHARE: f64 = 0.015;
-/// Encoder resolution, rad.
-pub const ENCODER_STEP: f64 = 7e-5;
 /// Run length in settling times.
 pub const DURATION_FACTOR: f64 = 4.0;
 /// The arms of `flexid reproduce --tables arms` without `--seeds`.
@@ -81,6 +77,13 @@ pub struct Row {
     /// The `[controller] structure` designed (`None`: the file did not
     /// parse).
     pub structure: Option<&'static str>,
+    /// Open-loop identification from the beam and the sampling period
+    /// only ([`crate::armident`]): the summary of its cases.
+    pub identification: crate::armident::Summary,
+    /// Its cases (payloads × dampings).
+    pub identification_cases: Vec<crate::armident::Case>,
+    /// Why the identification did not run, where it did not.
+    pub identification_error: Option<String>,
 }
 
 /// The scenario of one payload.
@@ -138,7 +141,17 @@ pub fn row(seed: u64, structure: Option<model_derive::Structure>) -> Row {
         identified: 0,
         payloads: 0,
         structure: None,
+        identification: crate::armident::Summary::default(),
+        identification_cases: Vec::new(),
+        identification_error: None,
     };
+    match crate::armident::cases(&a, &crate::armident::Conditions::default()) {
+        Ok(c) => {
+            r.identification = crate::armident::summarise(&c);
+            r.identification_cases = c;
+        }
+        Err(e) => r.identification_error = Some(e),
+    }
     let model = a.model().map(|mut m| {
         if let (Some(s), Some(c)) = (structure, m.controller.as_mut()) {
             c.structure = s;
@@ -250,6 +263,13 @@ pub struct Summary {
     pub within_goals: usize,
     /// The failures by kind: the first words of each reason, counted.
     pub reasons: Vec<(String, usize)>,
+    /// The identification over every arm's cases.
+    pub identification: crate::armident::Summary,
+    /// The identification goals the family misses, each with its share
+    /// ([`crate::armident::goals_missed`]; empty: all met).
+    pub identification_goals_missed: Vec<String>,
+    /// Arms whose identification did not run (their estimator failed).
+    pub identification_errors: usize,
 }
 
 /// The reason's kind: the key it names, or its first clause. A failed
@@ -304,6 +324,7 @@ pub fn summarise(rows: &[Row]) -> Summary {
         }
     }
     reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
+    let ident = crate::armident::summarise(rows.iter().flat_map(|r| &r.identification_cases));
     Summary {
         arms: rows.len(),
         reasonable: rows.iter().filter(|r| r.reasonable).count(),
@@ -322,6 +343,12 @@ pub fn summarise(rows: &[Row]) -> Summary {
             })
             .count(),
         reasons,
+        identification: ident.clone(),
+        identification_goals_missed: crate::armident::goals_missed(&ident),
+        identification_errors: rows
+            .iter()
+            .filter(|r| r.identification_error.is_some())
+            .count(),
     }
 }
 
@@ -388,6 +415,107 @@ pub fn format(rows: &[Row]) -> String {
     for (k, n) in &sm.reasons {
         let _ = writeln!(s, "  not verified, {n}: {k}");
     }
+    s += &format_identification(rows, &sm);
+    s
+}
+
+/// The identification block of [`format`]: per arm, then the family's
+/// shares against the goals, then the worst arms.
+fn format_identification(rows: &[Row], sm: &Summary) -> String {
+    use crate::armident::{DAMPINGS, RUN_PERIODS};
+    use std::fmt::Write;
+    let mut s = String::new();
+    let f = |v: Option<f64>, p: usize| v.map_or("—".to_string(), |v| format!("{v:.p$}"));
+    let _ = writeln!(
+        s,
+        "\nTable arms, identification: files with the beam and the sampling period only; open loop (§4.1 ramp, {RUN_PERIODS} loaded periods) on distributed:{MODES}, ζ ∈ {DAMPINGS:?} unknown to the file, noise {:.1} % of the peak Γc, encoder {ENCODER_STEP:e} rad",
+        100.0 * NOISE_SHARE
+    );
+    let _ = writeln!(
+        s,
+        "  seed | cases | conv | ≤1 % | ≤3 bnd | ≤1.5 P | worst % | median % | rms/bound | t P median (worst) | faulted | wrong, no fault"
+    );
+    for r in rows {
+        let i = &r.identification;
+        if let Some(e) = &r.identification_error {
+            let e: String = e.chars().take(140).collect();
+            let _ = writeln!(s, "  {:4} | not run: {e}", r.seed);
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "  {:4} | {:5} | {:4} | {:4} | {:6} | {:6} | {:>7} | {:>8} | {:>9} | {:>7} ({:>5}) | {:7} | {}",
+            r.seed,
+            i.cases,
+            i.converged,
+            i.within_1pct,
+            i.within_3_bounds,
+            i.within_1_5_periods,
+            f(i.worst_error_pct, 2),
+            f(i.median_error_pct, 3),
+            f(i.rms_over_bound, 2),
+            f(i.median_time_periods, 2),
+            f(i.worst_time_periods, 2),
+            i.faulted,
+            i.wrong_without_fault,
+        );
+    }
+    let i = &sm.identification;
+    let pct = |k: usize| 100.0 * k as f64 / i.cases.max(1) as f64;
+    let _ = writeln!(
+        s,
+        "  family: {} cases; converged {} ({:.1} %); |error| ≤ 1 % {} ({:.1} %, goal ≥ 95 %); ≤ 3 bounds {} ({:.1} %, goal ≥ 90 %); within 1.5 periods {} ({:.1} %, goal ≥ 95 %); wrong without a fault {} (goal 0); faulted {}; rms/bound {}; worst |error| {} %",
+        i.cases,
+        i.converged,
+        pct(i.converged),
+        i.within_1pct,
+        pct(i.within_1pct),
+        i.within_3_bounds,
+        pct(i.within_3_bounds),
+        i.within_1_5_periods,
+        pct(i.within_1_5_periods),
+        i.wrong_without_fault,
+        i.faulted,
+        f(i.rms_over_bound, 2),
+        f(i.worst_error_pct, 2),
+    );
+    if sm.identification_errors > 0 {
+        let _ = writeln!(s, "  not run: {} arms", sm.identification_errors);
+    }
+    if sm.identification_goals_missed.is_empty() {
+        let _ = writeln!(s, "  identification goals: all met");
+    }
+    for m in &sm.identification_goals_missed {
+        let _ = writeln!(s, "  identification goal missed: {m}");
+    }
+    // The worst arms: by their worst |error|, non-converged cases first.
+    let mut worst: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.identification_error.is_none())
+        .collect();
+    worst.sort_by(|a, b| {
+        let key = |r: &Row| {
+            (
+                r.identification.cases - r.identification.converged,
+                r.identification.worst_error_pct.unwrap_or(f64::INFINITY),
+            )
+        };
+        let (ka, kb) = (key(a), key(b));
+        kb.0.cmp(&ka.0).then(kb.1.total_cmp(&ka.1))
+    });
+    let names: Vec<String> = worst
+        .iter()
+        .take(5)
+        .map(|r| {
+            format!(
+                "{} ({} not converged, worst {} %)",
+                r.seed,
+                r.identification.cases - r.identification.converged,
+                f(r.identification.worst_error_pct, 2)
+            )
+        })
+        .collect();
+    let _ = writeln!(s, "  worst arms: {}", names.join(", "));
     s
 }
 

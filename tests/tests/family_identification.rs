@@ -1,0 +1,69 @@
+//! Identification on the seeded family of arms, reduced for CI: the first
+//! `FLEXID_FAMILY_ARMS` (default 20) arms of `flexid::family`, each file
+//! giving the beam and the sampling period only, at its five payloads × ζ ∈
+//! {0, 0.013, 0.03} unknown to the file, open loop on distributed:5 with Γc
+//! noise at 1.5 % of the peak and encoder steps (`flexid::armident`). The
+//! full family is `flexid reproduce --tables arms --seeds 100`.
+//!
+//! Asserted: no converged estimate more than 10 % off without a fault,
+//! anywhere; and the family's goals (|error| ≤ 1 % in ≥ 95 % of the cases,
+//! ≤ 3 Cramér–Rao bounds in ≥ 90 %, converged within 1.5 loaded
+//! first-mode periods in ≥ 95 %).
+
+use flexid::armident::{Case, Conditions, cases, goals_missed, summarise};
+use flexid::family::arm;
+
+fn family_cases(arms: u64) -> Vec<(u64, Case)> {
+    let c = Conditions::default();
+    let seeds: Vec<u64> = (0..arms).collect();
+    // Two threads: the machine CI runs on has two cores.
+    let halves: Vec<Vec<u64>> = seeds
+        .chunks(seeds.len().div_ceil(2).max(1))
+        .map(<[u64]>::to_vec)
+        .collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = halves
+            .iter()
+            .map(|h| {
+                let c = &c;
+                s.spawn(move || {
+                    h.iter()
+                        .flat_map(|&seed| {
+                            let cs =
+                                cases(&arm(seed), c).unwrap_or_else(|e| panic!("arm {seed}: {e}"));
+                            cs.into_iter().map(move |k| (seed, k))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a worker panicked"))
+            .collect()
+    })
+}
+
+#[test]
+fn family_arms_identify_by_default_and_no_estimate_is_wrong_without_a_fault() {
+    let arms: u64 = std::env::var("FLEXID_FAMILY_ARMS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20);
+    let all = family_cases(arms);
+    assert_eq!(all.len() as u64, arms * 15, "every arm ran its 15 cases");
+    let wrong: Vec<String> = all
+        .iter()
+        .filter(|(_, c)| c.wrong_without_fault())
+        .map(|(s, c)| {
+            format!(
+                "arm {s} at {} kg, ζ = {}: {:+.2} %",
+                c.payload_kg, c.damping, c.error_pct
+            )
+        })
+        .collect();
+    assert!(wrong.is_empty(), "wrong without a fault: {wrong:?}");
+    let s = summarise(all.iter().map(|(_, c)| c));
+    let missed = goals_missed(&s);
+    assert!(missed.is_empty(), "{missed:?} ({s:?})");
+}
