@@ -686,6 +686,7 @@ fn run() -> Result<(), Failure> {
                 crate::commands::print_json(&v)?;
             } else {
                 print!("{}", model_derive::report::summary(d));
+                print!("{}", flexid::derive_report::settings_text(&m));
                 println!("\ndiscrete ({}, T = {} s):", disc.method.as_str(), m.period);
                 print!("{}", estimator_codegen::review::review(&disc));
             }

@@ -46,7 +46,41 @@ fn derive_json_has_the_contract_fields_for_n_1_to_16() {
             assert!(v["discrete"][p].is_array());
         }
         assert_eq!(v["discrete"]["method"], "tustin");
+        // Every identification setting says where it came from: the file's
+        // cut-off, the window derived from the arm.
+        let settings = v["settings"].as_array().expect("settings");
+        let source = |k: &str| {
+            settings
+                .iter()
+                .find(|s| s["key"] == k)
+                .and_then(|s| s["source"].as_str())
+                .unwrap_or_else(|| panic!("n = {n}: no setting {k}"))
+                .to_string()
+        };
+        assert_eq!(source("filter.cutoff"), "file");
+        assert!(source("estimator.window").starts_with("from the arm"));
     }
+}
+
+/// `flexid derive` prints every identification setting with its source.
+#[test]
+fn derive_prints_each_setting_and_where_it_came_from() {
+    let out = flexid()
+        .arg("derive")
+        .arg(root().join("models/lab_arm.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |k: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(k))
+            .unwrap_or_else(|| panic!("no line for {k}: {text}"))
+            .to_string()
+    };
+    assert!(line("estimator.window").ends_with("(file)"));
+    assert!(line("estimator.window").contains("40 samples = 0.0800 s"));
+    assert!(line("estimator.gamma_step_limit").contains("from the arm: 0.02 c"));
 }
 
 #[test]

@@ -87,6 +87,7 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
             "det_g": tf_json(&d.det_g),
         },
         "estimator": Value::Object(est),
+        "settings": m.settings,
         "discrete": Value::Object(discrete),
         "bank": disc.bank.as_ref().map(|b| json!({
             "method_is_oe": m.estimator.method == model_derive::Method::Oe,
@@ -102,6 +103,19 @@ pub fn derive_json(d: &Derivation, disc: &Discretized) -> Value {
             }).collect::<Vec<_>>(),
         })),
     })
+}
+
+/// The identification settings as `flexid derive` prints them: each key,
+/// its value, and where the value came from (the file, or the rule that
+/// derived it from the arm).
+pub fn settings_text(m: &model_derive::Model) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("\nsettings (value; where it came from):\n");
+    let width = m.settings.iter().map(|x| x.key.len()).max().unwrap_or(0);
+    for x in &m.settings {
+        let _ = writeln!(s, "  {:width$}  {}  ({})", x.key, x.value, x.source);
+    }
+    s
 }
 
 /// The `flexid gains --json` document: the PD gain table of `m`'s

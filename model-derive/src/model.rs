@@ -589,6 +589,34 @@ pub struct Model {
     pub controller: Option<Controller>,
     /// The sensors' calibration (`[sensors]`).
     pub sensors: Sensors,
+    /// Every identification setting with where its value came from (the
+    /// file, or the rule that derived it from the arm): what `flexid
+    /// derive` prints. Not part of the model's identity (not serialised).
+    #[serde(skip)]
+    pub settings: Vec<Setting>,
+}
+
+/// One setting of the model and where its value came from.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Setting {
+    /// The key, `section.key`.
+    pub key: &'static str,
+    /// Its value as used, with its unit.
+    pub value: String,
+    /// `"file"`: the file gives it; else the rule it came from, `"from the
+    /// arm: …"` (derived from the beam, the period or the payloads) or
+    /// `"default: …"` (a constant).
+    pub source: String,
+}
+
+impl Setting {
+    fn new(key: &'static str, value: String, given: bool, rule: impl Into<String>) -> Self {
+        Self {
+            key,
+            value,
+            source: if given { "file".into() } else { rule.into() },
+        }
+    }
 }
 
 /// The sensors' calibration (`[sensors]`, optional).
@@ -1011,7 +1039,18 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         .map(|[lo, _]| default_cutoff(ei, g.length, mass, lo, period));
     let filter = filter_section(&ck, raw.filter.as_ref(), period, default_cutoff)?;
     let sensors = sensors_section(&ck, raw.sensors.as_ref())?;
+    let settings = settings(
+        &raw,
+        &estimator,
+        &filter,
+        &damping,
+        controller.is_some(),
+        mass,
+        stiffness,
+        period,
+    );
     let model = Model {
+        settings,
         sensors,
         name,
         description: raw.description,
@@ -1033,6 +1072,156 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
     };
     model.check_order(model.estimator.form)?;
     Ok(model)
+}
+
+/// Every identification setting and where it came from ([`Model::settings`]).
+#[allow(clippy::too_many_arguments)]
+fn settings(
+    raw: &RawFile,
+    e: &Estimator,
+    f: &Filter,
+    damping: &Damping,
+    has_controller: bool,
+    beam_mass: f64,
+    stiffness: f64,
+    period: f64,
+) -> Vec<Setting> {
+    let re = raw.estimator.as_ref();
+    let given = |k: fn(&RawEstimator) -> bool| re.is_some_and(k);
+    let oe = e.method == Method::Oe;
+    let mut v = vec![
+        Setting::new(
+            "estimator.method",
+            e.method.as_str().to_string(),
+            given(|r| r.method.is_some()),
+            "from the arm: output error where a payload range is known, else iv",
+        ),
+        Setting::new(
+            "estimator.payload_range",
+            e.payload_range
+                .map_or("none".into(), |[lo, hi]| format!("[{lo:e}, {hi:e}] kg")),
+            given(|r| r.payload_range.is_some()),
+            if has_controller {
+                "from the arm: [lightest/2, 2·heaviest] of [controller].payloads"
+            } else if beam_mass > 0.0 {
+                "from the arm: [m_b/2, 50 m_b]"
+            } else {
+                "none: no controller payloads, no beam mass"
+            },
+        ),
+    ];
+    if oe {
+        v.push(Setting::new(
+            "estimator.beam_model",
+            e.beam_model.as_str().to_string(),
+            given(|r| r.beam_model.is_some()),
+            "from the arm: distributed where beam.mass is given, else lumped",
+        ));
+        v.push(Setting::new(
+            "estimator.hypotheses",
+            format!("{}", e.hypotheses),
+            given(|r| r.hypotheses.is_some()),
+            "default: 40 for the distributed bank, 20 for the lumped one",
+        ));
+    }
+    let damping_given = raw.beam.damping.is_some();
+    match damping {
+        Damping::Estimate { range } => {
+            v.push(Setting::new(
+                "beam.damping",
+                format!("estimated over [{}, {}]", range[0], range[1]),
+                damping_given,
+                "default: no damping in the file and method oe, so estimated with the payload",
+            ));
+            v.push(Setting::new(
+                "estimator.damping_hypotheses",
+                format!("{}", e.damping_hypotheses),
+                given(|r| r.damping_hypotheses.is_some()),
+                "default: 6, evenly spaced over the range",
+            ));
+        }
+        Damping::Known(z) => v.push(Setting::new(
+            "beam.damping",
+            format!("{z:?}"),
+            damping_given,
+            "default: 0",
+        )),
+    }
+    let window_given = given(|r| r.window.is_some() || r.window_time.is_some());
+    v.push(Setting::new(
+        "estimator.window",
+        format!(
+            "{} samples = {:.4} s",
+            e.window,
+            e.window as f64 * period
+        ),
+        window_given,
+        if e.payload_range.is_some() {
+            "from the arm: a tenth of the loaded first-mode period at the payload range's geometric middle"
+        } else {
+            "default: 40 samples (no payload range)"
+        },
+    ));
+    let cutoff_given = raw.filter.as_ref().is_some_and(|f| f.cutoff.is_some());
+    v.push(Setting::new(
+        "filter.cutoff",
+        format!("{} rad/s", f.cutoff),
+        cutoff_given,
+        "from the arm: √10 times the loaded first mode at the payload range's lightest end, at most 0.2π/T",
+    ));
+    if oe {
+        v.push(Setting::new(
+            "estimator.bank_forgetting",
+            format!(
+                "{} (memory T/(1 − λ) = {:.4} s)",
+                e.bank_forgetting,
+                period / (1.0 - e.bank_forgetting)
+            ),
+            given(|r| r.bank_forgetting.is_some()),
+            "default: 0.999 (a constant in samples)",
+        ));
+        v.push(Setting::new(
+            "estimator.observer_time",
+            format!("{} s", e.observer_time),
+            given(|r| r.observer_time.is_some()),
+            format!("default: {DEFAULT_OBSERVER_TIME} s"),
+        ));
+    } else {
+        v.push(Setting::new(
+            "estimator.forgetting",
+            format!("{}", e.forgetting),
+            given(|r| r.forgetting.is_some()),
+            "default: 0.99",
+        ));
+    }
+    v.push(Setting::new(
+        "estimator.gamma_step_limit",
+        format!(
+            "{:e} N m (the spike test's floor; its limit follows the innovation's measured spread)",
+            e.gamma_step_limit
+        ),
+        given(|r| r.gamma_step_limit.is_some()),
+        format!("from the arm: 0.02 c, c = 3EI/l = {stiffness:e} N m/rad"),
+    ));
+    v.push(Setting::new(
+        "estimator.sigma_limit",
+        format!("{:e} kg", e.sigma_limit),
+        given(|r| r.sigma_limit.is_some()),
+        "default: 1e-3 kg (§4.1)",
+    ));
+    v.push(Setting::new(
+        "estimator.relative_limit",
+        format!("{:e}", e.relative_limit),
+        given(|r| r.relative_limit.is_some()),
+        "default: 1e-3 of the estimate",
+    ));
+    v.push(Setting::new(
+        "estimator.beam_mass_correction",
+        format!("{}", e.beam_mass_correction),
+        given(|r| r.beam_mass_correction.is_some()),
+        "from the arm: m_b/4 for one lumped mass with the beam's mass given, else 0",
+    ));
+    v
 }
 
 /// The model's name: `name`, or the file stem in snake case; a Rust
