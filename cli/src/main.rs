@@ -312,7 +312,7 @@ enum Command {
         f32: bool,
         #[command(flatten)]
         outputs: Outputs,
-        /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0.
+        /// A sensor fault on Γc: spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0 | offset:AMPLITUDE.
         #[arg(long, value_parser = Fault::parse)]
         fault: Option<Fault>,
         /// Run exactly S seconds (overrides --duration) and report the running

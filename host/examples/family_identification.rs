@@ -12,7 +12,8 @@
 //!
 //! Knobs (environment): `ZS` the plant's dampings (default 0,0.013,0.03);
 //! `EOFF` the plant's EI over the file's (default 1); `F32` runs the
-//! estimator in f32.
+//! estimator in f32; `OFFSET` a gauge offset on Γc, a share of the peak
+//! |Γc| (default 0).
 use flexid_host::armident::{Conditions, cases, goals_missed, summarise};
 use flexid_host::family::arm;
 
@@ -31,6 +32,9 @@ fn main() {
         c.ei_factor = v.parse().expect("EOFF: a factor");
     }
     c.f32 = std::env::var("F32").is_ok();
+    if let Ok(v) = std::env::var("OFFSET") {
+        c.offset_share = v.parse().expect("OFFSET: a share of the peak");
+    }
     let mut all = Vec::new();
     for seed in from..to {
         let a = arm(seed);

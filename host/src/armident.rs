@@ -51,6 +51,9 @@ pub struct Conditions {
     pub ei_factor: f64,
     /// Run the estimator in f32 (else f64).
     pub f32: bool,
+    /// A gauge offset on every Γc reading, as a share of the noise-free
+    /// run's peak |Γc| (0: none).
+    pub offset_share: f64,
 }
 
 impl Default for Conditions {
@@ -59,6 +62,7 @@ impl Default for Conditions {
             dampings: DAMPINGS.to_vec(),
             ei_factor: 1.0,
             f32: false,
+            offset_share: 0.0,
         }
     }
 }
@@ -138,7 +142,12 @@ pub fn cases(a: &Arm, c: &Conditions) -> Result<Vec<Case>, String> {
                 .map(|r| r.gamma_c.abs())
                 .fold(0.0, f64::max);
             let sigma = NOISE_SHARE * peak;
-            let sc = scenario(a, p, z, c.ei_factor, sigma * sigma);
+            let mut sc = scenario(a, p, z, c.ei_factor, sigma * sigma);
+            if c.offset_share != 0.0 {
+                sc.fault = Some(crate::scenario::Fault::Offset {
+                    amplitude: c.offset_share * peak,
+                });
+            }
             let o = if c.f32 {
                 run::<f32>(&d, &sc, None, false)?
             } else {

@@ -241,7 +241,8 @@ impl Arm {
         self.toml_with(self.settling_time)
     }
 
-    /// [`Arm::toml`] with another settling time.
+    /// [`Arm::toml`] with another settling time: [`Arm::estimator_toml`]
+    /// with the filter's cut-off and the `[controller]`.
     pub fn toml_with(&self, settling_time: f64) -> String {
         let payloads = self
             .payloads
@@ -250,19 +251,7 @@ impl Arm {
             .collect::<Vec<_>>()
             .join(", ");
         format!(
-            "# A family arm (seed {seed}): {material} {section}, l = {l} m, n = {n}.\n\
-             name = \"{name}\"\n\
-             \n\
-             [beam]\n\
-             length = {l:e}\n\
-             youngs_modulus = {e:e}\n\
-             second_moment = {i:e}\n\
-             masses = {n}\n\
-             mass = {mb:e}\n\
-             \n\
-             [sampling]\n\
-             period = {t:e}\n\
-             \n\
+            "{head}\n\
              [filter]\n\
              cutoff = {wf:e}\n\
              \n\
@@ -271,16 +260,7 @@ impl Arm {
              settling_time = {ts:e}\n\
              nominal_payload = {nom:e}\n\
              payloads = [{payloads}]\n",
-            seed = self.seed,
-            material = self.material.as_str(),
-            section = self.section.as_str(),
-            name = self.name(),
-            l = self.length,
-            e = self.youngs_modulus,
-            i = self.second_moment,
-            n = self.masses,
-            mb = self.beam_mass,
-            t = self.period,
+            head = self.estimator_toml(),
             a = self.motor_time_constant,
             ts = settling_time,
             nom = self.nominal_payload,
@@ -291,10 +271,7 @@ impl Arm {
     /// The estimator's cut-off ω_f, rad/s, by the paper's rule (§3.3): half
     /// a decade above the highest first-mode frequency of the payload range.
     pub fn cutoff(&self) -> f64 {
-        let ei = self.youngs_modulus * self.second_moment;
-        let light = self.payloads[0];
-        let w = (3.0 * ei / (self.length.powi(3) * (light + 33.0 / 140.0 * self.beam_mass))).sqrt();
-        sig4(10f64.sqrt() * w)
+        sig4(10f64.sqrt() * self.omega1_at(self.payloads[0]))
     }
 
     /// The loaded first mode at `payload`, rad/s (as [`Arm::omega1`]).

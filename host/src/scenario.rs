@@ -61,12 +61,23 @@ pub enum Fault {
         /// s
         t0: f64,
     },
+    /// Every reading has `amplitude` (N m) added: a strain-gauge bridge's
+    /// offset (drift, an untared bridge).
+    Offset {
+        /// N m
+        amplitude: f64,
+    },
 }
 
 impl Fault {
-    /// Parses `spike:T,AMPLITUDE`, `dropout:T0,T1`, `stuck:T0`.
+    /// Parses `spike:T,AMPLITUDE`, `dropout:T0,T1`, `stuck:T0`,
+    /// `offset:AMPLITUDE`.
     pub fn parse(s: &str) -> Result<Fault, String> {
-        let bad = || format!("`{s}`: expected spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0");
+        let bad = || {
+            format!(
+                "`{s}`: expected spike:T,AMPLITUDE | dropout:T0,T1 | stuck:T0 | offset:AMPLITUDE"
+            )
+        };
         let (kind, args) = s.split_once(':').ok_or_else(bad)?;
         let v: Vec<f64> = args
             .split(',')
@@ -84,6 +95,7 @@ impl Fault {
                 Ok(Fault::Dropout { t0: *t0, t1: *t1 })
             }
             ("stuck", [t0]) if *t0 >= 0.0 => Ok(Fault::Stuck { t0: *t0 }),
+            ("offset", [a]) => Ok(Fault::Offset { amplitude: *a }),
             _ => Err(bad()),
         }
     }
@@ -94,6 +106,7 @@ impl Fault {
             Fault::Spike { t, amplitude } => format!("spike:{t},{amplitude}"),
             Fault::Dropout { t0, t1 } => format!("dropout:{t0},{t1}"),
             Fault::Stuck { t0 } => format!("stuck:{t0}"),
+            Fault::Offset { amplitude } => format!("offset:{amplitude}"),
         }
     }
 
@@ -120,6 +133,7 @@ impl Fault {
                     gamma_c
                 }
             }
+            Fault::Offset { amplitude } => gamma_c + amplitude,
         }
     }
 }
