@@ -651,7 +651,14 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             if self.innovations < cap {
                 self.innovations += 1;
             }
-            let weight = T::ONE / T::from_u32(self.innovations);
+            // 1/k while learning, then SPIKE_RATE = 1/64 itself (exact in
+            // both types: the same value the division would give, without a
+            // division per sample).
+            let weight = if self.innovations < cap {
+                T::ONE / T::from_u32(self.innovations)
+            } else {
+                T::from_f64(SPIKE_RATE)
+            };
             self.spread = self.spread + weight * (term - self.spread);
         }
         // A jump confirmed by the next sample is real, not a spike: a new

@@ -826,7 +826,9 @@ static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real thet
         fx_real term = innovation > clip ? clip : innovation;
         fx_real weight;
         if (e->innovations < FX_SPIKE_MEMORY) e->innovations += 1;
-        weight = FX_ONE / (fx_real)e->innovations;
+        /* 1/k while learning, then 1/64 itself (exact: no division). */
+        weight = e->innovations < FX_SPIKE_MEMORY ? FX_ONE / (fx_real)e->innovations
+                                                  : (fx_real)0.015625;
         e->spread = e->spread + weight * (term - e->spread);
     }
     if (jump && e->has_candidate && e->has_last_good) {
