@@ -215,9 +215,9 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
         quote!(crate::bank::Coordinate { u: #u, dm_du: #d, m: #m })
     });
     let rows = b.sections.iter().map(|m| {
-        let [g, a1, a2, ratio, da1, da2] = [m.gain, m.a1, m.a2, m.gain_ratio, m.d_a1, m.d_a2]
+        let [g, c1, c0, ratio, dc1, dc0] = [m.gain, m.c1, m.c0, m.gain_ratio, m.d_c1, m.d_c0]
             .map(|v| ft.lit(ft.round(v)));
-        quote!(crate::bank::BankMode { gain: #g, a1: #a1, a2: #a2, gain_ratio: #ratio, d_a1: #da1, d_a2: #da2 })
+        quote!(crate::bank::BankMode { gain: #g, c1: #c1, c0: #c0, gain_ratio: #ratio, d_c1: #dc1, d_c0: #dc0 })
     });
     let zero = ft.lit(0.0);
     let doc_h = format!(
@@ -239,7 +239,7 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             pub const BANK_MODES_PER_HYPOTHESIS: usize = #n;
             /// Per (damping, payload) hypothesis and loaded mode: the
             /// predictor of s²a/(s² + 2ζωs + ω²), Tustin with the pole
-            /// pre-warped, and its derivative in the payload.
+            /// pre-warped, in delta form, and its derivative in the payload.
             pub const BANK: [crate::bank::BankMode<#t>; #total] = [#(#rows),*];
         },
         fields: quote! {
@@ -266,9 +266,9 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
                 true
             }
             #[inline]
-            fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+            fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
                 let sh: &mut [crate::bank::BankSums<#t>] = if shadow { &mut self.bank_shadow } else { &mut [] };
-                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, sh, theta_m, gamma_c, lambda);
+                self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, sh, theta_dd, gamma_c, lambda);
                 crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy)
             }
             fn bank_restart(&mut self) {
@@ -286,15 +286,15 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
             fn bank_adopt_shadow(&mut self) {
                 self.bank_sums = self.bank_shadow;
             }
-            fn bank_rest(&mut self, theta_m: [#t; 2]) {
-                crate::bank::rest(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, self.bank_observer_row, &self.bank_observer, theta_m);
+            fn bank_rest(&mut self) {
+                crate::bank::rest(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, self.bank_observer_row, &self.bank_observer);
             }
-            fn bank_observe(&mut self, theta_m: #t, gamma_c: #t, decay: #t) {
-                crate::bank::observe(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_observer_row, &mut self.bank_observer, theta_m, gamma_c, decay);
+            fn bank_observe(&mut self, theta_dd: #t, gamma_c: #t, decay: #t) {
+                crate::bank::observe(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_observer_row, &mut self.bank_observer, theta_dd, gamma_c, decay);
             }
-            fn bank_observer_select(&mut self, payload: #t, damping: #t, theta_m: [#t; 2]) {
+            fn bank_observer_select(&mut self, payload: #t, damping: #t) {
                 let row = crate::bank::nearest_row(&BANK_COORDINATES, &BANK_DAMPINGS, payload, damping);
-                crate::bank::observer_select(&BANK, BANK_MODES_PER_HYPOTHESIS, &self.bank_state, &mut self.bank_observer_row, &mut self.bank_observer, row, theta_m);
+                crate::bank::observer_select(&BANK, BANK_MODES_PER_HYPOTHESIS, &self.bank_state, &mut self.bank_observer_row, &mut self.bank_observer, row);
             }
         },
     })
@@ -855,8 +855,8 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn has_bank(&self) -> bool {
                     match self { #(Self::#idents(f) => f.has_bank(),)* }
                 }
-                fn bank_update(&mut self, theta_m: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
-                    match self { #(Self::#idents(f) => f.bank_update(theta_m, gamma_c, lambda, energy, shadow),)* }
+                fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_update(theta_dd, gamma_c, lambda, energy, shadow),)* }
                 }
                 fn bank_restart(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_restart(),)* }
@@ -873,14 +873,14 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn bank_adopt_shadow(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_adopt_shadow(),)* }
                 }
-                fn bank_rest(&mut self, theta_m: [#t; 2]) {
-                    match self { #(Self::#idents(f) => f.bank_rest(theta_m),)* }
+                fn bank_rest(&mut self) {
+                    match self { #(Self::#idents(f) => f.bank_rest(),)* }
                 }
-                fn bank_observe(&mut self, theta_m: #t, gamma_c: #t, decay: #t) {
-                    match self { #(Self::#idents(f) => f.bank_observe(theta_m, gamma_c, decay),)* }
+                fn bank_observe(&mut self, theta_dd: #t, gamma_c: #t, decay: #t) {
+                    match self { #(Self::#idents(f) => f.bank_observe(theta_dd, gamma_c, decay),)* }
                 }
-                fn bank_observer_select(&mut self, payload: #t, damping: #t, theta_m: [#t; 2]) {
-                    match self { #(Self::#idents(f) => f.bank_observer_select(payload, damping, theta_m),)* }
+                fn bank_observer_select(&mut self, payload: #t, damping: #t) {
+                    match self { #(Self::#idents(f) => f.bank_observer_select(payload, damping),)* }
                 }
             }
         });

@@ -423,16 +423,16 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
             modes.push(format!(
                 "{{{}, {}, {}, {}, {}, {}}}",
                 l.lit(&w, m.gain)?,
-                l.lit(&w, m.a1)?,
-                l.lit(&w, m.a2)?,
+                l.lit(&w, m.c1)?,
+                l.lit(&w, m.c0)?,
                 l.lit(&w, m.gain_ratio)?,
-                l.lit(&w, m.d_a1)?,
-                l.lit(&w, m.d_a2)?
+                l.lit(&w, m.d_c1)?,
+                l.lit(&w, m.d_c0)?
             ));
         }
         let _ = writeln!(
             s,
-            "/* Per (damping, payload) hypothesis and mode: {{gain, a1, a2, gain'/gain, a1', a2'}}. */\nstatic const fx_bank_mode FX_BANK[{}] = {{{}}};",
+            "/* Per (damping, payload) hypothesis and mode: {{gain, c1, c0, gain'/gain, c1', c0'}} (delta form, runtime::bank). */\nstatic const fx_bank_mode FX_BANK[{}] = {{{}}};",
             b.sections.len().max(1),
             list(&modes, 1)
         );

@@ -463,7 +463,7 @@ pub fn bank_for(model: &Model) -> Result<Option<Bank>, CodegenError> {
         .map(|md| oe::mode_section(md, model.period))
         .collect();
     if sections.iter().any(|m| {
-        ![m.gain, m.a1, m.a2, m.gain_ratio, m.d_a1, m.d_a2]
+        ![m.gain, m.c1, m.c0, m.gain_ratio, m.d_c1, m.d_c0]
             .iter()
             .all(|v| v.is_finite())
     }) {

@@ -219,18 +219,19 @@ pub fn predict(m: &Model, a: &Arm, payload: f64, theta_m: &[f64]) -> Result<Vec<
             )
         })
         .collect();
-    let zero = theta_m.first().copied().unwrap_or(0.0);
     let mut state = vec![[0.0f64; 2]; secs.len()];
+    let mut hist = [f64::NAN; 2];
     let mut out = Vec::with_capacity(theta_m.len());
     for &th in theta_m {
-        let x = th - zero;
+        let u = runtime::bank::second_difference(th, hist);
+        hist = [th, hist[0]];
         let mut y_sum = 0.0;
         for (s, st) in secs.iter().zip(state.iter_mut()) {
-            // The bank's predictor, DF2T (runtime::bank::update).
-            let gx = s.gain * x;
-            let y = gx + st[0];
-            st[0] = st[1] - (gx + gx) - s.a1 * y;
-            st[1] = gx - s.a2 * y;
+            // The bank's predictor in delta form (runtime::bank::update).
+            let gu = s.gain * u;
+            let y = gu + st[0];
+            st[0] = st[0] + (gu + gu) - s.c1 * y + st[1];
+            st[1] = st[1] + gu - s.c0 * y;
             y_sum += y;
         }
         out.push(a.gauge_gain * y_sum);

@@ -132,11 +132,11 @@ impl<T: Real> OwnedBank<T> {
             .iter()
             .map(|m| runtime::bank::BankMode {
                 gain: T::from_f64(m.gain),
-                a1: T::from_f64(m.a1),
-                a2: T::from_f64(m.a2),
+                c1: T::from_f64(m.c1),
+                c0: T::from_f64(m.c0),
                 gain_ratio: T::from_f64(m.gain_ratio),
-                d_a1: T::from_f64(m.d_a1),
-                d_a2: T::from_f64(m.d_a2),
+                d_c1: T::from_f64(m.d_c1),
+                d_c0: T::from_f64(m.d_c0),
             })
             .collect();
         Self {
@@ -220,7 +220,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     }
     fn bank_update(
         &mut self,
-        theta_m: T,
+        theta_dd: T,
         gamma_c: T,
         lambda: T,
         energy: T,
@@ -233,7 +233,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             &mut b.state,
             &mut b.sums,
             if shadow { &mut b.shadow } else { &mut [] },
-            theta_m,
+            theta_dd,
             gamma_c,
             lambda,
         );
@@ -249,32 +249,25 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     fn bank_is_finite(&self) -> bool {
         self.bank.as_ref().is_none_or(|b| b.finite)
     }
-    fn bank_rest(&mut self, theta_m: [T; 2]) {
+    fn bank_rest(&mut self) {
         if let Some(b) = &mut self.bank {
-            runtime::bank::rest(
-                &b.modes,
-                b.n,
-                &mut b.state,
-                b.observer_row,
-                &b.observer,
-                theta_m,
-            );
+            runtime::bank::rest(&b.modes, b.n, &mut b.state, b.observer_row, &b.observer);
         }
     }
-    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
+    fn bank_observe(&mut self, theta_dd: T, gamma_c: T, decay: T) {
         if let Some(b) = &mut self.bank {
             runtime::bank::observe(
                 &b.modes,
                 b.n,
                 &mut b.observer_row,
                 &mut b.observer,
-                theta_m,
+                theta_dd,
                 gamma_c,
                 decay,
             );
         }
     }
-    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
+    fn bank_observer_select(&mut self, payload: T, damping: T) {
         if let Some(b) = &mut self.bank {
             let row = runtime::bank::nearest_row(&b.coords, &b.dampings, payload, damping);
             runtime::bank::observer_select(
@@ -284,7 +277,6 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
                 &mut b.observer_row,
                 &mut b.observer,
                 row,
-                theta_m,
             );
         }
     }
@@ -348,13 +340,13 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     }
     fn bank_update(
         &mut self,
-        theta_m: T,
+        theta_dd: T,
         gamma_c: T,
         lambda: T,
         energy: T,
         shadow: bool,
     ) -> Option<runtime::bank::BankEstimate<T>> {
-        both!(self, f => f.bank_update(theta_m, gamma_c, lambda, energy, shadow))
+        both!(self, f => f.bank_update(theta_dd, gamma_c, lambda, energy, shadow))
     }
     fn bank_restart(&mut self) {
         both!(self, f => f.bank_restart())
@@ -371,14 +363,14 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     fn bank_adopt_shadow(&mut self) {
         both!(self, f => f.bank_adopt_shadow())
     }
-    fn bank_rest(&mut self, theta_m: [T; 2]) {
-        both!(self, f => f.bank_rest(theta_m))
+    fn bank_rest(&mut self) {
+        both!(self, f => f.bank_rest())
     }
-    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
-        both!(self, f => f.bank_observe(theta_m, gamma_c, decay))
+    fn bank_observe(&mut self, theta_dd: T, gamma_c: T, decay: T) {
+        both!(self, f => f.bank_observe(theta_dd, gamma_c, decay))
     }
-    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
-        both!(self, f => f.bank_observer_select(payload, damping, theta_m))
+    fn bank_observer_select(&mut self, payload: T, damping: T) {
+        both!(self, f => f.bank_observer_select(payload, damping))
     }
 }
 
@@ -421,11 +413,11 @@ pub fn filters_for_method<T: Sample>(d: &Discretized, bank: bool) -> Filters<T> 
                         o.modes.len() == gen_b.len()
                             && o.modes.iter().zip(gen_b).all(|(p, q)| {
                                 bits(p.gain, q.gain)
-                                    && bits(p.a1, q.a1)
-                                    && bits(p.a2, q.a2)
+                                    && bits(p.c1, q.c1)
+                                    && bits(p.c0, q.c0)
                                     && bits(p.gain_ratio, q.gain_ratio)
-                                    && bits(p.d_a1, q.d_a1)
-                                    && bits(p.d_a2, q.d_a2)
+                                    && bits(p.d_c1, q.d_c1)
+                                    && bits(p.d_c0, q.d_c0)
                             })
                             && o.dampings.len() == gen_z.len()
                             && o.dampings.iter().zip(gen_z).all(|(p, q)| bits(*p, *q))

@@ -309,6 +309,13 @@ pub fn modes_to_keep(model: &Model, lightest: f64) -> Result<usize, String> {
 /// scaled, minus that output through one strictly proper section with the
 /// same poles. g', a1', a2' by the chain rule through ω² and a, with
 /// ∂/∂ω² by a complex step (exact to rounding, no difference quotient).
+///
+/// The run-time sections are in delta form (`runtime::bank`): A(z) =
+/// (z − 1)² + c1 (z − 1) + c0 with c1 = A'(1) = a1 + 2 and c0 = A(1) =
+/// 1 + a1 + a2, each computed from its own closed form, c1 =
+/// 4ω_p(ω_p + ζK)/den and c0 = 4ω_p²/den, not from a1 and a2: for a mode
+/// far below the sampling rate a1 ≈ −2 and a2 ≈ 1, and c0 ≈ (ω_pT)² would be
+/// lost to cancellation in f32.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ModeSection {
     /// g.
@@ -323,11 +330,28 @@ pub struct ModeSection {
     pub d_a1: f64,
     /// ∂a2/∂m, 1/kg.
     pub d_a2: f64,
+    /// c1 = a1 + 2 (delta form).
+    pub c1: f64,
+    /// c0 = 1 + a1 + a2 (delta form).
+    pub c0: f64,
+    /// ∂c1/∂m = ∂a1/∂m, 1/kg.
+    pub d_c1: f64,
+    /// ∂c0/∂m = ∂a1/∂m + ∂a2/∂m, 1/kg.
+    pub d_c0: f64,
 }
 
-/// (g/a, a1, a2) of a mode with ω² = `w2`: real, or complex for the
-/// complex step.
-fn section_of<T: ComplexField<RealField = f64>>(w2: T, zeta: f64, period: f64) -> (T, T, T) {
+/// The coefficients of one mode's section at ω² = `w2`: real, or complex
+/// for the complex step.
+struct SectionOf<T> {
+    g_per_a: T,
+    a1: T,
+    a2: T,
+    c1: T,
+    c0: T,
+}
+
+/// [`SectionOf`] a mode with ω² = `w2`.
+fn section_of<T: ComplexField<RealField = f64>>(w2: T, zeta: f64, period: f64) -> SectionOf<T> {
     let k = 2.0 / period;
     let w = w2.clone().sqrt();
     let half = w.clone() * T::from_real(period / 2.0);
@@ -338,30 +362,46 @@ fn section_of<T: ComplexField<RealField = f64>>(w2: T, zeta: f64, period: f64) -
     };
     let wp2 = wp.clone() * wp.clone();
     let k2 = T::from_real(k * k);
-    let damp = wp * T::from_real(2.0 * zeta * k);
+    let damp = wp.clone() * T::from_real(2.0 * zeta * k);
     let den = k2.clone() + damp.clone() + wp2.clone();
     let a1 = (wp2.clone() - k2.clone()) * T::from_real(2.0) / den.clone();
     let a2 = (k2.clone() - damp + wp2.clone()) / den.clone();
+    // A(z)·den = den z² + 2(ω_p² − K²) z + (K² − 2ζω_pK + ω_p²):
+    // A(1) = 4ω_p²/den, A'(1) = 4ω_p(ω_p + ζK)/den.
+    let c0 = wp2.clone() * T::from_real(4.0) / den.clone();
+    let c1 = wp.clone() * (wp + T::from_real(zeta * k)) * T::from_real(4.0) / den.clone();
     // Predictor: a·(wp²/ω²)·s²/(s² + 2ζwp s + wp²) → g = a (wp²/ω²) K²/den.
     let g_per_a = wp2 / w2 * k2 / den;
-    (g_per_a, a1, a2)
+    SectionOf {
+        g_per_a,
+        a1,
+        a2,
+        c1,
+        c0,
+    }
 }
 
 /// [`ModeSection`] of `mode` at period T.
 pub fn mode_section(mode: &LoadedMode, period: f64) -> ModeSection {
-    let (g, a1, a2) = section_of(mode.omega2, mode.zeta, period);
+    let s = section_of(mode.omega2, mode.zeta, period);
     // Complex step in ω²: Im f(x + ih)/h = f'(x) + O(h²), no cancellation.
     let step = 1e-20 * mode.omega2;
-    let (dg, da1, da2) = section_of(C64::new(mode.omega2, step), mode.zeta, period);
-    let (dg, da1, da2) = (dg.im / step, da1.im / step, da2.im / step);
+    let d = section_of(C64::new(mode.omega2, step), mode.zeta, period);
+    let dw = |v: C64| v.im / step * mode.d_omega2 + 0.0;
     // `+ 0.0` writes an exact zero (an undamped a2') as +0 in reports.
     ModeSection {
-        gain: mode.weight * g,
-        a1,
-        a2,
-        gain_ratio: mode.d_weight / mode.weight + dg / g * mode.d_omega2 + 0.0,
-        d_a1: da1 * mode.d_omega2 + 0.0,
-        d_a2: da2 * mode.d_omega2 + 0.0,
+        gain: mode.weight * s.g_per_a,
+        a1: s.a1,
+        a2: s.a2,
+        gain_ratio: mode.d_weight / mode.weight
+            + d.g_per_a.im / step / s.g_per_a * mode.d_omega2
+            + 0.0,
+        d_a1: dw(d.a1),
+        d_a2: dw(d.a2),
+        c1: s.c1,
+        c0: s.c0,
+        d_c1: dw(d.c1),
+        d_c0: dw(d.c0),
     }
 }
 

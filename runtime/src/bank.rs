@@ -33,31 +33,54 @@ use crate::real::Real;
 
 /// One mode of one hypothesis.
 ///
-/// The predictor of s²a/(s² + 2ζωs + ω²) is g(z − 1)²/(z² + a1 z + a2)
-/// (Tustin, the pole pre-warped; a2 = 1 for an undamped mode, whose pole
-/// Tustin puts on the unit circle): its double zero at z = 1 makes the
-/// numerator one multiplication. The derivative of the predictor's output
-/// in the payload is that of the section actually run (see
-/// `model_derive::output_error::ModeSection`):
-/// ∂ŷ/∂m = (g'/g)·ŷ − ŷ·(a1' z + a2')/(z² + a1 z + a2), one more
-/// section with the same poles on the predictor's output.
+/// The predictor of s²a/(s² + 2ζωs + ω²) is g(z − 1)²/A(z) with
+/// A(z) = z² + a1 z + a2 (Tustin, the pole pre-warped; a2 = 1 for an
+/// undamped mode, whose pole Tustin puts on the unit circle). Its double
+/// zero at z = 1 is applied once for every mode and hypothesis: the
+/// sections run on the second difference Δ²θm = θm,k − 2θm,k−1 + θm,k−2,
+/// as the all-pole g z²/A(z).
+///
+/// **Delta form.** A(z) is written (z − 1)² + c1 (z − 1) + c0, c1 = a1 + 2,
+/// c0 = 1 + a1 + a2, and the states are sums of increments (see
+/// [`update`]). Why: a mode far below the sampling rate has a1 ≈ −2 and
+/// a2 ≈ 1, and the direct forms then lose the pole to rounding: c0 ≈ (ωT)²
+/// is 1.7e-6 at ω = 1.3 rad/s, T = 1 ms, under f32's resolution of a2
+/// (BENCHMARKS.md, "The bank in f32"). The coefficients c1 and c0 come
+/// from their own closed forms at build time
+/// (`model_derive::output_error::ModeSection`).
+///
+/// The derivative of the predictor's output in the payload is that of the
+/// section actually run: ∂ŷ/∂m = (g'/g)·ŷ − ŷ·(a1' z + a2')/A(z), one more
+/// section with the same poles on the predictor's output (a1' = c1',
+/// a2' = c0' − c1').
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BankMode<T> {
     /// Predictor gain g.
     pub gain: T,
-    /// The poles' a1.
-    pub a1: T,
-    /// The poles' a2 (1 undamped).
-    pub a2: T,
+    /// c1 = A'(1) = a1 + 2.
+    pub c1: T,
+    /// c0 = A(1) = 1 + a1 + a2.
+    pub c0: T,
     /// g'/g = ∂g/∂m / g, 1/kg.
     pub gain_ratio: T,
-    /// ∂a1/∂m, 1/kg.
-    pub d_a1: T,
-    /// ∂a2/∂m, 1/kg (0 undamped).
-    pub d_a2: T,
+    /// ∂c1/∂m, 1/kg.
+    pub d_c1: T,
+    /// ∂c0/∂m, 1/kg.
+    pub d_c0: T,
 }
 
-/// The DF2T states of one mode: predictor, derivative section.
+impl<T: Real> BankMode<T> {
+    /// a1 = c1 − 2.
+    fn a1(&self) -> T {
+        self.c1 - (T::ONE + T::ONE)
+    }
+    /// a2 = 1 − c1 + c0 (> 0 for a stable section).
+    fn a2(&self) -> T {
+        (T::ONE - self.c1) + self.c0
+    }
+}
+
+/// The delta-form states of one mode: predictor, derivative section.
 pub type ModeState<T> = [[T; 2]; 2];
 
 /// Per hypothesis: [J, G, H] = [Σr², Σrŝ, Σŝ²].
@@ -84,9 +107,9 @@ pub struct BankEstimate<T> {
 }
 
 /// One sample through every hypothesis: `modes` holds K·n entries
-/// (hypothesis-major), `state` as many, `sums` K. θm relative to the rest
-/// position (the caller's job). A non-finite Γc (a rejected reading) runs
-/// the predictors on θm but leaves the sums alone.
+/// (hypothesis-major), `state` as many, `sums` K; `theta_dd` is Δ²θm
+/// ([`second_difference`]). A non-finite Γc (a rejected reading) runs the
+/// predictors on θm but leaves the sums alone.
 ///
 /// `shadow` (K entries, or empty: off) gets the same sums as `sums`: the
 /// change detection keeps them from the arm's last rest on (restarted
@@ -108,7 +131,7 @@ pub fn update<T: Real>(
     state: &mut [ModeState<T>],
     sums: &mut [BankSums<T>],
     shadow: &mut [BankSums<T>],
-    theta_m: T,
+    theta_dd: T,
     gamma_c: T,
     lambda: T,
 ) -> bool {
@@ -125,18 +148,12 @@ pub fn update<T: Real>(
         let mut pred = T::ZERO;
         let mut sens = T::ZERO;
         for (m, s) in hyp.iter().zip(st.iter_mut()) {
-            // Predictor, Direct Form II transposed with b = g[1, −2, 1],
-            // a = [1, a1, a2]: y = gx + s0, s0' = s1 − 2gx − a1 y,
-            // s1' = gx − a2 y.
-            let gx = m.gain * theta_m;
-            let y = gx + s[0][0];
-            s[0][0] = s[0][1] - (gx + gx) - m.a1 * y;
-            s[0][1] = gx - m.a2 * y;
-            // Derivative section on y, b = [0, a1', a2']: w = t0,
-            // t0' = t1 + a1' y − a1 w, t1' = a2' y − a2 w.
+            let y = predict(m, &mut s[0], theta_dd);
+            // Derivative section on y, (a1' z + a2')/A(z) in delta form:
+            // w = t0, t0' = t0 + c1' y − c1 w + t1, t1' = t1 + c0' y − c0 w.
             let w = s[1][0];
-            s[1][0] = s[1][1] + m.d_a1 * y - m.a1 * w;
-            s[1][1] = m.d_a2 * y - m.a2 * w;
+            s[1][0] = w + m.d_c1 * y - m.c1 * w + s[1][1];
+            s[1][1] = s[1][1] + m.d_c0 * y - m.c0 * w;
             pred = pred + y;
             sens = sens + m.gain_ratio * y - w;
         }
@@ -159,20 +176,51 @@ pub fn update<T: Real>(
     total.is_finite()
 }
 
+/// Δ²θm = (θm,k − θm,k−1) − (θm,k−1 − θm,k−2), the input of every
+/// section ([`BankMode`]); `history` = [θm,k−1, θm,k−2] (NaN before the
+/// first sample: the arm at rest there).
+#[inline(always)]
+pub fn second_difference<T: Real>(theta_m: T, history: [T; 2]) -> T {
+    let x1 = if history[0].is_finite() {
+        history[0]
+    } else {
+        theta_m
+    };
+    let x2 = if history[1].is_finite() {
+        history[1]
+    } else {
+        x1
+    };
+    (theta_m - x1) - (x1 - x2)
+}
+
+/// One sample of a mode's predictor g z²/A(z) on Δ²θm, delta form: y =
+/// g u + s0, s0' = s0 + 2g u − c1 y + s1, s1' = s1 + g u − c0 y. The states
+/// are of the size of the output and its change per sample, and the poles
+/// enter only through c1 and c0, never through 2 − c1 or 1 − c1 + c0.
+#[inline(always)]
+fn predict<T: Real>(m: &BankMode<T>, s: &mut [T; 2], theta_dd: T) -> T {
+    let gu = m.gain * theta_dd;
+    let y = gu + s[0];
+    s[0] = s[0] + (gu + gu) - m.c1 * y + s[1];
+    s[1] = s[1] + gu - m.c0 * y;
+    y
+}
+
 /// No observer row ([`observe`]).
 pub const NO_ROW: u32 = u32::MAX;
 
-/// The DF2T state of one mode of the observer ([`observe`]).
+/// The delta-form state of one mode of the observer ([`observe`]).
 pub type ObserverState<T> = [T; 2];
 
-/// The outputs y₋₁, y₋₂ a mode's predictor state `s` stands for, given its
-/// last two inputs `x` (most recent first): the inverse of the DF2T state
-/// s0 = g(x₋₂ − 2x₋₁) − a1 y₋₁ − a2 y₋₂, s1 = g x₋₁ − a2 y₋₁ (a2 > 0 for
-/// a stable section; 0 where that fails).
-fn outputs<T: Real>(m: &BankMode<T>, s: ObserverState<T>, x: [T; 2]) -> [T; 2] {
-    let two = T::ONE + T::ONE;
-    let y1 = (m.gain * x[0] - s[1]) / m.a2;
-    let y2 = (m.gain * (x[1] - two * x[0]) - m.a1 * y1 - s[0]) / m.a2;
+/// The outputs y₋₁, y₋₂ (most recent first) a mode's predictor state `s`
+/// stands for: the inverse of [`predictor_state`], y₋₁ = (s0 − s1)/a2,
+/// y₋₂ = −(s0 + a1 y₋₁)/a2 (a2 > 0 for a stable section; 0 where that
+/// fails).
+fn outputs<T: Real>(m: &BankMode<T>, s: ObserverState<T>) -> [T; 2] {
+    let (a1, a2) = (m.a1(), m.a2());
+    let y1 = (s[0] - s[1]) / a2;
+    let y2 = -(s[0] + a1 * y1) / a2;
     if y1.is_finite() && y2.is_finite() {
         [y1, y2]
     } else {
@@ -180,22 +228,29 @@ fn outputs<T: Real>(m: &BankMode<T>, s: ObserverState<T>, x: [T; 2]) -> [T; 2] {
     }
 }
 
-/// The DF2T predictor state that has produced the outputs `y` from the
-/// inputs `x` (both most recent first): the inverse of [`outputs`].
-fn predictor_state<T: Real>(m: &BankMode<T>, x: [T; 2], y: [T; 2]) -> ObserverState<T> {
+/// The delta-form predictor state that has produced the outputs `y` (most
+/// recent first). The all-pole section on Δ²θm has y = g u − a1 y₋₁ −
+/// a2 y₋₂, so s0 = y − g u = −a1 y₋₁ − a2 y₋₂ and, from the update,
+/// s1 = −(a1 + a2) y₋₁ − a2 y₋₂: the state depends on the past outputs
+/// alone, not on θm.
+fn predictor_state<T: Real>(m: &BankMode<T>, y: [T; 2]) -> ObserverState<T> {
     let two = T::ONE + T::ONE;
+    let a2 = m.a2();
     [
-        m.gain * (x[1] - two * x[0]) - m.a1 * y[0] - m.a2 * y[1],
-        m.gain * x[0] - m.a2 * y[0],
+        (two - m.c1) * y[0] - a2 * y[1],
+        (T::ONE - m.c0) * y[0] - a2 * y[1],
     ]
 }
 
 /// One sample through the observer: the predictor of row `row` (of the
-/// bank's K·Z rows; [`NO_ROW`]: off) on θm, every mode corrected by the
+/// bank's K·Z rows; [`NO_ROW`]: off) on Δ²θm, every mode corrected by the
 /// residual r = Γc − Γ̂c as a Luenberger observer whose poles are the
-/// mode's own scaled by `decay` (z² + a1 z + a2 → z² + ρa1 z + ρ²a2:
-/// gains l0 = (ρ − 1)a1, l1 = (ρ² − 1)a2; exact for one mode, and for
-/// several to first order in 1 − ρ, the modes being far apart). A
+/// mode's own scaled by `decay` (z² + a1 z + a2 → z² + ρa1 z + ρ²a2;
+/// exact for one mode, and for several to first order in 1 − ρ, the modes
+/// being far apart). In the direct form the gains on (s0, s1) would be
+/// (ρ − 1)a1 and (ρ² − 1)a2; in the delta form they are
+/// l0 = (ρ − 1)a1 and l0 + (ρ² − 1)a2 = (ρ − 1)(2c0 − c1 + (ρ − 1)a2), the
+/// latter written so that nothing cancels. A
 /// non-finite Γc (a rejected reading) skips the correction; a non-finite
 /// state switches the observer off.
 ///
@@ -220,7 +275,7 @@ pub fn observe<T: Real>(
     n: usize,
     row: &mut u32,
     state: &mut [ObserverState<T>],
-    theta_m: T,
+    theta_dd: T,
     gamma_c: T,
     decay: T,
 ) {
@@ -231,17 +286,16 @@ pub fn observe<T: Real>(
     };
     let mut pred = T::ZERO;
     for (m, s) in sections.iter().zip(state.iter_mut()) {
-        let gx = m.gain * theta_m;
-        let y = gx + s[0];
-        s[0] = s[1] - (gx + gx) - m.a1 * y;
-        s[1] = gx - m.a2 * y;
-        pred = pred + y;
+        pred = pred + predict(m, s, theta_dd);
     }
     if gamma_c.is_finite() {
         let r = gamma_c - pred;
+        let e = decay - T::ONE;
         for (m, s) in sections.iter().zip(state.iter_mut()) {
-            s[0] = s[0] + (decay - T::ONE) * m.a1 * r;
-            s[1] = s[1] + (decay * decay - T::ONE) * m.a2 * r;
+            let l0 = e * m.a1();
+            let l1 = e * ((m.c0 + m.c0) - m.c1 + e * m.a2());
+            s[0] = s[0] + l0 * r;
+            s[1] = s[1] + l1 * r;
         }
     }
     if !state.iter().all(|s| s[0].is_finite() && s[1].is_finite()) {
@@ -253,7 +307,7 @@ pub fn observe<T: Real>(
 /// each mode keeps the outputs it stands for (`outputs`), expressed in
 /// the new row's sections. With no observer running yet, it starts from
 /// the bank's own predictor of that row (which started with the arm at
-/// rest or from [`rest`]). `x`: the last two θm (most recent first).
+/// rest or from [`rest`]).
 pub fn observer_select<T: Real>(
     modes: &[BankMode<T>],
     n: usize,
@@ -261,7 +315,6 @@ pub fn observer_select<T: Real>(
     row: &mut u32,
     state: &mut [ObserverState<T>],
     new: u32,
-    x: [T; 2],
 ) {
     let (old, newi) = (*row as usize, new as usize);
     let Some(to) = modes.get(newi.saturating_mul(n)..newi.saturating_mul(n).saturating_add(n))
@@ -271,7 +324,7 @@ pub fn observer_select<T: Real>(
     match modes.get(old.saturating_mul(n)..old.saturating_mul(n).saturating_add(n)) {
         Some(from) => {
             for ((mf, mt), s) in from.iter().zip(to).zip(state.iter_mut()) {
-                *s = predictor_state(mt, x, outputs(mf, *s, x));
+                *s = predictor_state(mt, outputs(mf, *s));
             }
         }
         None => {
@@ -320,17 +373,16 @@ pub fn nearest_row<T: Real>(
 
 /// Starts every predictor from the arm's state, as the observer (running
 /// on row `row` with state `observer`; [`observe`]) sees it: each mode of
-/// each hypothesis gets the DF2T state that would have produced the
-/// observer's outputs of that mode from the last two inputs `x` (most
-/// recent first), and its derivative section the state where
-/// ŝ = ∂Γ̂c/∂m was 0 at both samples (the state is the arm's, not the
-/// hypothesis's: it does not depend on m). With no observer ([`NO_ROW`])
-/// the outputs are 0: the predictors at rest at θm.
+/// each hypothesis gets the state that would have produced the
+/// observer's outputs of that mode ([`predictor_state`]), and its
+/// derivative section the state where ŝ = ∂Γ̂c/∂m was 0 at both samples
+/// (the state is the arm's, not the hypothesis's: it does not depend on
+/// m). With no observer ([`NO_ROW`]) the outputs are 0: the predictors at
+/// rest (at θm, whatever it is: they run on its second difference).
 ///
-/// With y = −a1 y₋₁ − a2 y₋₂ + g(x − 2x₋₁ + x₋₂) the state before sample
-/// k is s0 = g(x₋₂ − 2x₋₁) − a1 y₋₁ − a2 y₋₂, s1 = g x₋₁ − a2 y₋₁; the
-/// derivative section's, from w₋ᵢ = (g'/g) y₋ᵢ,
-/// t0 = a1' y₋₁ + a2' y₋₂ − a1 w₋₁ − a2 w₋₂, t1 = a2' y₋₁ − a2 w₋₁.
+/// The derivative section w = (a1' z + a2')/A(z) y, from w₋ᵢ = (g'/g) y₋ᵢ:
+/// t0 = a1' y₋₁ + a2' y₋₂ − a1 w₋₁ − a2 w₋₂,
+/// t1 = (a1' + a2') y₋₁ + a2' y₋₂ − (a1 + a2) w₋₁ − a2 w₋₂.
 ///
 /// Why: a predictor of an undamped (or lightly damped) mode never forgets
 /// a mismatch with the arm, whose vibration the loop damps. A new
@@ -343,7 +395,6 @@ pub fn rest<T: Real>(
     state: &mut [ModeState<T>],
     row: u32,
     observer: &[ObserverState<T>],
-    x: [T; 2],
 ) {
     if n == 0 {
         return;
@@ -353,15 +404,17 @@ pub fn rest<T: Real>(
     for (hyp, st) in modes.chunks(n).zip(state.chunks_mut(n)) {
         for (k, (m, s)) in hyp.iter().zip(st.iter_mut()).enumerate() {
             let y = match (from.and_then(|f| f.get(k)), observer.get(k)) {
-                (Some(mf), Some(o)) => outputs(mf, *o, x),
+                (Some(mf), Some(o)) => outputs(mf, *o),
                 _ => [T::ZERO; 2],
             };
             let (w1, w2) = (m.gain_ratio * y[0], m.gain_ratio * y[1]);
+            let (two, a2) = (T::ONE + T::ONE, m.a2());
+            let d_a2 = m.d_c0 - m.d_c1;
             *s = [
-                predictor_state(m, x, y),
+                predictor_state(m, y),
                 [
-                    m.d_a1 * y[0] + m.d_a2 * y[1] - m.a1 * w1 - m.a2 * w2,
-                    m.d_a2 * y[0] - m.a2 * w1,
+                    m.d_c1 * y[0] + d_a2 * y[1] + (two - m.c1) * w1 - a2 * w2,
+                    m.d_c0 * y[0] + d_a2 * y[1] + (T::ONE - m.c0) * w1 - a2 * w2,
                 ],
             ];
         }
@@ -720,16 +773,17 @@ mod tests {
         let t = 0.002f64;
         let mode = |w: f64, a: f64| {
             // Tustin with the pole pre-warped: s = (2/T)(z − 1)/(z + 1),
-            // the predictor g(z − 1)²/(z² + a1 z + a2).
+            // the predictor g(z − 1)²/(z² + a1 z + a2), a1 = 2(ω² − K²)/den,
+            // a2 = 1: c1 = c0 = 4ω²/den.
             let k = w / (w * t / 2.0).tan();
             let den = k * k + w * w;
             BankMode {
                 gain: a * k * k / den,
-                a1: 2.0 * (w * w - k * k) / den,
-                a2: 1.0,
+                c1: 4.0 * w * w / den,
+                c0: 4.0 * w * w / den,
                 gain_ratio: 1e-3,
-                d_a1: -0.1,
-                d_a2: 0.0,
+                d_c1: -0.1,
+                d_c0: -0.1,
             }
         };
         [
@@ -740,36 +794,96 @@ mod tests {
         ]
     }
 
-    fn run(m: &BankMode<f64>, s: &mut ObserverState<f64>, x: f64) -> f64 {
-        let gx = m.gain * x;
-        let y = gx + s[0];
-        s[0] = s[1] - (gx + gx) - m.a1 * y;
-        s[1] = gx - m.a2 * y;
-        y
-    }
-
-    /// Γc of one hypothesis's modes (`ms`) from their states on θm = `x`.
+    /// Γc of one hypothesis's modes (`ms`) from their states on Δ²θm = `u`.
     fn output<'a>(
         ms: &[BankMode<f64>],
         states: impl Iterator<Item = &'a mut ObserverState<f64>>,
-        x: f64,
+        u: f64,
     ) -> f64 {
-        ms.iter().zip(states).map(|(m, s)| run(m, s, x)).sum()
+        ms.iter().zip(states).map(|(m, s)| predict(m, s, u)).sum()
     }
 
-    /// With no observer, `rest` is the state a predictor reaches on a
-    /// long ramp of θm: its output stays 0 as the ramp goes on.
+    /// The delta form is the direct form's transfer function: on the same
+    /// θm both give the same Γ̂c (f64), the direct form
+    /// y = −a1 y₋₁ − a2 y₋₂ + g(x − 2x₋₁ + x₋₂) written out.
+    #[test]
+    fn the_delta_form_is_the_direct_form() {
+        for m in modes() {
+            let (a1, a2) = (m.a1(), m.a2());
+            let (mut s, mut hist) = ([0.0; 2], [f64::NAN; 2]);
+            let (mut x, mut y) = ([0.0f64; 2], [0.0f64; 2]);
+            for k in 0..3000 {
+                let th = 0.4 * (k as f64 * 0.003).sin() + if k > 1000 { 0.1 } else { 0.0 };
+                let u = second_difference(th, hist);
+                hist = [th, hist[0]];
+                let delta = predict(&m, &mut s, u);
+                let direct = -a1 * y[0] - a2 * y[1] + m.gain * (th - 2.0 * x[0] + x[1]);
+                // θm(0) = 0: the direct form's zero history is the delta
+                // form's "at rest at the first θm".
+                x = [th, x[0]];
+                y = [direct, y[0]];
+                assert!((delta - direct).abs() < 1e-9, "{k}: {delta} {direct}");
+            }
+        }
+    }
+
+    /// In f32 a mode far below the sampling rate (ω = 1.3 rad/s,
+    /// T = 1 ms: c0 = 1.7e-6) keeps its pole: the f32 delta form follows
+    /// the f64 one over 10 s of a 1 rad move and the free ringing after it.
+    #[test]
+    fn a_slow_mode_keeps_its_pole_in_f32() {
+        let (w, t, a) = (1.3f64, 1e-3f64, 0.8f64);
+        let k = w / (w * t / 2.0).tan();
+        let den = k * k + w * w;
+        let m64 = BankMode {
+            gain: a * k * k / den,
+            c1: 4.0 * w * w / den,
+            c0: 4.0 * w * w / den,
+            gain_ratio: 0.0,
+            d_c1: 0.0,
+            d_c0: 0.0,
+        };
+        let m32 = BankMode {
+            gain: m64.gain as f32,
+            c1: m64.c1 as f32,
+            c0: m64.c0 as f32,
+            gain_ratio: 0.0,
+            d_c1: 0.0,
+            d_c0: 0.0,
+        };
+        let (mut s64, mut s32) = ([0.0f64; 2], [0.0f32; 2]);
+        let (mut h64, mut h32) = ([f64::NAN; 2], [f32::NAN; 2]);
+        let (mut peak, mut err) = (0.0f64, 0.0f64);
+        for i in 0..10_000 {
+            let tt = (i as f64 * t).min(1.0);
+            let th = 0.5 * (1.0 - (core::f64::consts::PI * tt).cos());
+            let y64 = predict(&m64, &mut s64, second_difference(th, h64));
+            let y32 = predict(&m32, &mut s32, second_difference(th as f32, h32));
+            h64 = [th, h64[0]];
+            h32 = [th as f32, h32[0]];
+            peak = peak.max(y64.abs());
+            err = err.max((y32 as f64 - y64).abs());
+        }
+        assert!(peak > 0.1, "{peak}");
+        assert!(err < 1e-3 * peak, "{err} of {peak}");
+    }
+
+    /// With no observer, `rest` puts every predictor at rest whatever its
+    /// state: on a ramp of θm (Δ²θm = 0) its output stays 0.
     #[test]
     fn rest_without_an_observer_is_the_ramp_steady_state() {
         let ms = modes();
         let mut state = [[[1.0, -2.0], [3.0, 4.0]]; 4];
+        rest(&ms, 2, &mut state, NO_ROW, &[[0.0; 2]; 2]);
         let (x1, v) = (0.3, 1e-3);
-        rest(&ms, 2, &mut state, NO_ROW, &[[0.0; 2]; 2], [x1, x1 - v]);
         for (m, st) in ms.iter().zip(state.iter_mut()) {
             assert_eq!(st[1], [0.0, 0.0]);
             let mut s = st[0];
+            let mut hist = [x1, x1 - v];
             for k in 1..100 {
-                let y = run(m, &mut s, x1 + v * k as f64);
+                let th = x1 + v * k as f64;
+                let y = predict(m, &mut s, second_difference(th, hist));
+                hist = [th, hist[0]];
                 assert!(y.abs() < 1e-12, "{y}");
             }
         }
@@ -787,24 +901,25 @@ mod tests {
         let mut bank = [[[0.0; 2]; 2]; 4];
         let mut row = NO_ROW;
         let theta = |k: usize| 0.2 * (1.0 - (-(k as f64) * 0.004).exp());
-        let mut x = [0.0, 0.0];
+        let mut hist = [f64::NAN; 2];
         // The arm is excited before the observer starts (a disturbance
         // on its first mode the model's input does not explain).
         arm[0] = [0.01, -0.012];
         for k in 0..2000 {
             let th = theta(k);
-            let g = output(&ms[..2], arm.iter_mut(), th);
+            let u = second_difference(th, hist);
+            hist = [th, hist[0]];
+            let g = output(&ms[..2], arm.iter_mut(), u);
             // As the estimator runs them: the observer, then the bank's
             // predictors (from rest: they never see the disturbance), then
             // at a convergence (on row 0, here at k = 100) the observer
             // starts from the bank's predictor of that row.
-            observe(&ms, 2, &mut row, &mut obs, th, g, (-0.002f64 / 0.1).exp());
+            observe(&ms, 2, &mut row, &mut obs, u, g, (-0.002f64 / 0.1).exp());
             for (m, s) in ms.iter().zip(bank.iter_mut()) {
-                run(m, &mut s[0], th);
+                predict(m, &mut s[0], u);
             }
-            x = [th, x[0]];
             if k == 100 {
-                observer_select(&ms, 2, &bank, &mut row, &mut obs, 0, x);
+                observer_select(&ms, 2, &bank, &mut row, &mut obs, 0);
             }
         }
         assert_eq!(row, 0);
@@ -814,11 +929,13 @@ mod tests {
                 "{o:?} {a:?}"
             );
         }
-        rest(&ms, 2, &mut bank, row, &obs, x);
+        rest(&ms, 2, &mut bank, row, &obs);
         for k in 2000..2500 {
             let th = theta(k);
-            let g = output(&ms[..2], arm.iter_mut(), th);
-            let p = output(&ms[..2], bank.iter_mut().map(|s| &mut s[0]), th);
+            let u = second_difference(th, hist);
+            hist = [th, hist[0]];
+            let g = output(&ms[..2], arm.iter_mut(), u);
+            let p = output(&ms[..2], bank.iter_mut().map(|s| &mut s[0]), u);
             assert!((g - p).abs() < 1e-9, "{k}: {g} {p}");
         }
     }
@@ -828,16 +945,15 @@ mod tests {
     #[test]
     fn select_keeps_the_outputs_and_a_bad_state_stops_the_observer() {
         let ms = modes();
-        let x = [0.11, 0.1];
         let mut obs = [
-            predictor_state(&ms[0], x, [0.02, 0.015]),
-            predictor_state(&ms[1], x, [-0.001, 0.0]),
+            predictor_state(&ms[0], [0.02, 0.015]),
+            predictor_state(&ms[1], [-0.001, 0.0]),
         ];
         let mut row = 0;
-        observer_select(&ms, 2, &[[[0.0; 2]; 2]; 4], &mut row, &mut obs, 1, x);
+        observer_select(&ms, 2, &[[[0.0; 2]; 2]; 4], &mut row, &mut obs, 1);
         assert_eq!(row, 1);
-        let y0 = outputs(&ms[2], obs[0], x);
-        let y1 = outputs(&ms[3], obs[1], x);
+        let y0 = outputs(&ms[2], obs[0]);
+        let y1 = outputs(&ms[3], obs[1]);
         assert!(
             (y0[0] - 0.02).abs() < 1e-12 && (y0[1] - 0.015).abs() < 1e-12,
             "{y0:?}"

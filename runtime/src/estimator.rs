@@ -296,8 +296,7 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     shadow_energy: T,
     shadow_weight: T,
     /// oe: the last two θm the bank's predictors ran on (NaN: none yet),
-    /// from which [`crate::bank::rest`] starts the predictors at a rearm or
-    /// a move's start.
+    /// for their input Δ²θm ([`crate::bank::second_difference`]).
     bank_theta: [T; 2],
 }
 
@@ -483,11 +482,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// The bank's predictors from the arm's state (the observer's, at the
     /// last two θm).
     fn bank_rest(&mut self) {
-        let [x1, x2] = self.bank_theta;
-        if x1.is_finite() {
-            let x2 = if x2.is_finite() { x2 } else { x1 };
-            self.filters.bank_rest([x1, x2]);
-        }
+        self.filters.bank_rest();
     }
 
     /// Why the identification in progress (or the last one) was started.
@@ -739,12 +734,13 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
                 theta_m
             };
             let g = if missing || spike { T::NAN } else { gamma_c };
+            let dd = crate::bank::second_difference(th, self.bank_theta);
             self.bank_theta = [th, self.bank_theta[0]];
             let decay = self.config.config().bank_observer;
             if decay > T::ZERO {
-                self.filters.bank_observe(th, g, decay);
+                self.filters.bank_observe(dd, g, decay);
             }
-            return self.update_bank(k, th, g, accepted);
+            return self.update_bank(k, dd, g, accepted);
         }
         let (n, d, z) = match self.config.config().method {
             Method::Iv => {
@@ -862,7 +858,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// information Σŝ² as the excitation, its R² = 1 − J/ΣΓc² as the
     /// correlation guard. `Step::n` is the cost J at the estimate and
     /// `Step::d` the information Σŝ² there.
-    fn update_bank(&mut self, k: u32, theta_m: T, gamma_c: T, accepted: bool) -> Step<T> {
+    fn update_bank(&mut self, k: u32, theta_dd: T, gamma_c: T, accepted: bool) -> Step<T> {
         let lam = self.config.config().bank_forgetting;
         let detecting = self.config.config().change_threshold > T::ZERO;
         if gamma_c.is_finite() {
@@ -880,7 +876,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         }
         let b = self
             .filters
-            .bank_update(theta_m, gamma_c, lam, self.c_nn, detecting);
+            .bank_update(theta_dd, gamma_c, lam, self.c_nn, detecting);
         if !self.filters.bank_is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
@@ -910,8 +906,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
                 && self.config.config().bank_observer > T::ZERO
             {
                 // The observer follows the identified arm.
-                self.filters
-                    .bank_observer_select(b.estimate, b.damping, self.bank_theta);
+                self.filters.bank_observer_select(b.estimate, b.damping);
             }
         }
         if detecting {

@@ -19,13 +19,14 @@ pub trait EstimatorFilters<T> {
     fn has_bank(&self) -> bool {
         false
     }
-    /// One sample through the bank (θm relative to rest, forgetting λ,
-    /// `energy` = the caller's ΣλᵏΓc²) and its estimate; `None` without a
-    /// bank or before the cost has a minimum inside the hypotheses.
-    /// `shadow`: also accumulate the shadow sums (change detection).
+    /// One sample through the bank (`theta_dd` = Δ²θm,
+    /// [`crate::bank::second_difference`]; forgetting λ, `energy` = the
+    /// caller's ΣλᵏΓc²) and its estimate; `None` without a bank or before
+    /// the cost has a minimum inside the hypotheses. `shadow`: also
+    /// accumulate the shadow sums (change detection).
     fn bank_update(
         &mut self,
-        _theta_m: T,
+        _theta_dd: T,
         _gamma_c: T,
         _lambda: T,
         _energy: T,
@@ -50,14 +51,14 @@ pub trait EstimatorFilters<T> {
     /// identification keeps the data since the last rest).
     fn bank_adopt_shadow(&mut self) {}
     /// Every predictor of the bank started from the arm's state as the
-    /// observer sees it ([`crate::bank::rest`]); `theta_m`: the last two
-    /// motor angles the bank ran on (most recent first).
-    fn bank_rest(&mut self, _theta_m: [T; 2]) {}
-    /// One sample through the bank's observer ([`crate::bank::observe`]).
-    fn bank_observe(&mut self, _theta_m: T, _gamma_c: T, _decay: T) {}
+    /// observer sees it ([`crate::bank::rest`]).
+    fn bank_rest(&mut self) {}
+    /// One sample (Δ²θm, Γc) through the bank's observer
+    /// ([`crate::bank::observe`]).
+    fn bank_observe(&mut self, _theta_dd: T, _gamma_c: T, _decay: T) {}
     /// The observer moves to the row of an identified payload (and damping,
     /// NaN: not estimated) ([`crate::bank::observer_select`]).
-    fn bank_observer_select(&mut self, _payload: T, _damping: T, _theta_m: [T; 2]) {}
+    fn bank_observer_select(&mut self, _payload: T, _damping: T) {}
 }
 
 impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
@@ -78,13 +79,13 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     }
     fn bank_update(
         &mut self,
-        theta_m: T,
+        theta_dd: T,
         gamma_c: T,
         lambda: T,
         energy: T,
         shadow: bool,
     ) -> Option<crate::bank::BankEstimate<T>> {
-        (**self).bank_update(theta_m, gamma_c, lambda, energy, shadow)
+        (**self).bank_update(theta_dd, gamma_c, lambda, energy, shadow)
     }
     fn bank_restart(&mut self) {
         (**self).bank_restart()
@@ -101,13 +102,13 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     fn bank_adopt_shadow(&mut self) {
         (**self).bank_adopt_shadow()
     }
-    fn bank_rest(&mut self, theta_m: [T; 2]) {
-        (**self).bank_rest(theta_m)
+    fn bank_rest(&mut self) {
+        (**self).bank_rest()
     }
-    fn bank_observe(&mut self, theta_m: T, gamma_c: T, decay: T) {
-        (**self).bank_observe(theta_m, gamma_c, decay)
+    fn bank_observe(&mut self, theta_dd: T, gamma_c: T, decay: T) {
+        (**self).bank_observe(theta_dd, gamma_c, decay)
     }
-    fn bank_observer_select(&mut self, payload: T, damping: T, theta_m: [T; 2]) {
-        (**self).bank_observer_select(payload, damping, theta_m)
+    fn bank_observer_select(&mut self, payload: T, damping: T) {
+        (**self).bank_observer_select(payload, damping)
     }
 }

@@ -5,16 +5,18 @@
 //! noise at 1.5 % of the peak and encoder steps (`flexid::armident`). The
 //! full family is `flexid reproduce --tables arms --seeds 100`.
 //!
-//! Asserted: no converged estimate more than 10 % off without a fault,
-//! anywhere; and the family's goals (|error| ≤ 1 % in ≥ 95 % of the cases,
-//! ≤ 3 Cramér–Rao bounds in ≥ 90 %, converged within 1.5 loaded
-//! first-mode periods in ≥ 95 %).
+//! Asserted, in f64 and in f32 (the same arms, the generated f32
+//! coefficients' rounding): no converged estimate more than 10 % off without
+//! a fault, anywhere; and the family's goals (|error| ≤ 1 % in ≥ 95 % of
+//! the cases, ≤ 3 Cramér–Rao bounds in ≥ 90 %, converged within 1.5 loaded
+//! first-mode periods in ≥ 95 %). The first 20 arms hold the family's
+//! slowest (ω₁ = 1.2–1.5 rad/s at T = 1–2 ms), where a direct-form bank
+//! loses its poles in f32.
 
 use flexid::armident::{Case, Conditions, cases, goals_missed, summarise};
 use flexid::family::arm;
 
-fn family_cases(arms: u64) -> Vec<(u64, Case)> {
-    let c = Conditions::default();
+fn family_cases(arms: u64, c: &Conditions) -> Vec<(u64, Case)> {
     let seeds: Vec<u64> = (0..arms).collect();
     // Two threads: the machine CI runs on has two cores.
     let halves: Vec<Vec<u64>> = seeds
@@ -25,7 +27,6 @@ fn family_cases(arms: u64) -> Vec<(u64, Case)> {
         let handles: Vec<_> = halves
             .iter()
             .map(|h| {
-                let c = &c;
                 s.spawn(move || {
                     h.iter()
                         .flat_map(|&seed| {
@@ -44,13 +45,12 @@ fn family_cases(arms: u64) -> Vec<(u64, Case)> {
     })
 }
 
-#[test]
-fn family_arms_identify_by_default_and_no_estimate_is_wrong_without_a_fault() {
+fn check(c: &Conditions) {
     let arms: u64 = std::env::var("FLEXID_FAMILY_ARMS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(20);
-    let all = family_cases(arms);
+    let all = family_cases(arms, c);
     assert_eq!(all.len() as u64, arms * 15, "every arm ran its 15 cases");
     let wrong: Vec<String> = all
         .iter()
@@ -66,4 +66,17 @@ fn family_arms_identify_by_default_and_no_estimate_is_wrong_without_a_fault() {
     let s = summarise(all.iter().map(|(_, c)| c));
     let missed = goals_missed(&s);
     assert!(missed.is_empty(), "{missed:?} ({s:?})");
+}
+
+#[test]
+fn family_arms_identify_by_default_and_no_estimate_is_wrong_without_a_fault() {
+    check(&Conditions::default());
+}
+
+#[test]
+fn family_arms_identify_in_f32() {
+    check(&Conditions {
+        f32: true,
+        ..Conditions::default()
+    });
 }

@@ -41,7 +41,7 @@ typedef struct {
 
 /* ---- The output-error bank's types (runtime::bank) ---- */
 typedef struct {
-    fx_real gain, a1, a2, gain_ratio, d_a1, d_a2;
+    fx_real gain, c1, c0, gain_ratio, d_c1, d_c0;
 } fx_bank_mode;
 typedef struct {
     fx_real u, dm_du, m;
@@ -81,10 +81,33 @@ typedef struct {
  * The output-error bank's kernel (runtime::bank), operation for operation.
  * ====================================================================== */
 #if FLEXID_MODEL_HAS_BANK
+/* a1 = c1 - 2 and a2 = 1 - c1 + c0 of a delta-form section
+ * (runtime::bank::BankMode). */
+static fx_real fx_mode_a1(const fx_bank_mode *m) { return m->c1 - (FX_ONE + FX_ONE); }
+static fx_real fx_mode_a2(const fx_bank_mode *m) { return (FX_ONE - m->c1) + m->c0; }
+
+/* One sample of a mode's predictor on the second difference of θm, delta
+ * form (runtime::bank::predict). */
+static fx_real fx_predict(const fx_bank_mode *m, fx_real s[2], fx_real theta_dd) {
+    fx_real gu = m->gain * theta_dd;
+    fx_real y = gu + s[0];
+    s[0] = s[0] + (gu + gu) - m->c1 * y + s[1];
+    s[1] = s[1] + gu - m->c0 * y;
+    return y;
+}
+
+/* The second difference of θm from its last two values (NaN: none yet;
+ * runtime::bank::second_difference). */
+static fx_real fx_second_difference(fx_real theta_m, const fx_real history[2]) {
+    fx_real x1 = fx_finite(history[0]) ? history[0] : theta_m;
+    fx_real x2 = fx_finite(history[1]) ? history[1] : x1;
+    return (theta_m - x1) - (x1 - x2);
+}
+
 /* One sample through every hypothesis; `shadow` NULL: off. Returns whether
  * the bank is still finite (O(1), see runtime::bank::update). */
 static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (*shadow)[3],
-                           fx_real theta_m, fx_real gamma_c, fx_real lambda) {
+                           fx_real theta_dd, fx_real gamma_c, fx_real lambda) {
     const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
     fx_real total = FX_ZERO;
     uint32_t j, i;
@@ -94,14 +117,10 @@ static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (
         for (i = 0; i < n; i++) {
             const fx_bank_mode *m = &FX_BANK[j * n + i];
             fx_real (*s)[2] = state[j * n + i];
-            fx_real gx = m->gain * theta_m;
-            fx_real y = gx + s[0][0];
-            fx_real w;
-            s[0][0] = s[0][1] - (gx + gx) - m->a1 * y;
-            s[0][1] = gx - m->a2 * y;
-            w = s[1][0];
-            s[1][0] = s[1][1] + m->d_a1 * y - m->a1 * w;
-            s[1][1] = m->d_a2 * y - m->a2 * w;
+            fx_real y = fx_predict(m, s[0], theta_dd);
+            fx_real w = s[1][0];
+            s[1][0] = w + m->d_c1 * y - m->c1 * w + s[1][1];
+            s[1][1] = s[1][1] + m->d_c0 * y - m->c0 * w;
             pred = pred + y;
             sens = sens + m->gain_ratio * y - w;
         }
@@ -126,13 +145,12 @@ static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (
 
 #define FX_NO_ROW UINT32_MAX
 
-/* The outputs y-1, y-2 a mode's predictor state stands for, given its last
- * two inputs x (runtime::bank::outputs). */
-static void fx_mode_outputs(const fx_bank_mode *m, const fx_real s[2], const fx_real x[2],
-                            fx_real y[2]) {
-    const fx_real two = FX_ONE + FX_ONE;
-    fx_real y1 = (m->gain * x[0] - s[1]) / m->a2;
-    fx_real y2 = (m->gain * (x[1] - two * x[0]) - m->a1 * y1 - s[0]) / m->a2;
+/* The outputs y-1, y-2 a mode's predictor state stands for
+ * (runtime::bank::outputs). */
+static void fx_mode_outputs(const fx_bank_mode *m, const fx_real s[2], fx_real y[2]) {
+    fx_real a1 = fx_mode_a1(m), a2 = fx_mode_a2(m);
+    fx_real y1 = (s[0] - s[1]) / a2;
+    fx_real y2 = -(s[0] + a1 * y1) / a2;
     if (fx_finite(y1) && fx_finite(y2)) {
         y[0] = y1;
         y[1] = y2;
@@ -142,17 +160,17 @@ static void fx_mode_outputs(const fx_bank_mode *m, const fx_real s[2], const fx_
     }
 }
 
-/* The predictor state that produced outputs y from inputs x
+/* The predictor state that produced outputs y
  * (runtime::bank::predictor_state). */
-static void fx_predictor_state(const fx_bank_mode *m, const fx_real x[2], const fx_real y[2],
-                               fx_real s[2]) {
+static void fx_predictor_state(const fx_bank_mode *m, const fx_real y[2], fx_real s[2]) {
     const fx_real two = FX_ONE + FX_ONE;
-    s[0] = m->gain * (x[1] - two * x[0]) - m->a1 * y[0] - m->a2 * y[1];
-    s[1] = m->gain * x[0] - m->a2 * y[0];
+    fx_real a2 = fx_mode_a2(m);
+    s[0] = (two - m->c1) * y[0] - a2 * y[1];
+    s[1] = (FX_ONE - m->c0) * y[0] - a2 * y[1];
 }
 
 /* One sample through the observer of row *row (runtime::bank::observe). */
-static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_m, fx_real gamma_c,
+static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_dd, fx_real gamma_c,
                             fx_real decay) {
     const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
     fx_real pred = FX_ZERO;
@@ -160,19 +178,17 @@ static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_m,
     bool finite = true;
     if (*row >= FX_BANK_ROWS || n == 0) return;
     for (i = 0; i < n; i++) {
-        const fx_bank_mode *m = &FX_BANK[*row * n + i];
-        fx_real gx = m->gain * theta_m;
-        fx_real y = gx + state[i][0];
-        state[i][0] = state[i][1] - (gx + gx) - m->a1 * y;
-        state[i][1] = gx - m->a2 * y;
-        pred = pred + y;
+        pred = pred + fx_predict(&FX_BANK[*row * n + i], state[i], theta_dd);
     }
     if (fx_finite(gamma_c)) {
         fx_real r = gamma_c - pred;
+        fx_real e = decay - FX_ONE;
         for (i = 0; i < n; i++) {
             const fx_bank_mode *m = &FX_BANK[*row * n + i];
-            state[i][0] = state[i][0] + (decay - FX_ONE) * m->a1 * r;
-            state[i][1] = state[i][1] + (decay * decay - FX_ONE) * m->a2 * r;
+            fx_real l0 = e * fx_mode_a1(m);
+            fx_real l1 = e * ((m->c0 + m->c0) - m->c1 + e * fx_mode_a2(m));
+            state[i][0] = state[i][0] + l0 * r;
+            state[i][1] = state[i][1] + l1 * r;
         }
     }
     for (i = 0; i < n; i++) {
@@ -183,15 +199,15 @@ static void fx_bank_observe(uint32_t *row, fx_real (*state)[2], fx_real theta_m,
 
 /* The observer moves to row `to` (runtime::bank::observer_select). */
 static void fx_observer_select(fx_real (*bank)[2][2], uint32_t *row, fx_real (*state)[2],
-                               uint32_t to, const fx_real x[2]) {
+                               uint32_t to) {
     const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
     uint32_t i;
     if (to >= FX_BANK_ROWS) return;
     if (*row < FX_BANK_ROWS) {
         for (i = 0; i < n; i++) {
             fx_real y[2];
-            fx_mode_outputs(&FX_BANK[*row * n + i], state[i], x, y);
-            fx_predictor_state(&FX_BANK[to * n + i], x, y, state[i]);
+            fx_mode_outputs(&FX_BANK[*row * n + i], state[i], y);
+            fx_predictor_state(&FX_BANK[to * n + i], y, state[i]);
         }
     } else {
         for (i = 0; i < n; i++) {
@@ -228,8 +244,7 @@ static uint32_t fx_nearest_row(fx_real payload, fx_real damping) {
 }
 
 /* Every predictor from the observer's state (runtime::bank::rest). */
-static void fx_bank_rest(fx_real (*state)[2][2], uint32_t row, fx_real (*observer)[2],
-                         const fx_real x[2]) {
+static void fx_bank_rest(fx_real (*state)[2][2], uint32_t row, fx_real (*observer)[2]) {
     const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
     uint32_t j, k;
     if (n == 0) return;
@@ -237,18 +252,21 @@ static void fx_bank_rest(fx_real (*state)[2][2], uint32_t row, fx_real (*observe
         for (k = 0; k < n; k++) {
             const fx_bank_mode *m = &FX_BANK[j * n + k];
             fx_real (*s)[2] = state[j * n + k];
-            fx_real y[2], w1, w2;
+            const fx_real two = FX_ONE + FX_ONE;
+            fx_real y[2], w1, w2, a2, d_a2;
             if (row < FX_BANK_ROWS) {
-                fx_mode_outputs(&FX_BANK[row * n + k], observer[k], x, y);
+                fx_mode_outputs(&FX_BANK[row * n + k], observer[k], y);
             } else {
                 y[0] = FX_ZERO;
                 y[1] = FX_ZERO;
             }
             w1 = m->gain_ratio * y[0];
             w2 = m->gain_ratio * y[1];
-            fx_predictor_state(m, x, y, s[0]);
-            s[1][0] = m->d_a1 * y[0] + m->d_a2 * y[1] - m->a1 * w1 - m->a2 * w2;
-            s[1][1] = m->d_a2 * y[0] - m->a2 * w1;
+            a2 = fx_mode_a2(m);
+            d_a2 = m->d_c0 - m->d_c1;
+            fx_predictor_state(m, y, s[0]);
+            s[1][0] = m->d_c1 * y[0] + d_a2 * y[1] + (two - m->c1) * w1 - a2 * w2;
+            s[1][1] = m->d_c0 * y[0] + d_a2 * y[1] + (FX_ONE - m->c0) * w1 - a2 * w2;
         }
     }
 }
@@ -515,15 +533,11 @@ static void fx_bank_adopt_shadow(flexid_MODEL_estimator *e) {
 #endif
 }
 
-/* The bank's predictors from the observer's state at the last two θm
- * (runtime::estimator, bank_rest). */
+/* The bank's predictors from the observer's state (runtime::estimator,
+ * bank_rest). */
 static void fx_bank_rest_at(flexid_MODEL_estimator *e) {
 #if FLEXID_MODEL_HAS_BANK
-    fx_real x[2];
-    if (!fx_finite(e->bank_theta[0])) return;
-    x[0] = e->bank_theta[0];
-    x[1] = fx_finite(e->bank_theta[1]) ? e->bank_theta[1] : e->bank_theta[0];
-    fx_bank_rest(e->bank_state, e->bank_observer_row, e->bank_observer, x);
+    fx_bank_rest(e->bank_state, e->bank_observer_row, e->bank_observer);
 #else
     (void)e;
 #endif
@@ -725,7 +739,7 @@ static void fx_watch_bank(flexid_MODEL_estimator *e, flexid_MODEL_step *step) {
 }
 
 /* The output-error path (runtime::estimator, update_bank). */
-static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, fx_real theta_m,
+static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, fx_real theta_dd,
                                         fx_real gamma_c, bool accepted) {
     const fx_real lam = FX_CONFIG.bank_forgetting;
     const bool detecting = FX_CONFIG.change_threshold > FX_ZERO;
@@ -749,7 +763,7 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
         }
     }
     e->bank_finite = fx_bank_update(e->bank_state, e->bank_sums, detecting ? e->bank_shadow : 0,
-                                    theta_m, gamma_c, lam);
+                                    theta_dd, gamma_c, lam);
     have = fx_estimate_grid((const fx_real(*)[3])e->bank_sums, e->c_nn, &b);
     if (!e->bank_finite) {
         e->faults = fx_sat_add(e->faults, 1);
@@ -776,7 +790,7 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
         if (running && e->status == FLEXID_MODEL_CONVERGED && FX_CONFIG.bank_observer > FX_ZERO) {
             /* The observer follows the identified arm. */
             fx_observer_select(e->bank_state, &e->bank_observer_row, e->bank_observer,
-                               fx_nearest_row(b.estimate, b.damping), e->bank_theta);
+                               fx_nearest_row(b.estimate, b.damping));
         }
     }
     if (detecting) fx_watch_bank(e, &step);
@@ -889,12 +903,13 @@ static flexid_MODEL_step fx_update_inner(flexid_MODEL_estimator *e, fx_real thet
         fx_real th = fx_finite(raw_theta) ? raw_theta : theta_m;
         fx_real g = (missing || spike) ? FX_NAN : gamma_c;
         if (!fx_finite(raw_theta)) e->bank_broken = true;
+        fx_real dd = fx_second_difference(th, e->bank_theta);
         e->bank_theta[1] = e->bank_theta[0];
         e->bank_theta[0] = th;
         if (FX_CONFIG.bank_observer > FX_ZERO) {
-            fx_bank_observe(&e->bank_observer_row, e->bank_observer, th, g, FX_CONFIG.bank_observer);
+            fx_bank_observe(&e->bank_observer_row, e->bank_observer, dd, g, FX_CONFIG.bank_observer);
         }
-        return fx_update_bank(e, k, th, g, accepted);
+        return fx_update_bank(e, k, dd, g, accepted);
 #else
         return fx_step(e, FX_NAN, FX_NAN, FX_NAN, false);
 #endif
