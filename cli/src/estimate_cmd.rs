@@ -71,6 +71,11 @@ pub fn estimate(m: &Model, a: &EstimateArgs) -> Result<(), String> {
                 100.0 * sd / o.estimate_kg
             );
         }
+        if let Some(b) = rep.gauge_offset_n_m {
+            println!(
+                "  the gauges' offset identified with it (`[sensors] gauge_offset = \"estimate\"`): {b:.4e} N m"
+            );
+        }
     }
     Ok(())
 }

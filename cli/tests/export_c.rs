@@ -240,6 +240,73 @@ fn replay_equals_flexid_estimate_on_every_shipped_model() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A file that estimates the gauges' offset (`[sensors] gauge_offset =
+/// "estimate"`), on a trace whose every Γc reading carries one: the C
+/// replay equals `flexid estimate`, f32 and f64, and both report the same
+/// payload as on the trace without the offset.
+#[test]
+fn gauge_offset_replay_equals_flexid_estimate() {
+    let dir = scratch("offset");
+    let text = std::fs::read_to_string(root().join("models/lab_arm.toml")).unwrap();
+    let model = dir.join("lab_arm_offset.toml");
+    assert!(text.contains("gauge_offset = \"none\""));
+    std::fs::write(
+        &model,
+        text.replace("gauge_offset = \"none\"", "gauge_offset = \"estimate\""),
+    )
+    .unwrap();
+    let model = model.to_str().unwrap().to_string();
+    let clean = arm_trace_at(&model, "clean", "0.08", &dir, false);
+    let raw = std::fs::read_to_string(&clean).unwrap();
+    let mut lines = raw.lines();
+    let header = lines.next().unwrap();
+    let g = header.split(',').position(|c| c == "gamma_c").unwrap();
+    let mut shifted = format!("{header}\n");
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        let v: f64 = f[g].parse().unwrap();
+        f[g] = format!("{}", v + 0.01);
+        shifted.push_str(&f.join(","));
+        shifted.push('\n');
+    }
+    let offset = dir.join("offset.csv");
+    std::fs::write(&offset, &shifted).unwrap();
+    for float in ["f32", "f64"] {
+        let out = dir.join(format!("offset-{float}"));
+        let rep = export(&model, &out, float, &[]);
+        let exe = dir.join(format!("replay-offset-{float}"));
+        compile(&out, "replay.c", &exe);
+        // The file keeps lab_arm's `name`: the export's prefix.
+        check_sizes(&out, "lab_arm", &rep);
+        let mut results = Vec::new();
+        for trace in [&clean, &offset] {
+            let c = c_line(&pipe(&exe, &[], &std::fs::read(trace).unwrap()));
+            let mut cmd = flexid();
+            cmd.args(["estimate", &model, "--json", "--trace"])
+                .arg(trace);
+            if float == "f32" {
+                cmd.arg("--f32");
+            }
+            let j = json_of(&cmd.output().unwrap());
+            let r = cli_line(&j);
+            assert_eq!(
+                c,
+                r,
+                "{float} {}: C against flexid estimate",
+                trace.display()
+            );
+            assert!(r.is_some(), "{float}: not converged: {j}");
+            results.push(j["estimate_kg"].as_f64().unwrap());
+        }
+        let moved = (results[1] - results[0]).abs() / 0.08;
+        assert!(
+            moved <= 2e-3,
+            "{float}: the offset moved the estimate {results:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The state sizes the export reports (and its README states) are the
 /// compiler's `sizeof`.
 fn check_sizes(dir: &Path, model: &str, rep: &serde_json::Value) {

@@ -252,8 +252,8 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
         },
         new: quote! {
             bank_state: [[[#zero; 2]; 2]; #total],
-            bank_sums: [[#zero; 3]; #rows_total],
-            bank_shadow: [[#zero; 3]; #rows_total],
+            bank_sums: [[#zero; crate::bank::SUMS]; #rows_total],
+            bank_shadow: [[#zero; crate::bank::SUMS]; #rows_total],
             bank_finite: true,
             bank_observer: [[#zero; 2]; #n],
             bank_observer_row: crate::bank::NO_ROW,
@@ -266,22 +266,22 @@ fn bank_code(ft: FloatType, d: &Discretized) -> Option<BankCode> {
                 true
             }
             #[inline]
-            fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+            fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, inv_weight: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
                 let sh: &mut [crate::bank::BankSums<#t>] = if shadow { &mut self.bank_shadow } else { &mut [] };
                 self.bank_finite = crate::bank::update(&BANK, BANK_MODES_PER_HYPOTHESIS, &mut self.bank_state, &mut self.bank_sums, sh, theta_dd, gamma_c, lambda);
-                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy)
+                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_sums, energy, inv_weight)
             }
             fn bank_restart(&mut self) {
-                self.bank_sums = [[#zero; 3]; #rows_total];
+                self.bank_sums = [[#zero; crate::bank::SUMS]; #rows_total];
             }
             fn bank_is_finite(&self) -> bool {
                 self.bank_finite
             }
             fn bank_shadow_restart(&mut self) {
-                self.bank_shadow = [[#zero; 3]; #rows_total];
+                self.bank_shadow = [[#zero; crate::bank::SUMS]; #rows_total];
             }
-            fn bank_shadow_estimate(&self, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
-                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_shadow, energy)
+            fn bank_shadow_estimate(&self, energy: #t, inv_weight: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                crate::bank::estimate_grid(&BANK_COORDINATES, &BANK_DAMPINGS, &self.bank_shadow, energy, inv_weight)
             }
             fn bank_adopt_shadow(&mut self) {
                 self.bank_sums = self.bank_shadow;
@@ -370,6 +370,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
     let change_min = ft.lit(ft.round(cv.change_min));
     let change_samples = ft.lit(ft.round(cv.change_samples));
     let bank_observer = ft.lit(ft.round(cv.bank_observer));
+    let gauge_offset = cv.gauge_offset;
     let bank = bank_code(ft, d);
     let (bank_hyps, bank_coords, bank_rows, bank_zetas) = if bank.is_some() {
         (
@@ -551,6 +552,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                 change_min: #change_min,
                 change_samples: #change_samples,
                 bank_observer: #bank_observer,
+                gauge_offset: #gauge_offset,
             };
 
             /// Every section of the four paths, in order (n_θ, n_Γ, d_θ, d_Γ).
@@ -855,8 +857,8 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn has_bank(&self) -> bool {
                     match self { #(Self::#idents(f) => f.has_bank(),)* }
                 }
-                fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
-                    match self { #(Self::#idents(f) => f.bank_update(theta_dd, gamma_c, lambda, energy, shadow),)* }
+                fn bank_update(&mut self, theta_dd: #t, gamma_c: #t, lambda: #t, energy: #t, inv_weight: #t, shadow: bool) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_update(theta_dd, gamma_c, lambda, energy, inv_weight, shadow),)* }
                 }
                 fn bank_restart(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_restart(),)* }
@@ -867,8 +869,8 @@ pub fn registry(ds: &[Discretized]) -> TokenStream {
                 fn bank_shadow_restart(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_shadow_restart(),)* }
                 }
-                fn bank_shadow_estimate(&self, energy: #t) -> Option<crate::bank::BankEstimate<#t>> {
-                    match self { #(Self::#idents(f) => f.bank_shadow_estimate(energy),)* }
+                fn bank_shadow_estimate(&self, energy: #t, inv_weight: #t) -> Option<crate::bank::BankEstimate<#t>> {
+                    match self { #(Self::#idents(f) => f.bank_shadow_estimate(energy, inv_weight),)* }
                 }
                 fn bank_adopt_shadow(&mut self) {
                     match self { #(Self::#idents(f) => f.bank_adopt_shadow(),)* }

@@ -51,6 +51,9 @@ pub struct ConfigValues {
     pub change_samples: f64,
     /// The bank observer's pole scaling ρ = e^(−T/`observer_time`), 0 off.
     pub bank_observer: f64,
+    /// `[sensors] gauge_offset = "estimate"` (oe: the offset is a nuisance
+    /// of the bank's fit).
+    pub gauge_offset: bool,
 }
 
 /// The estimator's constants of `d`.
@@ -84,6 +87,7 @@ pub fn config_values(d: &Discretized) -> ConfigValues {
         } else {
             0.0
         },
+        gauge_offset: m.sensors.gauge_offset == model_derive::model::GaugeOffset::Estimate,
     }
 }
 

@@ -130,14 +130,15 @@ fn state_sizes(
     if let Some(b) = &d.bank {
         let rows = (b.hypotheses.len() * b.damping_rows()).max(1);
         est.push((b.sections.len().max(1) * 4 * r, r));
-        est.push((rows * 3 * r, r));
-        est.push((rows * 3 * r, r));
+        // The sums and the shadow sums: J, G, H, R, S per row.
+        est.push((rows * 5 * r, r));
+        est.push((rows * 5 * r, r));
         est.push((b.modes_per_hypothesis.max(1) * 2 * r, r)); // the observer
         est.push((2 * r, r)); // the last two θm
         est.push((4, 4)); // the observer's row
     }
     est.push((d.model.estimator.window * r, r));
-    est.push((19 * r, r)); // the sums, the fault state, the detector, the shadow
+    est.push((22 * r, r)); // the sums, the fault state, the detector, the shadow, the levels
     est.push((7 * 4, 4)); // counters
     est.push((4 + 6, 1)); // the enums as bytes, the flags
     let estimator = layout(&est);
@@ -369,7 +370,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "/* The estimator's settings from the model file (runtime::Config). */\nstatic const fx_config FX_CONFIG = {{\n    {method},\n    {}, /* sigma_limit, kg */\n    {}, /* relative_limit */\n    {}, /* initial, kg */\n    {}, /* correction, kg (beam_mass_correction * m_b) */\n    {}, /* forgetting */\n    {}, /* bank_forgetting */\n    {}, /* min_excitation */\n    {}, /* min_correlation */\n    {}, /* gamma_step_limit, N m */\n    {}u, /* fault_blanking, samples */\n    {}, /* gamma_c_scale = 1/gauge_gain */\n    {}, /* change_threshold (0: change detection off) */\n    {}, /* change_forgetting */\n    {}, /* change_min */\n    {}, /* change_samples */\n    {}, /* bank_observer = exp(-T/observer_time) (0: off) */\n}};\n",
+        "/* The estimator's settings from the model file (runtime::Config). */\nstatic const fx_config FX_CONFIG = {{\n    {method},\n    {}, /* sigma_limit, kg */\n    {}, /* relative_limit */\n    {}, /* initial, kg */\n    {}, /* correction, kg (beam_mass_correction * m_b) */\n    {}, /* forgetting */\n    {}, /* bank_forgetting */\n    {}, /* min_excitation */\n    {}, /* min_correlation */\n    {}, /* gamma_step_limit, N m */\n    {}u, /* fault_blanking, samples */\n    {}, /* gamma_c_scale = 1/gauge_gain */\n    {}, /* change_threshold (0: change detection off) */\n    {}, /* change_forgetting */\n    {}, /* change_min */\n    {}, /* change_samples */\n    {}, /* bank_observer = exp(-T/observer_time) (0: off) */\n    {}, /* gauge_offset: the gauges' offset estimated with the payload */\n}};\n",
         l.lit("estimator.sigma_limit", cv.sigma_limit)?,
         l.lit("estimator.relative_limit", cv.relative_limit)?,
         l.lit("estimator.initial", cv.initial)?,
@@ -386,6 +387,7 @@ fn constants_code(ft: CFloat, d: &Discretized) -> Result<String, ExportError> {
         l.lit("estimator.change_min", cv.change_min)?,
         l.lit("estimator.change_window", cv.change_samples)?,
         l.lit("estimator.observer_time", cv.bank_observer)?,
+        if cv.gauge_offset { "true" } else { "false" },
     );
     // Every section coefficient must be finite in the target type (the
     // pole check of `discretize_model` already ran on the f32 roundings).

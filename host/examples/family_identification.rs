@@ -13,7 +13,8 @@
 //! Knobs (environment): `ZS` the plant's dampings (default 0,0.013,0.03);
 //! `EOFF` the plant's EI over the file's (default 1); `F32` runs the
 //! estimator in f32; `OFFSET` a gauge offset on Γc, a share of the peak
-//! |Γc| (default 0).
+//! |Γc| (default 0); `GAUGE_OFFSET` = `estimate` or `none` writes
+//! `[sensors] gauge_offset` into each arm's file (default: not written).
 use flexid_host::armident::{Conditions, cases, goals_missed, summarise};
 use flexid_host::family::arm;
 
@@ -34,6 +35,13 @@ fn main() {
     c.f32 = std::env::var("F32").is_ok();
     if let Ok(v) = std::env::var("OFFSET") {
         c.offset_share = v.parse().expect("OFFSET: a share of the peak");
+    }
+    if let Ok(v) = std::env::var("GAUGE_OFFSET") {
+        c.gauge_offset = Some(match v.as_str() {
+            "estimate" => model_derive::model::GaugeOffset::Estimate,
+            "none" => model_derive::model::GaugeOffset::None,
+            _ => panic!("GAUGE_OFFSET: estimate or none"),
+        });
     }
     let mut all = Vec::new();
     for seed in from..to {

@@ -12,8 +12,10 @@
 //! its time to converge in loaded first-mode periods, the Cramér–Rao bound
 //! of its data at the stopping sample ([`crate::scenario::crlb_std_kg`],
 //! the plant's own sensitivities: ζ taken as known, so the bound is, if
-//! anything, optimistic for an estimator that also estimates ζ) and its
-//! estimator's fault count.
+//! anything, optimistic for an estimator that also estimates ζ; with
+//! `gauge_offset = "estimate"` the bound of the offset unknown as well,
+//! [`crate::scenario::crlb_std_kg_offset`]) and its estimator's fault
+//! count.
 //!
 //! `flexid reproduce --tables arms` reports the summary per arm and over
 //! the family; `cargo run --release -p flexid-host --example
@@ -54,6 +56,9 @@ pub struct Conditions {
     /// A gauge offset on every Γc reading, as a share of the noise-free
     /// run's peak |Γc| (0: none).
     pub offset_share: f64,
+    /// `[sensors] gauge_offset` for the arm's file (None: the file does
+    /// not give it, the default).
+    pub gauge_offset: Option<model_derive::model::GaugeOffset>,
 }
 
 impl Default for Conditions {
@@ -63,6 +68,7 @@ impl Default for Conditions {
             ei_factor: 1.0,
             f32: false,
             offset_share: 0.0,
+            gauge_offset: None,
         }
     }
 }
@@ -124,8 +130,12 @@ fn scenario(a: &Arm, payload: f64, damping: f64, ei_factor: f64, noise_variance:
 /// names the arm's file (its estimator did not build, or a run failed).
 pub fn cases(a: &Arm, c: &Conditions) -> Result<Vec<Case>, String> {
     let file = format!("{}.toml", a.name());
-    let model = model_derive::Model::from_str_named(&a.estimator_toml(), &file, &a.name())
-        .map_err(|e| e.to_string())?;
+    let mut text = a.estimator_toml();
+    if let Some(g) = c.gauge_offset {
+        text.push_str(&format!("\n[sensors]\ngauge_offset = \"{}\"\n", g.as_str()));
+    }
+    let model =
+        model_derive::Model::from_str_named(&text, &file, &a.name()).map_err(|e| e.to_string())?;
     let d = estimator_codegen::discretize_default(&model).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     for &p in &a.payloads {
@@ -154,10 +164,14 @@ pub fn cases(a: &Arm, c: &Conditions) -> Result<Vec<Case>, String> {
                 run::<f64>(&d, &sc, None, false)?
             };
             let upto = o.sample.map_or(o.samples, |k| k + 1);
-            let bound = crlb_std_kg(&sc, a.period, &o, upto)
-                .ok()
-                .filter(|b| b.is_finite())
-                .map(|b| 100.0 * b / p);
+            // With the offset estimated, the bound of the same unknowns.
+            let bound = if model.sensors.gauge_offset == model_derive::model::GaugeOffset::Estimate
+            {
+                crate::scenario::crlb_std_kg_offset(&sc, a.period, &o, upto)
+            } else {
+                crlb_std_kg(&sc, a.period, &o, upto)
+            };
+            let bound = bound.ok().filter(|b| b.is_finite()).map(|b| 100.0 * b / p);
             out.push(Case {
                 payload_kg: p,
                 damping: z,

@@ -152,8 +152,8 @@ impl<T: Real> OwnedBank<T> {
                 .collect(),
             n: b.modes_per_hypothesis,
             state: vec![[[T::ZERO; 2]; 2]; modes.len()],
-            sums: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
-            shadow: vec![[T::ZERO; 3]; b.hypotheses.len() * b.damping_rows()],
+            sums: vec![[T::ZERO; runtime::bank::SUMS]; b.hypotheses.len() * b.damping_rows()],
+            shadow: vec![[T::ZERO; runtime::bank::SUMS]; b.hypotheses.len() * b.damping_rows()],
             dampings: b.dampings.iter().map(|&z| T::from_f64(z)).collect(),
             finite: true,
             observer: vec![[T::ZERO; 2]; b.modes_per_hypothesis],
@@ -200,10 +200,10 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
                 *s = [[T::ZERO; 2]; 2];
             }
             for s in b.sums.iter_mut() {
-                *s = [T::ZERO; 3];
+                *s = [T::ZERO; runtime::bank::SUMS];
             }
             for s in b.shadow.iter_mut() {
-                *s = [T::ZERO; 3];
+                *s = [T::ZERO; runtime::bank::SUMS];
             }
             b.finite = true;
             b.observer_row = runtime::bank::NO_ROW;
@@ -224,6 +224,7 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
         gamma_c: T,
         lambda: T,
         energy: T,
+        inv_weight: T,
         shadow: bool,
     ) -> Option<runtime::bank::BankEstimate<T>> {
         let b = self.bank.as_mut()?;
@@ -237,12 +238,12 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
             gamma_c,
             lambda,
         );
-        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.sums, energy)
+        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.sums, energy, inv_weight)
     }
     fn bank_restart(&mut self) {
         if let Some(b) = &mut self.bank {
             for s in b.sums.iter_mut() {
-                *s = [T::ZERO; 3];
+                *s = [T::ZERO; runtime::bank::SUMS];
             }
         }
     }
@@ -283,13 +284,17 @@ impl<T: Real> EstimatorFilters<T> for OwnedFilters<T> {
     fn bank_shadow_restart(&mut self) {
         if let Some(b) = &mut self.bank {
             for s in b.shadow.iter_mut() {
-                *s = [T::ZERO; 3];
+                *s = [T::ZERO; runtime::bank::SUMS];
             }
         }
     }
-    fn bank_shadow_estimate(&self, energy: T) -> Option<runtime::bank::BankEstimate<T>> {
+    fn bank_shadow_estimate(
+        &self,
+        energy: T,
+        inv_weight: T,
+    ) -> Option<runtime::bank::BankEstimate<T>> {
         let b = self.bank.as_ref()?;
-        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.shadow, energy)
+        runtime::bank::estimate_grid(&b.coords, &b.dampings, &b.shadow, energy, inv_weight)
     }
     fn bank_adopt_shadow(&mut self) {
         if let Some(b) = &mut self.bank {
@@ -344,9 +349,10 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
         gamma_c: T,
         lambda: T,
         energy: T,
+        inv_weight: T,
         shadow: bool,
     ) -> Option<runtime::bank::BankEstimate<T>> {
-        both!(self, f => f.bank_update(theta_dd, gamma_c, lambda, energy, shadow))
+        both!(self, f => f.bank_update(theta_dd, gamma_c, lambda, energy, inv_weight, shadow))
     }
     fn bank_restart(&mut self) {
         both!(self, f => f.bank_restart())
@@ -357,8 +363,12 @@ impl<T: Sample> EstimatorFilters<T> for Filters<T> {
     fn bank_shadow_restart(&mut self) {
         both!(self, f => f.bank_shadow_restart())
     }
-    fn bank_shadow_estimate(&self, energy: T) -> Option<runtime::bank::BankEstimate<T>> {
-        both!(self, f => f.bank_shadow_estimate(energy))
+    fn bank_shadow_estimate(
+        &self,
+        energy: T,
+        inv_weight: T,
+    ) -> Option<runtime::bank::BankEstimate<T>> {
+        both!(self, f => f.bank_shadow_estimate(energy, inv_weight))
     }
     fn bank_adopt_shadow(&mut self) {
         both!(self, f => f.bank_adopt_shadow())
@@ -477,6 +487,7 @@ pub fn config_for<T: Real>(d: &Discretized, method: Option<Method>) -> Config<T>
         change_min: T::from_f64(v.change_min),
         change_samples: T::from_f64(v.change_samples),
         bank_observer: T::from_f64(v.bank_observer),
+        gauge_offset: v.gauge_offset,
     }
 }
 

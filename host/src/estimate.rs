@@ -80,6 +80,9 @@ pub struct Report {
     pub damping: Option<f64>,
     /// Its standard deviation.
     pub damping_std: Option<f64>,
+    /// The gauges' offset identified with the payload, N m (`[sensors]
+    /// gauge_offset = "estimate"`), at the stopping sample or the last.
+    pub gauge_offset_n_m: Option<f64>,
 }
 
 /// The name of the estimator that runs.
@@ -140,6 +143,10 @@ pub fn run(
         .and_then(|k| o.rows.get(k))
         .map(|row| row.damping)
         .filter(|z| z.is_finite());
+    let gauge_offset_n_m = at
+        .and_then(|k| o.rows.get(k))
+        .map(|row| row.gauge_offset)
+        .filter(|b| b.is_finite());
     let damping_std = match (o.sample, damping) {
         (Some(k), Some(_)) => o.rows.get(k).and_then(|row| {
             crate::scenario::oe_std_kg(row.n, row.damping_information, k, forgetting)
@@ -172,6 +179,7 @@ pub fn run(
         estimated_std_kg: own_std,
         damping,
         damping_std,
+        gauge_offset_n_m,
     };
     Ok((report, o, period))
 }

@@ -307,6 +307,33 @@ pub fn crlb_std_kg(sc: &Scenario, period: f64, o: &Outcome, upto: usize) -> Resu
     Ok(fi.last().map_or(f64::INFINITY, |&i| simulator::crlb_std(i)))
 }
 
+/// [`crlb_std_kg`] with the gauges' offset an unknown constant besides the
+/// payload (`[sensors] gauge_offset = "estimate"`): the offset profiled out
+/// of the Fisher information, I = (Σŝ² − (Σŝ)²/N)/σ² (the sensitivity about
+/// its mean: the part of it a constant cannot explain).
+pub fn crlb_std_kg_offset(
+    sc: &Scenario,
+    period: f64,
+    o: &Outcome,
+    upto: usize,
+) -> Result<f64, String> {
+    let upto = upto.min(o.inputs.len());
+    let s = simulator::payload_sensitivity_delayed(&sc.plant, period, o.delay, &o.inputs[..upto])
+        .map_err(|e| e.to_string())?;
+    let n = s.len() as f64;
+    let (sum, sq) = s.iter().fold((0.0, 0.0), |(a, b), v| (a + v, b + v * v));
+    let centred = if n > 0.0 { sq - sum * sum / n } else { 0.0 };
+    let var = sc.measurement.noise_variance;
+    let fisher = if var > 0.0 {
+        centred / var
+    } else if centred > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    };
+    Ok(simulator::crlb_std(fisher))
+}
+
 /// The longest run [`run`] simulates, in samples (its records and inputs
 /// are kept in memory: about 90 B per sample).
 pub const MAX_SAMPLES: usize = 2_000_000;

@@ -621,6 +621,9 @@ pub struct TraceRow {
     pub damping: f64,
     /// [`runtime::Step::damping_information`].
     pub damping_information: f64,
+    /// The gauges' offset identified with the payload, N m
+    /// ([`runtime::Step::gauge_offset`]; NaN where it is not estimated).
+    pub gauge_offset: f64,
 }
 
 /// What the estimator made of a trace (as [`crate::scenario::Outcome`]).
@@ -664,6 +667,7 @@ pub fn run_trace<T: Sample>(
             std: step.std.to_f64(),
             damping: step.damping.to_f64(),
             damping_information: step.damping_information.to_f64(),
+            gauge_offset: step.gauge_offset.to_f64(),
         });
     }
     let (estimate_kg, converged, sample, time_s) = match est.status() {

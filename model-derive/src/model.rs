@@ -306,6 +306,7 @@ struct RawFile {
 #[serde(deny_unknown_fields)]
 struct RawSensors {
     gauge_gain: Option<f64>,
+    gauge_offset: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -626,6 +627,31 @@ pub struct Sensors {
     /// controller divide every Γc reading by it. `flexid calibrate
     /// --fit gauge_gain` measures it.
     pub gauge_gain: f64,
+    /// Whether the strain gauges' offset is estimated with the payload
+    /// (`gauge_offset`, the `oe` method only).
+    pub gauge_offset: GaugeOffset,
+}
+
+/// `[sensors] gauge_offset`: what the estimator assumes of the gauges'
+/// zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GaugeOffset {
+    /// The gauges read 0 at zero moment (tared by the rig).
+    None,
+    /// An unknown constant offset, estimated as a nuisance of the output
+    /// error bank's fit (`runtime::bank::profiled`).
+    Estimate,
+}
+
+impl GaugeOffset {
+    /// The key's value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GaugeOffset::None => "none",
+            GaugeOffset::Estimate => "estimate",
+        }
+    }
 }
 
 impl Model {
@@ -1038,8 +1064,8 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         .payload_range
         .map(|[lo, _]| default_cutoff(ei, g.length, mass, lo, period));
     let filter = filter_section(&ck, raw.filter.as_ref(), period, default_cutoff)?;
-    let sensors = sensors_section(&ck, raw.sensors.as_ref())?;
-    let settings = settings(
+    let sensors = sensors_section(&ck, raw.sensors.as_ref(), estimator.method)?;
+    let mut settings = settings(
         &raw,
         &estimator,
         &filter,
@@ -1049,6 +1075,16 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         stiffness,
         period,
     );
+    if estimator.method == Method::Oe {
+        settings.push(Setting::new(
+            "sensors.gauge_offset",
+            sensors.gauge_offset.as_str().into(),
+            raw.sensors
+                .as_ref()
+                .is_some_and(|s| s.gauge_offset.is_some()),
+            "default: estimated with the payload (method oe)",
+        ));
+    }
     let model = Model {
         settings,
         sensors,
@@ -1178,7 +1214,11 @@ fn settings(
                 period / (1.0 - e.bank_forgetting)
             ),
             given(|r| r.bank_forgetting.is_some()),
-            "default: 0.999 (a constant in samples)",
+            if e.payload_range.is_some() {
+                "from the arm: a memory of 4 loaded first-mode periods at the payload range's middle"
+            } else {
+                "default: 0.999"
+            },
         ));
         v.push(Setting::new(
             "estimator.observer_time",
@@ -1806,8 +1846,20 @@ fn estimator_section(
         ));
     }
     // Its own key: writing lsq/iv's documented default `forgetting = 0.99`
-    // must not move the bank from 0.999.
-    let bank_forgetting = e.and_then(|e| e.bank_forgetting).unwrap_or(0.999);
+    // must not move the bank's. Without it, a memory T/(1 − λ) ≈ τ of
+    // BANK_MEMORY_PERIODS loaded first-mode periods at the middle of the
+    // payload range (the window's reference mode), λ = e^(−T/τ): the same
+    // share of the arm's motion on a fast arm and a slow one (0.999 without
+    // a range).
+    let bank_forgetting = e.and_then(|e| e.bank_forgetting).unwrap_or_else(|| {
+        payload_range.map_or(0.999, |[lo, hi]| {
+            let m = (lo * hi).sqrt();
+            let w1 =
+                (arm.stiffness / (arm.length * arm.length * (m + 33.0 / 140.0 * arm.mass))).sqrt();
+            let tau = BANK_MEMORY_PERIODS * std::f64::consts::TAU / w1;
+            (-arm.period / tau).exp()
+        })
+    });
     if !bank_forgetting.is_finite() || bank_forgetting <= 0.0 || bank_forgetting > 1.0 {
         return Err(ck.err(
             "estimator.bank_forgetting",
@@ -1885,8 +1937,13 @@ fn estimator_section(
     })
 }
 
-/// `[sensors]`: the strain gauges' calibration k (they read k·Γc).
-fn sensors_section(ck: &Checker, sensors: Option<&RawSensors>) -> Result<Sensors, ModelError> {
+/// `[sensors]`: the strain gauges' calibration k (they read k·Γc) and
+/// their offset.
+fn sensors_section(
+    ck: &Checker,
+    sensors: Option<&RawSensors>,
+    method: Method,
+) -> Result<Sensors, ModelError> {
     let gauge_gain = ck.positive(
         "sensors.gauge_gain",
         sensors.and_then(|s| s.gauge_gain).unwrap_or(1.0),
@@ -1897,8 +1954,36 @@ fn sensors_section(ck: &Checker, sensors: Option<&RawSensors>) -> Result<Sensors
             format!("{gauge_gain} is not a plausible gauge calibration (expected 0.1 … 10; the gauges read k·Γc)"),
         ));
     }
-    Ok(Sensors { gauge_gain })
+    let gauge_offset = match sensors.and_then(|s| s.gauge_offset.as_deref()) {
+        None if method == Method::Oe => GaugeOffset::Estimate,
+        None => GaugeOffset::None,
+        Some("none") => GaugeOffset::None,
+        Some("estimate") if method == Method::Oe => GaugeOffset::Estimate,
+        Some("estimate") => {
+            return Err(ck.err(
+                "sensors.gauge_offset",
+                format!(
+                    "\"estimate\" needs estimator.method = \"oe\" (the output-error bank estimates the offset with the payload), the method is \"{}\"",
+                    method.as_str()
+                ),
+            ));
+        }
+        Some(other) => {
+            return Err(ck.err(
+                "sensors.gauge_offset",
+                format!("\"{other}\" is not \"none\" or \"estimate\""),
+            ));
+        }
+    };
+    Ok(Sensors {
+        gauge_gain,
+        gauge_offset,
+    })
 }
+
+/// The output-error bank's default memory, in loaded first-mode periods at
+/// the middle of the payload range (`estimator.bank_forgetting`).
+pub const BANK_MEMORY_PERIODS: f64 = 4.0;
 
 #[cfg(test)]
 mod tests {
@@ -2136,6 +2221,53 @@ cutoff = 10.0
         // Content errors keep their one line.
         let e = parse(&GOOD.replace("length = 0.7", "length = -0.7")).unwrap_err();
         assert!(!e.to_string().contains('\n'), "{e}");
+    }
+
+    /// `[sensors] gauge_offset`: "estimate" by default with oe, "none"
+    /// otherwise; "estimate" with oe only, anything else refused with the
+    /// key.
+    #[test]
+    fn gauge_offset_key() {
+        let with = |sensors: &str, est: &str| {
+            format!(
+                "{}\n[sensors]\n{sensors}\n",
+                GOOD.replace("[sampling]", &format!("[estimator]\n{est}\n[sampling]"))
+            )
+        };
+        let m = parse(&with("", "method = \"oe\"\npayload_range = [0.01, 0.4]")).unwrap();
+        assert_eq!(m.sensors.gauge_offset, GaugeOffset::Estimate);
+        assert!(m.settings.iter().any(|s| s.key == "sensors.gauge_offset"
+            && s.value == "estimate"
+            && s.source.starts_with("default")));
+        let m = parse(&with("", "method = \"iv\"")).unwrap();
+        assert_eq!(m.sensors.gauge_offset, GaugeOffset::None);
+        let m = parse(&with(
+            "gauge_offset = \"none\"",
+            "method = \"oe\"\npayload_range = [0.01, 0.4]",
+        ))
+        .unwrap();
+        assert_eq!(m.sensors.gauge_offset, GaugeOffset::None);
+        let m = parse(&with(
+            "gauge_offset = \"estimate\"",
+            "method = \"oe\"\npayload_range = [0.01, 0.4]",
+        ))
+        .unwrap();
+        assert_eq!(m.sensors.gauge_offset, GaugeOffset::Estimate);
+        let e = parse(&with("gauge_offset = \"estimate\"", "method = \"iv\"")).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("m.toml") && msg.contains("sensors.gauge_offset") && msg.contains("oe"),
+            "{msg}"
+        );
+        let e = parse(&with(
+            "gauge_offset = \"tare\"",
+            "method = \"oe\"\npayload_range = [0.01, 0.4]",
+        ))
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("sensors.gauge_offset") && e.to_string().contains("tare"),
+            "{e}"
+        );
     }
 
     /// `[beam] damping`, `damping_range` and the bank's beam keys.

@@ -83,8 +83,50 @@ impl<T: Real> BankMode<T> {
 /// The delta-form states of one mode: predictor, derivative section.
 pub type ModeState<T> = [[T; 2]; 2];
 
-/// Per hypothesis: [J, G, H] = [Σr², Σrŝ, Σŝ²].
-pub type BankSums<T> = [T; 3];
+/// The number of sums per hypothesis ([`BankSums`]).
+pub const SUMS: usize = 5;
+
+/// Per hypothesis: [J, G, H, R, S] = [Σr², Σrŝ, Σŝ², Σr, Σŝ] (with
+/// forgetting). R and S serve the gauge offset ([`profiled`]).
+pub type BankSums<T> = [T; SUMS];
+
+/// The sums [J, G, H] of one hypothesis with the gauge offset b profiled
+/// out, `inv_weight` = 1/W, W = Σλᵏ (the forgetting's weight of the
+/// readings); `inv_weight` = 0: the offset is not estimated, the sums as
+/// they are.
+///
+/// With Γc = Γ̂c(m) + b + noise, the cost min_b Σ(r − b)² is reached at
+/// b̂ = R/W and is J̃ = J − R²/W; by the envelope theorem its derivative in
+/// m is −2G̃ with G̃ = G − RS/W = Σ(r − r̄)(ŝ − s̄), and the Gauss–Newton
+/// curvature H̃ = H − S²/W = Σ(ŝ − s̄)². These are the sums of the
+/// residual and the sensitivity with their (forgetting-weighted) means
+/// removed: the maximum-likelihood payload with the offset unknown, at the
+/// price of the information the sensitivity's own mean carried.
+///
+/// Why a nuisance and not a tare: a strain-gauge bridge drifts between the
+/// tare and the move, and a tare on a beam that still rings after a move
+/// books the ringing as offset; the bank sees the offset in the same data
+/// it identifies the payload from. Rounding: J̃ loses the digits of
+/// (b/σ)² — an offset ten times the noise costs f32 two of its seven.
+#[inline(always)]
+pub fn profiled<T: Real>(s: &BankSums<T>, inv_weight: T) -> [T; 3] {
+    if inv_weight == T::ZERO {
+        return [s[0], s[1], s[2]];
+    }
+    let (r, sv) = (s[3] * inv_weight, s[4] * inv_weight);
+    [s[0] - s[3] * r, s[1] - s[3] * sv, s[2] - s[4] * sv]
+}
+
+/// 1/W for [`profiled`] and [`estimate`]: 0 (the offset not estimated)
+/// unless W > 0.
+#[inline(always)]
+pub fn inverse_weight<T: Real>(weight: T) -> T {
+    if weight > T::ZERO {
+        T::ONE / weight
+    } else {
+        T::ZERO
+    }
+}
 
 /// The bank's reading after one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,6 +146,9 @@ pub struct BankEstimate<T> {
     /// Half the profile cost's curvature in ζ, (N m)²: σ²/this is ζ's
     /// variance (0 when ζ is not estimated).
     pub damping_information: T,
+    /// The gauge offset b̂ = R/W at the hypothesis nearest the estimate,
+    /// N m in Γc's units ([`profiled`]); NaN when it is not estimated.
+    pub offset: T,
 }
 
 /// One sample through every hypothesis: `modes` holds K·n entries
@@ -118,9 +163,9 @@ pub struct BankEstimate<T> {
 /// (`Estimator`, change detection).
 ///
 /// Returns whether the bank is still finite, in O(1): Σ_j (J_j + H_j) is
-/// finite exactly when every J and H is, and then every G too
-/// (|G| ≤ √(JH)); a non-finite state reaches J through the prediction on the
-/// next sample with a reading.
+/// finite exactly when every J and H is, and then every G, R and S too
+/// (|G| ≤ √(JH), |R| ≤ √(WJ), |S| ≤ √(WH)); a non-finite state reaches J
+/// through the prediction on the next sample with a reading.
 #[inline(always)]
 // The storage arrays stay separate (the generated code keeps them as
 // separate `const`-sized fields); a struct of slices would only rename them.
@@ -165,11 +210,15 @@ pub fn update<T: Real>(
         sum[0] = lambda * sum[0] + rr;
         sum[1] = lambda * sum[1] + rs;
         sum[2] = lambda * sum[2] + ss;
+        sum[3] = lambda * sum[3] + r;
+        sum[4] = lambda * sum[4] + sens;
         total = total + sum[0] + sum[2];
         if let Some(sh) = shadow.get_mut(j) {
             sh[0] = lambda * sh[0] + rr;
             sh[1] = lambda * sh[1] + rs;
             sh[2] = lambda * sh[2] + ss;
+            sh[3] = lambda * sh[3] + r;
+            sh[4] = lambda * sh[4] + sens;
             total = total + sh[0] + sh[2];
         }
     }
@@ -450,10 +499,15 @@ pub struct Coordinate<T> {
 /// [10, 400] g on the §4.1 ramp: converged error ≤ 0.01 % in u, ≤ 0.3 % in
 /// m). The payload at the minimum u* is the cubic Hermite interpolant of m
 /// in u between the two hypotheses (their m and dm/du).
+///
+/// `inv_weight` ([`inverse_weight`]): with the gauge offset estimated,
+/// 1/W, and every sum is read [`profiled`]; 0: as it is. `energy` is then
+/// the caller's Σ(Γc − Γ̄c)² (the fit's R² against a constant).
 pub fn estimate<T: Real>(
     coords: &[Coordinate<T>],
     sums: &[BankSums<T>],
     energy: T,
+    inv_weight: T,
 ) -> Option<BankEstimate<T>> {
     let two = T::ONE + T::ONE;
     let three = two + T::ONE;
@@ -471,23 +525,35 @@ pub fn estimate<T: Real>(
     // The minimum lies next to the hypothesis with the lowest cost: only
     // the two intervals around it are interpolated (two Hermite solves per
     // sample whatever K).
+    let cost_of = |s: &BankSums<T>| {
+        if inv_weight == T::ZERO {
+            s[0]
+        } else {
+            s[0] - s[3] * (s[3] * inv_weight)
+        }
+    };
     let mut low = 0;
-    let mut low_cost = sums[0][0];
+    let mut low_cost = cost_of(&sums[0]);
     for (j, s) in sums.iter().enumerate().skip(1) {
-        if s[0] < low_cost {
+        let c = cost_of(s);
+        if c < low_cost {
             low = j;
-            low_cost = s[0];
+            low_cost = c;
         }
     }
     let first = low.saturating_sub(1);
     let last = (low + 1).min(len - 1);
     for j in first..last {
-        let (ja, jb) = (sums[j][0], sums[j + 1][0]);
+        let (pa, pb) = (
+            profiled(&sums[j], inv_weight),
+            profiled(&sums[j + 1], inv_weight),
+        );
+        let (ja, jb) = (pa[0], pb[0]);
         // J' = −2G, in the coordinate u = 1/√m (∝ the first mode's
         // frequency): dJ/du = dJ/dm · dm/du, dm/du = −2 m^{3/2}.
         let (ua, ub) = (coords[j].u, coords[j + 1].u);
-        let da = -two * sums[j][1] * coords[j].dm_du;
-        let db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
+        let da = -two * pa[1] * coords[j].dm_du;
+        let db = -two * pb[1] * coords[j + 1].dm_du;
         // u decreases with m: walk the interval from u_b (heavier) to u_a.
         let (ja, jb, da, db) = (jb, ja, db, da);
         if !(da <= T::ZERO && db >= T::ZERO) || (da == T::ZERO && db == T::ZERO) {
@@ -510,10 +576,10 @@ pub fn estimate<T: Real>(
             + (t3 - two * t2 + t) * h * da
             + (three * t2 - two * t3) * jb
             + (t3 - t2) * h * db;
-        let near = if t < T::ONE / two {
-            &sums[j + 1]
+        let (near, near_sums) = if t < T::ONE / two {
+            (pb, &sums[j + 1])
         } else {
-            &sums[j]
+            (pa, &sums[j])
         };
         // m(u) on the interval, Hermite from the heavier end (t = 0).
         let (mb, ma) = (coords[j + 1].m, coords[j].m);
@@ -529,6 +595,7 @@ pub fn estimate<T: Real>(
             energy,
             damping: T::NAN,
             damping_information: T::ZERO,
+            offset: offset_of(near_sums, inv_weight),
         };
         if cand.estimate.is_finite() && cost.is_finite() && best.is_none_or(|b| cost < b.cost) {
             best = Some(cand);
@@ -536,13 +603,14 @@ pub fn estimate<T: Real>(
     }
     if best.is_none()
         && low > 0
-        && let (Some(&[j, g, h]), Some(&c_lo), Some(&c), Some(&c_hi)) = (
+        && let (Some(low_sums), Some(&c_lo), Some(&c), Some(&c_hi)) = (
             sums.get(low),
             coords.get(low - 1),
             coords.get(low),
             coords.get(low + 1),
         )
     {
+        let [j, g, h] = profiled(low_sums, inv_weight);
         // The lowest cost is inside the range but J' shows no clean − to +
         // change next to it: a cost so flat that rounding decides the signs
         // (noise-free data after the excitation). A Gauss–Newton step from
@@ -565,11 +633,21 @@ pub fn estimate<T: Real>(
                     energy,
                     damping: T::NAN,
                     damping_information: T::ZERO,
+                    offset: offset_of(low_sums, inv_weight),
                 });
             }
         }
     }
     best
+}
+
+/// b̂ = R/W of one hypothesis's sums, NaN when the offset is not estimated.
+fn offset_of<T: Real>(s: &BankSums<T>, inv_weight: T) -> T {
+    if inv_weight == T::ZERO {
+        T::NAN
+    } else {
+        s[3] * inv_weight
+    }
 }
 
 /// The payload and the damping ratio of a bank over Z damping hypotheses
@@ -593,17 +671,18 @@ pub fn estimate_grid<T: Real>(
     dampings: &[T],
     sums: &[BankSums<T>],
     energy: T,
+    inv_weight: T,
 ) -> Option<BankEstimate<T>> {
     let k = coords.len();
     if dampings.len() <= 1 || k == 0 {
-        return estimate(coords, sums, energy);
+        return estimate(coords, sums, energy, inv_weight);
     }
     // At most 16 rows (the model's MAX_DAMPING_HYPOTHESES).
     let mut rows: [Option<BankEstimate<T>>; 16] = [None; 16];
     let z = dampings.len().min(16).min(sums.len() / k);
     let mut best: Option<(usize, T)> = None;
     for (i, (row, sums)) in rows.iter_mut().zip(sums.chunks(k)).take(z).enumerate() {
-        *row = estimate(coords, sums, energy);
+        *row = estimate(coords, sums, energy, inv_weight);
         if let Some(e) = *row
             && best.is_none_or(|(_, c)| e.cost < c)
         {
@@ -657,6 +736,7 @@ pub fn estimate_grid<T: Real>(
         energy,
         damping: x,
         damping_information: half,
+        offset: rows[b].map_or(T::NAN, |e| e.offset),
     };
     if out.estimate.is_finite() && out.cost.is_finite() && out.information.is_finite() {
         Some(out)
@@ -737,8 +817,8 @@ mod tests {
             m: mass(u),
         });
         // G = −J'(m)/2 with J'(m) = J'(u)·du/dm = −J'(u).
-        let sums = us_grid.map(|u| [ju(u), dju(u) / 2.0, 1.0]);
-        let e = estimate(&coords, &sums, 1.0).unwrap();
+        let sums = us_grid.map(|u| [ju(u), dju(u) / 2.0, 1.0, 0.0, 0.0]);
+        let e = estimate(&coords, &sums, 1.0, 0.0).unwrap();
         assert!((e.estimate - mass(us)).abs() < 1e-12, "{e:?}");
         assert!(e.cost.abs() < 1e-12);
     }
@@ -754,17 +834,64 @@ mod tests {
                 m: m as f32,
             }
         });
-        assert!(estimate(&hyps, &[[1.0, 1.0, 1.0]; 3], 1.0).is_none());
-        assert!(estimate(&hyps, &[[0.0; 3]; 3], 1.0).is_none());
+        assert!(estimate(&hyps, &[[1.0, 1.0, 1.0, 0.0, 0.0]; 3], 1.0, 0.0).is_none());
+        assert!(estimate(&hyps, &[[0.0; SUMS]; 3], 1.0, 0.0).is_none());
         assert!(
             estimate(
                 &hyps,
-                &[[f32::NAN, -1.0, 1.0], [f32::NAN, 1.0, 1.0], [1.0; 3]],
-                1.0
+                &[
+                    [f32::NAN, -1.0, 1.0, 0.0, 0.0],
+                    [f32::NAN, 1.0, 1.0, 0.0, 0.0],
+                    [1.0; SUMS]
+                ],
+                1.0,
+                0.0
             )
             .is_none()
         );
-        assert!(estimate::<f64>(&[], &[], 1.0).is_none());
+        assert!(estimate::<f64>(&[], &[], 1.0, 0.0).is_none());
+    }
+
+    /// The profiled sums are those of the residual and the sensitivity with
+    /// their weighted means removed, and the offset their residual's mean.
+    #[test]
+    fn profiling_removes_the_means() {
+        let lambda = 0.99f64;
+        let mut s = [0.0; SUMS];
+        const N: usize = 300;
+        let (mut w, mut rs, mut ss) = (0.0, [0.0; N], [0.0; N]);
+        for k in 0..N {
+            let r = 0.3 + (k as f64 * 0.37).sin();
+            let sens = 2.0 + (k as f64 * 0.11).cos();
+            s = [
+                lambda * s[0] + r * r,
+                lambda * s[1] + r * sens,
+                lambda * s[2] + sens * sens,
+                lambda * s[3] + r,
+                lambda * s[4] + sens,
+            ];
+            w = lambda * w + 1.0;
+            rs[k] = r;
+            ss[k] = sens;
+        }
+        let n = N;
+        let wt = |k: usize| lambda.powi((n - 1 - k) as i32);
+        let rbar = (0..n).map(|k| wt(k) * rs[k]).sum::<f64>() / w;
+        let sbar = (0..n).map(|k| wt(k) * ss[k]).sum::<f64>() / w;
+        let direct = [
+            (0..n).map(|k| wt(k) * (rs[k] - rbar).powi(2)).sum::<f64>(),
+            (0..n)
+                .map(|k| wt(k) * (rs[k] - rbar) * (ss[k] - sbar))
+                .sum::<f64>(),
+            (0..n).map(|k| wt(k) * (ss[k] - sbar).powi(2)).sum::<f64>(),
+        ];
+        let p = profiled(&s, inverse_weight(w));
+        for (a, b) in p.iter().zip(&direct) {
+            assert!((a - b).abs() < 1e-9 * b.abs().max(1.0), "{p:?} {direct:?}");
+        }
+        assert!((offset_of(&s, inverse_weight(w)) - rbar).abs() < 1e-12);
+        assert_eq!(profiled(&s, 0.0), [s[0], s[1], s[2]]);
+        assert!(offset_of(&s, inverse_weight(0.0)).is_nan());
     }
 
     /// Two hypotheses × two modes of a Tustin-discretised s²a/(s² + ω²)

@@ -141,6 +141,9 @@ pub struct Config<T> {
     /// [`crate::bank::observe`]); 0: off, new identifications start the
     /// predictors at rest.
     pub bank_observer: T,
+    /// oe: the strain gauges' offset is a nuisance of the bank's fit
+    /// (`[sensors] gauge_offset = "estimate"`, [`crate::bank::profiled`]).
+    pub gauge_offset: bool,
 }
 
 /// Where the estimator stands.
@@ -187,6 +190,10 @@ pub struct Step<T> {
     /// Half the profile cost's curvature in ζ, (N m)²: J/N_eff over this
     /// is ζ's variance (0 when ζ is not estimated).
     pub damping_information: T,
+    /// The strain gauges' offset identified with the payload, N m of Γc
+    /// (`oe` with `[sensors] gauge_offset = "estimate"`,
+    /// [`crate::bank::profiled`]); NaN otherwise.
+    pub gauge_offset: T,
     /// The change detection's statistic T after convergence
     /// ([`crate::change`]; 0 while identifying or with detection off).
     pub change: T,
@@ -291,10 +298,14 @@ pub struct Estimator<T, F, B, C = Config<T>> {
     /// The change detection's sums, and whether it watches (converged).
     detector: ChangeDetector<T>,
     watching: bool,
-    /// oe with change detection: ΣλᵏΓc² and Σλᵏ of the bank's shadow sums
-    /// (since the current move's start).
+    /// oe: ΣλᵏΓc and Σλᵏ over the bank's sums (the gauge offset's profile,
+    /// [`crate::bank::profiled`]; ΣλᵏΓc² is `c_nn`).
+    bank_level: [T; 2],
+    /// oe with change detection: ΣλᵏΓc², Σλᵏ and ΣλᵏΓc of the bank's shadow
+    /// sums (since the current move's start).
     shadow_energy: T,
     shadow_weight: T,
+    shadow_level: T,
     /// oe: the last two θm the bank's predictors ran on (NaN: none yet),
     /// for their input Δ²θm ([`crate::bank::second_difference`]).
     bank_theta: [T; 2],
@@ -353,8 +364,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             event: None,
             detector: ChangeDetector::new(),
             watching: false,
+            bank_level: [T::ZERO; 2],
             shadow_energy: T::ZERO,
             shadow_weight: T::ZERO,
+            shadow_level: T::ZERO,
             bank_theta: [T::NAN; 2],
             config,
         }
@@ -410,6 +423,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.watching = false;
         self.shadow_energy = T::ZERO;
         self.shadow_weight = T::ZERO;
+        self.shadow_level = T::ZERO;
     }
 
     /// Starts a new identification now, keeping everything that tracks the
@@ -451,6 +465,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.restart_window();
         self.filters.bank_adopt_shadow();
         self.c_nn = self.shadow_energy;
+        self.bank_level = [self.shadow_level, self.shadow_weight];
         self.status = Status::Running;
         self.cause = Identification::ChangeDetected;
         self.event = Some(Identification::ChangeDetected);
@@ -461,6 +476,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.filters.bank_shadow_restart();
         self.shadow_energy = T::ZERO;
         self.shadow_weight = T::ZERO;
+        self.shadow_level = T::ZERO;
     }
 
     /// A new move starts now (the adaptive controller calls this when the
@@ -508,6 +524,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.c_nn = T::ZERO;
         self.c_dd = T::ZERO;
         self.c_nd = T::ZERO;
+        self.bank_level = [T::ZERO; 2];
         self.filters.bank_restart();
         self.detector.reset();
     }
@@ -863,20 +880,33 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         let detecting = self.config.config().change_threshold > T::ZERO;
         if gamma_c.is_finite() {
             let en = lam * self.c_nn + gamma_c * gamma_c;
-            self.c_nn = if en.is_finite() { en } else { T::ZERO };
+            let lv = [
+                lam * self.bank_level[0] + gamma_c,
+                lam * self.bank_level[1] + T::ONE,
+            ];
+            // |ΣλᵏΓc| ≤ √(Σλᵏ·ΣλᵏΓc²): finite with the energy.
+            (self.c_nn, self.bank_level) = if en.is_finite() {
+                (en, lv)
+            } else {
+                (T::ZERO, [T::ZERO; 2])
+            };
             if detecting {
                 let se = lam * self.shadow_energy + gamma_c * gamma_c;
                 let sw = lam * self.shadow_weight + T::ONE;
-                (self.shadow_energy, self.shadow_weight) = if se.is_finite() && sw.is_finite() {
-                    (se, sw)
-                } else {
-                    (T::ZERO, T::ZERO)
-                };
+                let sl = lam * self.shadow_level + gamma_c;
+                (self.shadow_energy, self.shadow_weight, self.shadow_level) =
+                    if se.is_finite() && sw.is_finite() {
+                        (se, sw, sl)
+                    } else {
+                        (T::ZERO, T::ZERO, T::ZERO)
+                    };
             }
         }
+        let offset = self.config.config().gauge_offset;
+        let (energy, inv_weight) = centred(self.c_nn, self.bank_level, offset);
         let b = self
             .filters
-            .bank_update(theta_dd, gamma_c, lam, self.c_nn, detecting);
+            .bank_update(theta_dd, gamma_c, lam, energy, inv_weight, detecting);
         if !self.filters.bank_is_finite() {
             self.faults = self.faults.saturating_add(1);
             self.filters.reset();
@@ -901,6 +931,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         if let Some(b) = b {
             step.damping = b.damping;
             step.damping_information = b.damping_information;
+            step.gauge_offset = b.offset;
             if running
                 && matches!(self.status, Status::Converged { .. })
                 && self.config.config().bank_observer > T::ZERO
@@ -933,7 +964,12 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             self.watching = true;
             return;
         }
-        let Some(e) = self.filters.bank_shadow_estimate(self.shadow_energy) else {
+        let (energy, inv_weight) = centred(
+            self.shadow_energy,
+            [self.shadow_level, self.shadow_weight],
+            cfg.gauge_offset,
+        );
+        let Some(e) = self.filters.bank_shadow_estimate(energy, inv_weight) else {
             return;
         };
         let fit = T::ONE - e.cost / e.energy;
@@ -1005,6 +1041,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            gauge_offset: T::NAN,
             change: T::ZERO,
             change_delta: T::ZERO,
             rearm: None,
@@ -1028,6 +1065,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
             status: self.status,
             damping: T::NAN,
             damping_information: T::ZERO,
+            gauge_offset: T::NAN,
             change: T::ZERO,
             change_delta: T::ZERO,
             rearm: None,
@@ -1038,4 +1076,16 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     pub fn filters(&self) -> &F {
         &self.filters
     }
+}
+
+/// ΣλᵏΓc² and the gauge offset's 1/W as the bank's estimate takes them
+/// ([`crate::bank::estimate`]): with the offset estimated, the energy about
+/// the mean, Σλᵏ(Γc − Γ̄c)² = E − M²/W (`level` = [M, W] = [ΣλᵏΓc, Σλᵏ]),
+/// so that the fit's R² compares the bank with a constant; else as is.
+fn centred<T: Real>(energy: T, level: [T; 2], offset: bool) -> (T, T) {
+    if !offset {
+        return (energy, T::ZERO);
+    }
+    let inv = crate::bank::inverse_weight(level[1]);
+    (energy - level[0] * (level[0] * inv), inv)
 }

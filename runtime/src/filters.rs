@@ -21,8 +21,9 @@ pub trait EstimatorFilters<T> {
     }
     /// One sample through the bank (`theta_dd` = Δ²θm,
     /// [`crate::bank::second_difference`]; forgetting λ, `energy` = the
-    /// caller's ΣλᵏΓc²) and its estimate; `None` without a bank or before
-    /// the cost has a minimum inside the hypotheses. `shadow`: also
+    /// caller's ΣλᵏΓc², `inv_weight` the gauge offset's 1/W or 0,
+    /// [`crate::bank::estimate`]) and its estimate; `None` without a bank or
+    /// before the cost has a minimum inside the hypotheses. `shadow`: also
     /// accumulate the shadow sums (change detection).
     fn bank_update(
         &mut self,
@@ -30,6 +31,7 @@ pub trait EstimatorFilters<T> {
         _gamma_c: T,
         _lambda: T,
         _energy: T,
+        _inv_weight: T,
         _shadow: bool,
     ) -> Option<crate::bank::BankEstimate<T>> {
         None
@@ -43,8 +45,13 @@ pub trait EstimatorFilters<T> {
     }
     /// Zeroes the shadow sums (the change detection, at the arm's rest).
     fn bank_shadow_restart(&mut self) {}
-    /// The estimate from the shadow sums (`energy` = their ΣλᵏΓc²).
-    fn bank_shadow_estimate(&self, _energy: T) -> Option<crate::bank::BankEstimate<T>> {
+    /// The estimate from the shadow sums (`energy` = their ΣλᵏΓc²,
+    /// `inv_weight` as for [`EstimatorFilters::bank_update`]).
+    fn bank_shadow_estimate(
+        &self,
+        _energy: T,
+        _inv_weight: T,
+    ) -> Option<crate::bank::BankEstimate<T>> {
         None
     }
     /// The shadow sums become the sums (a detected change: the new
@@ -83,9 +90,10 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
         gamma_c: T,
         lambda: T,
         energy: T,
+        inv_weight: T,
         shadow: bool,
     ) -> Option<crate::bank::BankEstimate<T>> {
-        (**self).bank_update(theta_dd, gamma_c, lambda, energy, shadow)
+        (**self).bank_update(theta_dd, gamma_c, lambda, energy, inv_weight, shadow)
     }
     fn bank_restart(&mut self) {
         (**self).bank_restart()
@@ -96,8 +104,12 @@ impl<T, F: EstimatorFilters<T> + ?Sized> EstimatorFilters<T> for &mut F {
     fn bank_shadow_restart(&mut self) {
         (**self).bank_shadow_restart()
     }
-    fn bank_shadow_estimate(&self, energy: T) -> Option<crate::bank::BankEstimate<T>> {
-        (**self).bank_shadow_estimate(energy)
+    fn bank_shadow_estimate(
+        &self,
+        energy: T,
+        inv_weight: T,
+    ) -> Option<crate::bank::BankEstimate<T>> {
+        (**self).bank_shadow_estimate(energy, inv_weight)
     }
     fn bank_adopt_shadow(&mut self) {
         (**self).bank_adopt_shadow()

@@ -80,3 +80,42 @@ fn family_arms_identify_in_f32() {
         ..Conditions::default()
     });
 }
+
+/// A gauge offset of 5 % of the peak Γc, on a file that estimates it
+/// (`[sensors] gauge_offset = "estimate"`): every case's estimate is the
+/// one without the offset to within 0.2 % of the payload (the profiled cost
+/// does not see a constant), and the family's goals still hold with the
+/// information the offset costs.
+#[test]
+fn a_gauge_offset_of_5_percent_costs_at_most_0_2_percent() {
+    let arms: u64 = std::env::var("FLEXID_FAMILY_ARMS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20)
+        .min(10);
+    let with = |share: f64| Conditions {
+        offset_share: share,
+        gauge_offset: Some(model_derive::model::GaugeOffset::Estimate),
+        ..Conditions::default()
+    };
+    let clean = family_cases(arms, &with(0.0));
+    let offset = family_cases(arms, &with(0.05));
+    assert_eq!(clean.len(), offset.len());
+    let moved: Vec<String> = clean
+        .iter()
+        .zip(&offset)
+        .filter(|((_, a), (_, b))| {
+            !(a.converged && b.converged && (a.error_pct - b.error_pct).abs() <= 0.2)
+        })
+        .map(|((s, a), (_, b))| {
+            format!(
+                "arm {s} at {} kg, ζ = {}: {:+.3} % → {:+.3} % (converged {} / {})",
+                a.payload_kg, a.damping, a.error_pct, b.error_pct, a.converged, b.converged
+            )
+        })
+        .collect();
+    assert!(moved.is_empty(), "the offset moved: {moved:?}");
+    let s = summarise(offset.iter().map(|(_, c)| c));
+    let missed = goals_missed(&s);
+    assert!(missed.is_empty(), "{missed:?} ({s:?})");
+}

@@ -112,6 +112,9 @@ typedef struct {
     flexid_MODEL_real damping;
     /** Half the profile cost's curvature in ζ (0 when ζ is not estimated). */
     flexid_MODEL_real damping_information;
+    /** The gauges' offset identified with the payload, N m of Γc (oe,
+     *  `gauge_offset = "estimate"`); NaN otherwise. */
+    flexid_MODEL_real gauge_offset;
     /** The change detection's statistic (0 while identifying or off). */
     flexid_MODEL_real change;
     /** Its estimate of the payload's change, kg. */
@@ -127,8 +130,8 @@ typedef struct {
     flexid_MODEL_real sections[FLEXID_MODEL_SECTION_STORAGE][2];
 #if FLEXID_MODEL_HAS_BANK
     flexid_MODEL_real bank_state[FLEXID_MODEL_BANK_SECTION_STORAGE][2][2];
-    flexid_MODEL_real bank_sums[FLEXID_MODEL_BANK_ROW_STORAGE][3];
-    flexid_MODEL_real bank_shadow[FLEXID_MODEL_BANK_ROW_STORAGE][3];
+    flexid_MODEL_real bank_sums[FLEXID_MODEL_BANK_ROW_STORAGE][5];
+    flexid_MODEL_real bank_shadow[FLEXID_MODEL_BANK_ROW_STORAGE][5];
     flexid_MODEL_real bank_observer[FLEXID_MODEL_BANK_MODE_STORAGE][2];
     flexid_MODEL_real bank_theta[2];
     uint32_t bank_observer_row;
@@ -138,7 +141,7 @@ typedef struct {
     flexid_MODEL_real theta_zero, converged_estimate;
     flexid_MODEL_real last_theta, last_gamma, slope, spread, spike_limit, candidate;
     flexid_MODEL_real detector_g, detector_h, detector_v;
-    flexid_MODEL_real shadow_energy, shadow_weight;
+    flexid_MODEL_real shadow_energy, shadow_weight, shadow_level, bank_level[2];
     uint32_t head, filled, samples, faults, converged_sample, blank, innovations;
     /* flexid_MODEL_method, _status, _identification ×2 as bytes: the
      * struct's size does not depend on the ABI's enum size. */

@@ -37,6 +37,7 @@ typedef struct {
     uint32_t fault_blanking;
     fx_real gamma_c_scale, change_threshold, change_forgetting, change_min, change_samples;
     fx_real bank_observer;
+    bool gauge_offset;
 } fx_config;
 
 /* ---- The output-error bank's types (runtime::bank) ---- */
@@ -47,7 +48,7 @@ typedef struct {
     fx_real u, dm_du, m;
 } fx_coordinate;
 typedef struct {
-    fx_real estimate, cost, information, energy, damping, damping_information;
+    fx_real estimate, cost, information, energy, damping, damping_information, offset;
 } fx_bank_estimate;
 
 /* ---- The PD gain table's types (runtime::gains) ---- */
@@ -81,6 +82,41 @@ typedef struct {
  * The output-error bank's kernel (runtime::bank), operation for operation.
  * ====================================================================== */
 #if FLEXID_MODEL_HAS_BANK
+/* The sums per hypothesis: J, G, H, R, S (runtime::bank::BankSums). */
+#define FX_SUMS 5
+
+/* J, G, H with the gauge offset profiled out, inv_weight = 1/W or 0: as
+ * they are (runtime::bank::profiled). */
+static void fx_profiled(const fx_real s[FX_SUMS], fx_real inv_weight, fx_real out[3]) {
+    fx_real r, sv;
+    if (inv_weight == FX_ZERO) {
+        out[0] = s[0];
+        out[1] = s[1];
+        out[2] = s[2];
+        return;
+    }
+    r = s[3] * inv_weight;
+    sv = s[4] * inv_weight;
+    out[0] = s[0] - s[3] * r;
+    out[1] = s[1] - s[3] * sv;
+    out[2] = s[2] - s[4] * sv;
+}
+
+/* The profiled cost J alone (runtime::bank::estimate, cost_of). */
+static fx_real fx_cost_of(const fx_real s[FX_SUMS], fx_real inv_weight) {
+    return inv_weight == FX_ZERO ? s[0] : s[0] - s[3] * (s[3] * inv_weight);
+}
+
+/* The offset R/W, NaN when not estimated (runtime::bank::offset_of). */
+static fx_real fx_offset_of(const fx_real s[FX_SUMS], fx_real inv_weight) {
+    return inv_weight == FX_ZERO ? FX_NAN : s[3] * inv_weight;
+}
+
+/* 1/W, 0 unless W > 0 (runtime::bank::inverse_weight). */
+static fx_real fx_inverse_weight(fx_real weight) {
+    return weight > FX_ZERO ? FX_ONE / weight : FX_ZERO;
+}
+
 /* a1 = c1 - 2 and a2 = 1 - c1 + c0 of a delta-form section
  * (runtime::bank::BankMode). */
 static fx_real fx_mode_a1(const fx_bank_mode *m) { return m->c1 - (FX_ONE + FX_ONE); }
@@ -106,7 +142,7 @@ static fx_real fx_second_difference(fx_real theta_m, const fx_real history[2]) {
 
 /* One sample through every hypothesis; `shadow` NULL: off. Returns whether
  * the bank is still finite (O(1), see runtime::bank::update). */
-static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (*shadow)[3],
+static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[FX_SUMS], fx_real (*shadow)[FX_SUMS],
                            fx_real theta_dd, fx_real gamma_c, fx_real lambda) {
     const uint32_t n = FLEXID_MODEL_BANK_MODES_PER_HYPOTHESIS;
     fx_real total = FX_ZERO;
@@ -132,11 +168,15 @@ static bool fx_bank_update(fx_real (*state)[2][2], fx_real (*sums)[3], fx_real (
         sums[j][0] = lambda * sums[j][0] + rr;
         sums[j][1] = lambda * sums[j][1] + rs;
         sums[j][2] = lambda * sums[j][2] + ss;
+        sums[j][3] = lambda * sums[j][3] + r;
+        sums[j][4] = lambda * sums[j][4] + sens;
         total = total + sums[j][0] + sums[j][2];
         if (shadow != 0) {
             shadow[j][0] = lambda * shadow[j][0] + rr;
             shadow[j][1] = lambda * shadow[j][1] + rs;
             shadow[j][2] = lambda * shadow[j][2] + ss;
+            shadow[j][3] = lambda * shadow[j][3] + r;
+            shadow[j][4] = lambda * shadow[j][4] + sens;
             total = total + shadow[j][0] + shadow[j][2];
         }
     }
@@ -302,8 +342,8 @@ static fx_real fx_hermite_root(fx_real qa, fx_real qb, fx_real qc) {
 }
 
 /* The minimum of the cubic Hermite interpolant of J (runtime::bank::estimate). */
-static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real energy,
-                            fx_bank_estimate *out) {
+static bool fx_estimate_row(const fx_real (*sums)[FX_SUMS], uint32_t nsums, fx_real energy,
+                            fx_real inv_weight, fx_bank_estimate *out) {
     const fx_real two = FX_ONE + FX_ONE;
     const fx_real three = two + FX_ONE;
     const fx_real six = three + three;
@@ -315,22 +355,28 @@ static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real en
     uint32_t low = 0, j, first, last;
     fx_real low_cost;
     if (len < 2) return false;
-    low_cost = sums[0][0];
+    low_cost = fx_cost_of(sums[0], inv_weight);
     for (j = 1; j < len; j++) {
-        if (sums[j][0] < low_cost) {
+        fx_real c = fx_cost_of(sums[j], inv_weight);
+        if (c < low_cost) {
             low = j;
-            low_cost = sums[j][0];
+            low_cost = c;
         }
     }
     first = low > 0 ? low - 1 : 0;
     last = low + 1 < len - 1 ? low + 1 : len - 1;
     for (j = first; j < last; j++) {
-        fx_real ja = sums[j][0], jb = sums[j + 1][0];
-        fx_real ua = coords[j].u, ub = coords[j + 1].u;
-        fx_real da = -two * sums[j][1] * coords[j].dm_du;
-        fx_real db = -two * sums[j + 1][1] * coords[j + 1].dm_du;
+        fx_real pa[3], pb[3], ja, jb, ua, ub, da, db;
         fx_real tmp, h, qa, qb, qc, t, t2, t3, cost, m, mb, ma, sb, sa;
-        const fx_real *near;
+        const fx_real *near, *near_sums;
+        fx_profiled(sums[j], inv_weight, pa);
+        fx_profiled(sums[j + 1], inv_weight, pb);
+        ja = pa[0];
+        jb = pb[0];
+        ua = coords[j].u;
+        ub = coords[j + 1].u;
+        da = -two * pa[1] * coords[j].dm_du;
+        db = -two * pb[1] * coords[j + 1].dm_du;
         tmp = ja; ja = jb; jb = tmp;
         tmp = da; da = db; db = tmp;
         if (!(da <= FX_ZERO && db >= FX_ZERO) || (da == FX_ZERO && db == FX_ZERO)) continue;
@@ -344,7 +390,8 @@ static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real en
         t3 = t2 * t;
         cost = (two * t3 - three * t2 + FX_ONE) * ja + (t3 - two * t2 + t) * h * da +
                (three * t2 - two * t3) * jb + (t3 - t2) * h * db;
-        near = t < FX_ONE / two ? sums[j + 1] : sums[j];
+        near = t < FX_ONE / two ? pb : pa;
+        near_sums = t < FX_ONE / two ? sums[j + 1] : sums[j];
         mb = coords[j + 1].m;
         ma = coords[j].m;
         sb = coords[j + 1].dm_du * h;
@@ -358,11 +405,16 @@ static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real en
             best.energy = energy;
             best.damping = FX_NAN;
             best.damping_information = FX_ZERO;
+            best.offset = fx_offset_of(near_sums, inv_weight);
             have = true;
         }
     }
     if (!have && low > 0 && low + 1 < len) {
-        fx_real jj = sums[low][0], g = sums[low][1], hh = sums[low][2];
+        fx_real p[3], jj, g, hh;
+        fx_profiled(sums[low], inv_weight, p);
+        jj = p[0];
+        g = p[1];
+        hh = p[2];
         if (hh > FX_ZERO && fx_finite(jj) && fx_finite(g)) {
             fx_real m = coords[low].m + g / hh;
             fx_real lo = coords[low - 1].m, hi = coords[low + 1].m;
@@ -378,6 +430,7 @@ static bool fx_estimate_row(const fx_real (*sums)[3], uint32_t nsums, fx_real en
                 best.energy = energy;
                 best.damping = FX_NAN;
                 best.damping_information = FX_ZERO;
+                best.offset = fx_offset_of(sums[low], inv_weight);
                 have = true;
             }
         }
@@ -399,7 +452,8 @@ static void fx_quad(const fx_real x3[3], fx_real f0, fx_real f1, fx_real f2, fx_
 }
 
 /* Payload and damping over the Z × K grid (runtime::bank::estimate_grid). */
-static bool fx_estimate_grid(const fx_real (*sums)[3], fx_real energy, fx_bank_estimate *out) {
+static bool fx_estimate_grid(const fx_real (*sums)[FX_SUMS], fx_real energy, fx_real inv_weight,
+                             fx_bank_estimate *out) {
     const uint32_t k = FX_BANK_K;
     const uint32_t nz = FLEXID_MODEL_BANK_DAMPINGS;
     fx_bank_estimate rows[16];
@@ -411,11 +465,11 @@ static bool fx_estimate_grid(const fx_real (*sums)[3], fx_real energy, fx_bank_e
     fx_real s1, curv, x, cost, m, dm, h, half, information, unused_v, unused_c;
     fx_real xs[3];
     const fx_real two = FX_ONE + FX_ONE;
-    if (nz <= 1 || k == 0) return fx_estimate_row(sums, FX_BANK_ROWS, energy, out);
+    if (nz <= 1 || k == 0) return fx_estimate_row(sums, FX_BANK_ROWS, energy, inv_weight, out);
     z = nz < 16 ? nz : 16;
     if (FX_BANK_ROWS / k < z) z = FX_BANK_ROWS / k;
     for (i = 0; i < z; i++) {
-        have_row[i] = fx_estimate_row(sums + i * k, k, energy, &rows[i]);
+        have_row[i] = fx_estimate_row(sums + i * k, k, energy, inv_weight, &rows[i]);
         if (have_row[i] && (!have_best || rows[i].cost < best_cost)) {
             b = i;
             best_cost = rows[i].cost;
@@ -460,6 +514,7 @@ static bool fx_estimate_grid(const fx_real (*sums)[3], fx_real energy, fx_bank_e
     res.energy = energy;
     res.damping = x;
     res.damping_information = half;
+    res.offset = rows[b].offset;
     if (fx_finite(res.estimate) && fx_finite(res.cost) && fx_finite(res.information)) {
         *out = res;
     } else {
@@ -479,6 +534,7 @@ static void fx_filters_reset(flexid_MODEL_estimator *e) {
         e->sections[i][1] = FX_ZERO;
     }
 #if FLEXID_MODEL_HAS_BANK
+    uint32_t j;
     for (i = 0; i < FLEXID_MODEL_BANK_SECTION_STORAGE; i++) {
         e->bank_state[i][0][0] = FX_ZERO;
         e->bank_state[i][0][1] = FX_ZERO;
@@ -486,8 +542,10 @@ static void fx_filters_reset(flexid_MODEL_estimator *e) {
         e->bank_state[i][1][1] = FX_ZERO;
     }
     for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
-        e->bank_sums[i][0] = e->bank_sums[i][1] = e->bank_sums[i][2] = FX_ZERO;
-        e->bank_shadow[i][0] = e->bank_shadow[i][1] = e->bank_shadow[i][2] = FX_ZERO;
+        for (j = 0; j < FX_SUMS; j++) {
+            e->bank_sums[i][j] = FX_ZERO;
+            e->bank_shadow[i][j] = FX_ZERO;
+        }
     }
     e->bank_finite = true;
     for (i = 0; i < FLEXID_MODEL_BANK_MODE_STORAGE; i++) {
@@ -500,9 +558,9 @@ static void fx_filters_reset(flexid_MODEL_estimator *e) {
 
 static void fx_bank_restart(flexid_MODEL_estimator *e) {
 #if FLEXID_MODEL_HAS_BANK
-    uint32_t i;
+    uint32_t i, j;
     for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
-        e->bank_sums[i][0] = e->bank_sums[i][1] = e->bank_sums[i][2] = FX_ZERO;
+        for (j = 0; j < FX_SUMS; j++) e->bank_sums[i][j] = FX_ZERO;
     }
 #else
     (void)e;
@@ -511,9 +569,9 @@ static void fx_bank_restart(flexid_MODEL_estimator *e) {
 
 static void fx_bank_shadow_restart(flexid_MODEL_estimator *e) {
 #if FLEXID_MODEL_HAS_BANK
-    uint32_t i;
+    uint32_t i, j;
     for (i = 0; i < FLEXID_MODEL_BANK_ROW_STORAGE; i++) {
-        e->bank_shadow[i][0] = e->bank_shadow[i][1] = e->bank_shadow[i][2] = FX_ZERO;
+        for (j = 0; j < FX_SUMS; j++) e->bank_shadow[i][j] = FX_ZERO;
     }
 #else
     (void)e;
@@ -557,6 +615,8 @@ static void fx_restart_window(flexid_MODEL_estimator *e) {
     e->c_nn = FX_ZERO;
     e->c_dd = FX_ZERO;
     e->c_nd = FX_ZERO;
+    e->bank_level[0] = FX_ZERO;
+    e->bank_level[1] = FX_ZERO;
     fx_bank_restart(e);
     e->detector_g = FX_ZERO;
     e->detector_h = FX_ZERO;
@@ -567,6 +627,7 @@ static void fx_restart_shadow(flexid_MODEL_estimator *e) {
     fx_bank_shadow_restart(e);
     e->shadow_energy = FX_ZERO;
     e->shadow_weight = FX_ZERO;
+    e->shadow_level = FX_ZERO;
 }
 
 static void fx_rearm_for(flexid_MODEL_estimator *e, flexid_MODEL_identification why) {
@@ -582,6 +643,8 @@ static void fx_rearm_adopting_shadow(flexid_MODEL_estimator *e) {
     fx_restart_window(e);
     fx_bank_adopt_shadow(e);
     e->c_nn = e->shadow_energy;
+    e->bank_level[0] = e->shadow_level;
+    e->bank_level[1] = e->shadow_weight;
     e->status = FLEXID_MODEL_RUNNING;
     e->cause = FLEXID_MODEL_CHANGE_DETECTED;
     e->event = FLEXID_MODEL_CHANGE_DETECTED;
@@ -625,6 +688,7 @@ static flexid_MODEL_step fx_step(const flexid_MODEL_estimator *e, fx_real n, fx_
     fx_set_status(&s, e);
     s.damping = FX_NAN;
     s.damping_information = FX_ZERO;
+    s.gauge_offset = FX_NAN;
     s.change = FX_ZERO;
     s.change_delta = FX_ZERO;
     s.rearm = FLEXID_MODEL_NO_REARM;
@@ -664,6 +728,7 @@ static flexid_MODEL_step fx_finish(flexid_MODEL_estimator *e, uint32_t k, fx_rea
     fx_set_status(&s, e);
     s.damping = FX_NAN;
     s.damping_information = FX_ZERO;
+    s.gauge_offset = FX_NAN;
     s.change = FX_ZERO;
     s.change_delta = FX_ZERO;
     s.rearm = FLEXID_MODEL_NO_REARM;
@@ -712,9 +777,24 @@ static void fx_watch(flexid_MODEL_estimator *e, flexid_MODEL_step *step, bool ha
 
 #if FLEXID_MODEL_HAS_BANK
 /* oe's change detection: the shadow's estimate against the payload in use. */
+/* The energy about the mean and 1/W with the gauge offset estimated, else
+ * as they are (runtime::estimator, centred). */
+static void fx_centred(fx_real energy, fx_real level, fx_real weight, fx_real *out_energy,
+                       fx_real *inv_weight) {
+    fx_real inv;
+    if (!FX_CONFIG.gauge_offset) {
+        *out_energy = energy;
+        *inv_weight = FX_ZERO;
+        return;
+    }
+    inv = fx_inverse_weight(weight);
+    *out_energy = energy - level * (level * inv);
+    *inv_weight = inv;
+}
+
 static void fx_watch_bank(flexid_MODEL_estimator *e, flexid_MODEL_step *step) {
     fx_bank_estimate b;
-    fx_real estimate, fit, var, delta, t;
+    fx_real estimate, fit, var, delta, t, energy, inv_weight;
     bool enough;
     if (e->status != FLEXID_MODEL_CONVERGED) return;
     estimate = e->converged_estimate;
@@ -722,7 +802,8 @@ static void fx_watch_bank(flexid_MODEL_estimator *e, flexid_MODEL_step *step) {
         e->watching = true;
         return;
     }
-    if (!fx_estimate_grid((const fx_real(*)[3])e->bank_shadow, e->shadow_energy, &b)) return;
+    fx_centred(e->shadow_energy, e->shadow_level, e->shadow_weight, &energy, &inv_weight);
+    if (!fx_estimate_grid((const fx_real(*)[FX_SUMS])e->bank_shadow, energy, inv_weight, &b)) return;
     fit = FX_ONE - b.cost / b.energy;
     enough = fit >= FX_CONFIG.min_correlation && e->shadow_weight >= FX_CONFIG.change_samples;
     if (!enough) return;
@@ -745,26 +826,40 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
     const bool detecting = FX_CONFIG.change_threshold > FX_ZERO;
     fx_bank_estimate b;
     bool have, correlated, running;
-    fx_real n, d, inst, fit;
+    fx_real n, d, inst, fit, energy, inv_weight;
     flexid_MODEL_step step;
     if (fx_finite(gamma_c)) {
         fx_real en = lam * e->c_nn + gamma_c * gamma_c;
-        e->c_nn = fx_finite(en) ? en : FX_ZERO;
+        fx_real l0 = lam * e->bank_level[0] + gamma_c;
+        fx_real l1 = lam * e->bank_level[1] + FX_ONE;
+        if (fx_finite(en)) {
+            e->c_nn = en;
+            e->bank_level[0] = l0;
+            e->bank_level[1] = l1;
+        } else {
+            e->c_nn = FX_ZERO;
+            e->bank_level[0] = FX_ZERO;
+            e->bank_level[1] = FX_ZERO;
+        }
         if (detecting) {
             fx_real se = lam * e->shadow_energy + gamma_c * gamma_c;
             fx_real sw = lam * e->shadow_weight + FX_ONE;
+            fx_real sl = lam * e->shadow_level + gamma_c;
             if (fx_finite(se) && fx_finite(sw)) {
                 e->shadow_energy = se;
                 e->shadow_weight = sw;
+                e->shadow_level = sl;
             } else {
                 e->shadow_energy = FX_ZERO;
                 e->shadow_weight = FX_ZERO;
+                e->shadow_level = FX_ZERO;
             }
         }
     }
+    fx_centred(e->c_nn, e->bank_level[0], e->bank_level[1], &energy, &inv_weight);
     e->bank_finite = fx_bank_update(e->bank_state, e->bank_sums, detecting ? e->bank_shadow : 0,
                                     theta_dd, gamma_c, lam);
-    have = fx_estimate_grid((const fx_real(*)[3])e->bank_sums, e->c_nn, &b);
+    have = fx_estimate_grid((const fx_real(*)[FX_SUMS])e->bank_sums, energy, inv_weight, &b);
     if (!e->bank_finite) {
         e->faults = fx_sat_add(e->faults, 1);
         fx_filters_reset(e);
@@ -787,6 +882,7 @@ static flexid_MODEL_step fx_update_bank(flexid_MODEL_estimator *e, uint32_t k, f
     if (have) {
         step.damping = b.damping;
         step.damping_information = b.damping_information;
+        step.gauge_offset = b.offset;
         if (running && e->status == FLEXID_MODEL_CONVERGED && FX_CONFIG.bank_observer > FX_ZERO) {
             /* The observer follows the identified arm. */
             fx_observer_select(e->bank_state, &e->bank_observer_row, e->bank_observer,
@@ -1011,6 +1107,7 @@ void flexid_MODEL_reset(flexid_MODEL_estimator *e) {
     e->watching = false;
     e->shadow_energy = FX_ZERO;
     e->shadow_weight = FX_ZERO;
+    e->shadow_level = FX_ZERO;
 #if FLEXID_MODEL_HAS_BANK
     e->bank_theta[0] = FX_NAN;
     e->bank_theta[1] = FX_NAN;
