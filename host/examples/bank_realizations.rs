@@ -9,6 +9,30 @@
 //! cargo run --release -p flexid-host --example bank_realizations
 //! ```
 
+/// The delta form on Δ²θm over `theta` (samples 0..n) in type `T`: the
+/// outputs, as f64.
+fn delta_form<T: runtime::real::Real>(
+    g: f64,
+    c: f64,
+    n: usize,
+    theta: impl Fn(usize) -> f64,
+) -> Vec<f64> {
+    let (g, c) = (T::from_f64(g), T::from_f64(c));
+    let (mut s, mut x) = ([T::ZERO; 2], [T::ZERO; 2]);
+    (0..n)
+        .map(|i| {
+            let th = T::from_f64(theta(i));
+            let u = (th - x[0]) - (x[0] - x[1]);
+            x = [th, x[0]];
+            let gu = g * u;
+            let y = gu + s[0];
+            s[0] = s[0] + (gu + gu) - c * y + s[1];
+            s[1] = s[1] + gu - c * y;
+            y.to_f64()
+        })
+        .collect()
+}
+
 fn main() {
     println!("| ω (rad/s) | T (ms) | c0 = A(1) | DF2T on θm | delta form on Δ²θm |");
     println!("|---:|---:|---:|---:|---:|");
@@ -27,21 +51,10 @@ fn main() {
         let n = (10.0 / t) as usize;
         let theta = |i: usize| 0.5 * (1.0 - (std::f64::consts::PI * (i as f64 * t).min(1.0)).cos());
         // f64 reference (the delta form; in f64 both agree to 1e-9).
-        let mut r = Vec::with_capacity(n);
-        let (mut s, mut x) = ([0.0f64; 2], [0.0f64; 2]);
-        for i in 0..n {
-            let th = theta(i);
-            let u = (th - x[0]) - (x[0] - x[1]);
-            x = [th, x[0]];
-            let gu = g * u;
-            let y = gu + s[0];
-            s[0] = s[0] + (gu + gu) - c * y + s[1];
-            s[1] = s[1] + gu - c * y;
-            r.push(y);
-        }
+        let r = delta_form::<f64>(g, c, n, theta);
         let peak = r.iter().fold(0.0f64, |m, y| m.max(y.abs()));
         // DF2T on θm, f32.
-        let (g32, a132, a232, c32) = (g as f32, a1 as f32, a2 as f32, c as f32);
+        let (g32, a132, a232) = (g as f32, a1 as f32, a2 as f32);
         let mut s = [0.0f32; 2];
         let mut e_df2t = 0.0f64;
         for (i, &yr) in r.iter().enumerate() {
@@ -52,18 +65,10 @@ fn main() {
             e_df2t = e_df2t.max((y as f64 - yr).abs());
         }
         // Delta form on Δ²θm, f32.
-        let (mut s, mut x) = ([0.0f32; 2], [0.0f32; 2]);
-        let mut e_delta = 0.0f64;
-        for (i, &yr) in r.iter().enumerate() {
-            let th = theta(i) as f32;
-            let u = (th - x[0]) - (x[0] - x[1]);
-            x = [th, x[0]];
-            let gu = g32 * u;
-            let y = gu + s[0];
-            s[0] = s[0] + (gu + gu) - c32 * y + s[1];
-            s[1] = s[1] + gu - c32 * y;
-            e_delta = e_delta.max((y as f64 - yr).abs());
-        }
+        let e_delta = delta_form::<f32>(g, c, n, theta)
+            .iter()
+            .zip(&r)
+            .fold(0.0f64, |m, (y, yr)| m.max((y - yr).abs()));
         println!(
             "| {w} | {} | {c:.2e} | {:.3e} | {:.3e} |",
             t * 1e3,

@@ -2118,10 +2118,24 @@ cutoff = 10.0
     #[test]
     fn bank_forgetting_is_its_own_key() {
         let est = |l: &str| GOOD.replace("[sampling]", &format!("[estimator]\n{l}\n[sampling]"));
+        // Without the key, the bank's memory is the arm's: 4 loaded
+        // first-mode periods at the payload range's middle.
+        let plain = parse(GOOD).unwrap();
+        let [lo, hi] = plain.estimator.payload_range.unwrap();
+        let mid = (lo * hi).sqrt();
+        let w1 = (3.0 * plain.beam.ei
+            / (plain.beam.length.powi(3) * (mid + 33.0 / 140.0 * plain.beam.mass)))
+            .sqrt();
+        let memory = plain.period / (1.0 - plain.estimator.bank_forgetting);
+        let periods = memory * w1 / std::f64::consts::TAU;
+        assert!(
+            (periods - BANK_MEMORY_PERIODS).abs() < 1e-3 * BANK_MEMORY_PERIODS,
+            "{periods}"
+        );
         let m = parse(&est("forgetting = 0.99")).unwrap();
         assert_eq!(
             (m.estimator.forgetting, m.estimator.bank_forgetting),
-            (0.99, 0.999)
+            (0.99, plain.estimator.bank_forgetting)
         );
         let m = parse(&est("bank_forgetting = 0.995")).unwrap();
         assert_eq!(
