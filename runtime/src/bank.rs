@@ -423,7 +423,7 @@ pub fn nearest_row<T: Real>(
 /// Starts every predictor from the arm's state, as the observer (running
 /// on row `row` with state `observer`; [`observe`]) sees it: each mode of
 /// each hypothesis gets the state that would have produced the
-/// observer's outputs of that mode ([`predictor_state`]), and its
+/// observer's outputs of that mode (`predictor_state`), and its
 /// derivative section the state where ŝ = ∂Γ̂c/∂m was 0 at both samples
 /// (the state is the arm's, not the hypothesis's: it does not depend on
 /// m). With no observer ([`NO_ROW`]) the outputs are 0: the predictors at
