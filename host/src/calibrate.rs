@@ -218,6 +218,14 @@ pub fn predict(m: &Model, a: &Arm, payload: f64, theta_m: &[f64]) -> Result<Vec<
                 m.period,
             )
         })
+        .map(|s| runtime::bank::BankMode {
+            gain: s.gain,
+            c1: s.c1,
+            c0: s.c0,
+            gain_ratio: 0.0,
+            d_c1: 0.0,
+            d_c0: 0.0,
+        })
         .collect();
     let mut state = vec![[0.0f64; 2]; secs.len()];
     let mut hist = [f64::NAN; 2];
@@ -227,12 +235,8 @@ pub fn predict(m: &Model, a: &Arm, payload: f64, theta_m: &[f64]) -> Result<Vec<
         hist = [th, hist[0]];
         let mut y_sum = 0.0;
         for (s, st) in secs.iter().zip(state.iter_mut()) {
-            // The bank's predictor in delta form (runtime::bank::update).
-            let gu = s.gain * u;
-            let y = gu + st[0];
-            st[0] = st[0] + (gu + gu) - s.c1 * y + st[1];
-            st[1] = st[1] + gu - s.c0 * y;
-            y_sum += y;
+            // The bank's own predictor (runtime::bank::update).
+            y_sum += runtime::bank::predict(s, st, u);
         }
         out.push(a.gauge_gain * y_sum);
     }

@@ -247,8 +247,9 @@ pub fn second_difference<T: Real>(theta_m: T, history: [T; 2]) -> T {
 /// g u + s0, s0' = s0 + 2g u − c1 y + s1, s1' = s1 + g u − c0 y. The states
 /// are of the size of the output and its change per sample, and the poles
 /// enter only through c1 and c0, never through 2 − c1 or 1 − c1 + c0.
+/// (`pub`: the host's calibration predicts Γc with the same section.)
 #[inline(always)]
-fn predict<T: Real>(m: &BankMode<T>, s: &mut [T; 2], theta_dd: T) -> T {
+pub fn predict<T: Real>(m: &BankMode<T>, s: &mut [T; 2], theta_dd: T) -> T {
     let gu = m.gain * theta_dd;
     let y = gu + s[0];
     s[0] = s[0] + (gu + gu) - m.c1 * y + s[1];

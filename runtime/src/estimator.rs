@@ -495,8 +495,7 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
         self.restart_shadow();
     }
 
-    /// The bank's predictors from the arm's state (the observer's, at the
-    /// last two θm).
+    /// The bank's predictors from the arm's state (the observer's).
     fn bank_rest(&mut self) {
         self.filters.bank_rest();
     }
