@@ -87,7 +87,7 @@ use model_derive::Model;
 use model_derive::Structure;
 use model_derive::gains::{Gains, MAX_OVERSHOOT_PCT, MAX_SETTLING_FACTOR, design};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
-use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, SampledPlant};
+use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, PoleSummary, SampledPlant};
 
 pub use crate::switching::SWITCH_FACTORS;
 use crate::switching::switched_step;
@@ -563,24 +563,60 @@ pub(crate) fn kalman_gain(
     let id = DMatrix::<f64>::identity(n, n);
     // A small floor on every state keeps the Riccati recursion regular.
     let qd = gam * gam.transpose() * q + &id * (1e-12 * q.max(1.0));
-    let mut p = qd.clone();
-    let mut l = DMatrix::<f64>::zeros(n, 2);
-    for _ in 0..20_000 {
-        let s = &c * &p * c.transpose() + &r;
-        let si = s.try_inverse()?;
-        let nl = &p * c.transpose() * si;
-        let post = (&id - &nl * &c) * &p;
-        let next = phi * post * phi.transpose() + &qd;
-        let next = (&next + next.transpose()) * 0.5;
-        let done = (&nl - &l).norm() <= 1e-13 * nl.norm().max(1e-300);
-        l = nl;
-        p = next;
-        if done {
-            break;
-        }
-    }
+    let p = prior_covariance(phi, &c, &r, &qd)?;
+    let s = &c * &p * c.transpose() + &r;
+    let l = &p * c.transpose() * s.try_inverse()?;
     l.iter().all(|v| v.is_finite()).then_some(l)
 }
+
+/// The steady-state prior covariance P of the filter Riccati equation
+/// P = Φ P Φᵀ − Φ P Cᵀ (C P Cᵀ + R)⁻¹ C P Φᵀ + Q, by the
+/// structure-preserving doubling algorithm (E. K.-W. Chu, H.-Y. Fan and
+/// W.-W. Lin, "A structure-preserving doubling algorithm for discrete-time
+/// algebraic Riccati equations", Linear Algebra Appl. 396, 2005), on the
+/// form P = Aᵀ P (I + G P)⁻¹ A + H with A = Φᵀ, G = Cᵀ R⁻¹ C, H = Q.
+/// Each doubling step squares the closed loop's transition, so the error
+/// falls like ρ^(2^k) for a filter of spectral radius ρ where the
+/// covariance recursion falls like ρ^k: on a slow arm sampled fast (ω₁T ≈
+/// 1e-3, ρ within 1e-4 of 1) the recursion needs tens of thousands of
+/// steps, doubling about twenty. `None` when a step is singular or the
+/// iteration does not settle.
+pub(crate) fn prior_covariance(
+    phi: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    let n = phi.nrows();
+    let id = DMatrix::<f64>::identity(n, n);
+    let sym = |m: DMatrix<f64>| (&m + m.transpose()) * 0.5;
+    let mut a = phi.transpose();
+    let mut g = sym(c.transpose() * r.clone().try_inverse()? * c);
+    let mut h = q.clone();
+    for _ in 0..DOUBLING_STEPS {
+        // W = (I + G H)⁻¹, applied by an LU solve.
+        let lu = (&id + &g * &h).lu();
+        let wa = lu.solve(&a)?;
+        let wg = lu.solve(&g)?;
+        let h_next = sym(&h + a.transpose() * &h * &wa);
+        let g_next = sym(&g + &a * wg * a.transpose());
+        a = &a * wa;
+        let change = (&h_next - &h).norm();
+        h = h_next;
+        g = g_next;
+        if !h.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change <= 1e-14 * h.norm() {
+            return Some(h);
+        }
+    }
+    None
+}
+
+/// The doubling steps [`prior_covariance`] allows: 2^60 steps of the
+/// covariance recursion, far past any filter a sampled arm has.
+const DOUBLING_STEPS: usize = 60;
 
 /// The slowest of discrete poles `z` at `period`, as (ω, ζ) of
 /// s = ln z / T; `None` when it is not a finite positive frequency.
@@ -802,6 +838,19 @@ pub fn verify_on(
     step: bool,
     switch: Option<(SwitchFrom<'_>, SwitchRow<'_>)>,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
+    verify_known(model, plants, ctrl, step, switch, &[])
+}
+
+/// [`verify_on`] with the poles of the first plants already computed
+/// (`known[j]` those of `ctrl` on `plants`' j-th plant).
+fn verify_known(
+    model: &Model,
+    plants: &SampledPlants,
+    ctrl: &LinearController,
+    step: bool,
+    switch: Option<(SwitchFrom<'_>, SwitchRow<'_>)>,
+    known: &[PoleSummary],
+) -> Result<Vec<PlantCheck>, ControllerError> {
     let ctl = model
         .controller
         .as_ref()
@@ -809,11 +858,11 @@ pub fn verify_on(
     let ts = ctl.settling_time;
     let payload = plants.payload;
     let mut out = Vec::new();
-    for (label, cfg, plant, on_plant) in &plants.plants {
+    for (j, (label, cfg, plant, on_plant)) in plants.plants.iter().enumerate() {
         let step = step && *on_plant;
         let cl = ClosedLoop::new(plant, ctrl)
             .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
-        let p = cl.poles();
+        let p = known.get(j).copied().unwrap_or_else(|| cl.poles());
         let required = cfg.modal_damping - DAMPING_MARGIN;
         let mut ok = p.min_damping >= required && p.spectral_radius.is_finite();
         let (mut os, mut st) = (None, None);
@@ -991,7 +1040,7 @@ fn design_row(
             for family in families {
                 let mut cands = Vec::new();
                 for obs in family.flatten() {
-                    cands.push(Candidate::new(model, own, robust, gains, obs, pf)?);
+                    cands.push(Candidate::new(gains, obs, pf));
                 }
                 if let Some(row) =
                     first_verified(model, payload, own, robust, from, false, cands, &mut first)?
@@ -1019,9 +1068,16 @@ fn design_row(
 }
 
 /// One candidate loop of a row: its gains, observer, linear controller and
-/// damping margin over the row's plants.
+/// damping margin over the row's plants. The margin is found plant by
+/// plant ([`Candidate::refine`]): until every plant is in, it is an upper
+/// bound, which is all [`first_verified`]'s ordering needs to leave most
+/// candidates' closed loops uncomputed.
 struct Candidate {
+    /// The smallest (ζ − required) over the plants computed so far.
     margin: f64,
+    /// The poles on the plants computed so far, in the order of
+    /// [`Candidate::plant`].
+    poles: Vec<PoleSummary>,
     gains: Gains,
     observer: ObserverDesign,
     ctrl: LinearController,
@@ -1029,29 +1085,107 @@ struct Candidate {
 
 impl Candidate {
     /// The candidate of `gains` and `observer` with the Γc low-pass `pf`,
-    /// its margin the smallest (ζ − required) from the poles alone on the
-    /// row's own plants and the robust payloads'.
-    fn new(
-        model: &Model,
-        own: &SampledPlants,
-        robust: &[&SampledPlants],
-        gains: Gains,
-        observer: ObserverDesign,
-        pf: &Prefilter,
-    ) -> Result<Candidate, ControllerError> {
+    /// no plant computed yet.
+    fn new(gains: Gains, observer: ObserverDesign, pf: &Prefilter) -> Candidate {
         let ctrl = observer_controller(gains, &observer, pf);
-        let mut margin = f64::INFINITY;
-        for p in std::iter::once(&own).chain(robust) {
-            for c in verify_on(model, p, &ctrl, false, None)? {
-                margin = margin.min(c.min_damping - c.required_damping);
-            }
-        }
-        Ok(Candidate {
-            margin,
+        Candidate {
+            margin: f64::INFINITY,
+            poles: Vec::new(),
             gains,
             observer,
             ctrl,
-        })
+        }
+    }
+
+    /// The `k`-th plant of a row's margin: the row's own plants, then the
+    /// robust payloads' (`None` past the last).
+    fn plant<'a>(
+        own: &'a SampledPlants,
+        robust: &[&'a SampledPlants],
+        mut k: usize,
+    ) -> Option<(&'a SampledPlants, usize)> {
+        for set in std::iter::once(own).chain(robust.iter().copied()) {
+            if k < set.plants.len() {
+                return Some((set, k));
+            }
+            k -= set.plants.len();
+        }
+        None
+    }
+
+    /// Whether every plant's margin is in.
+    fn exact(&self, own: &SampledPlants, robust: &[&SampledPlants]) -> bool {
+        Self::plant(own, robust, self.poles.len()).is_none()
+    }
+
+    /// Takes the next plant's poles into the margin.
+    fn refine(
+        &mut self,
+        model: &Model,
+        own: &SampledPlants,
+        robust: &[&SampledPlants],
+    ) -> Result<(), ControllerError> {
+        if let Some((set, j)) = Self::plant(own, robust, self.poles.len()) {
+            let (label, cfg, plant, _) = &set.plants[j];
+            let cl = ClosedLoop::new(plant, &self.ctrl).map_err(|e| {
+                ControllerError(format!("{}: closed loop on {label}: {e}", model.file))
+            })?;
+            let required = cfg.modal_damping - DAMPING_MARGIN;
+            let poles = cl.poles();
+            self.margin = self.margin.min(poles.min_damping - required);
+            self.poles.push(poles);
+        }
+        Ok(())
+    }
+}
+
+/// The candidates in order of their margin over every plant of the row
+/// (largest first; equal margins in the order given), as the full sort
+/// would give them, computing a candidate's plants only while it could
+/// still come next: a best-first search on the upper bounds, so a row
+/// whose first candidates verify pays for their closed loops alone.
+struct ByMargin<'a> {
+    model: &'a Model,
+    own: &'a SampledPlants,
+    robust: &'a [&'a SampledPlants],
+    heap: std::collections::BinaryHeap<Ranked>,
+}
+
+/// A candidate in [`ByMargin`]'s heap: ordered by margin (bound), then
+/// by its place in the list (the earlier first).
+struct Ranked(usize, Candidate);
+
+impl PartialEq for Ranked {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Ranked {}
+impl PartialOrd for Ranked {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Ranked {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.1
+            .margin
+            .total_cmp(&other.1.margin)
+            .then(other.0.cmp(&self.0))
+    }
+}
+
+impl ByMargin<'_> {
+    /// The next candidate with its exact margin.
+    fn next(&mut self) -> Result<Option<Candidate>, ControllerError> {
+        while let Some(Ranked(i, mut c)) = self.heap.pop() {
+            if c.exact(self.own, self.robust) {
+                return Ok(Some(c));
+            }
+            c.refine(self.model, self.own, self.robust)?;
+            self.heap.push(Ranked(i, c));
+        }
+        Ok(None)
     }
 }
 
@@ -1070,11 +1204,20 @@ fn first_verified(
     robust: &[&SampledPlants],
     from: Option<SwitchFrom<'_>>,
     carry: bool,
-    mut cands: Vec<Candidate>,
+    cands: Vec<Candidate>,
     first: &mut Option<RowDesign>,
 ) -> Result<Option<RowDesign>, ControllerError> {
-    cands.sort_by(|a, b| b.margin.total_cmp(&a.margin));
-    for c in cands {
+    let mut order = ByMargin {
+        model,
+        own,
+        robust,
+        heap: cands
+            .into_iter()
+            .enumerate()
+            .map(|(i, c)| Ranked(i, c))
+            .collect(),
+    };
+    while let Some(c) = order.next()? {
         if c.margin < 0.0 && first.is_some() {
             break;
         }
@@ -1082,7 +1225,7 @@ fn first_verified(
         // misses them is not simulated further.
         if first.is_some()
             && !carry
-            && !verify_on(model, own, &c.ctrl, true, None)?
+            && !verify_known(model, own, &c.ctrl, true, None, &c.poles)?
                 .iter()
                 .all(|c| c.ok)
         {
@@ -1097,11 +1240,21 @@ fn first_verified(
                 },
             )
         });
-        let mut checks = verify_on(model, own, &c.ctrl, true, switch)?;
+        let mut checks = verify_known(model, own, &c.ctrl, true, switch, &c.poles)?;
+        // The robust sets' poles follow the own set's in `c.poles`.
+        let mut at = own.plants.len();
         for p in robust {
             if p.payload != payload {
-                checks.extend(verify_on(model, p, &c.ctrl, carry, None)?);
+                checks.extend(verify_known(
+                    model,
+                    p,
+                    &c.ctrl,
+                    carry,
+                    None,
+                    &c.poles[at..],
+                )?);
             }
+            at += p.plants.len();
         }
         if carry {
             for c in &mut checks {
@@ -1181,7 +1334,7 @@ fn design_modal_row(
                     else {
                         continue;
                     };
-                    cands.push(Candidate::new(model, own, robust, gains, obs, pf)?);
+                    cands.push(Candidate::new(gains, obs, pf));
                 }
             }
         }
@@ -1517,4 +1670,90 @@ pub fn check_frequencies(model: &Model) -> Result<(), ControllerError> {
 /// A one-line text of a check (for `flexid gains` and errors).
 pub fn describe(c: &PlantCheck) -> String {
     fmt_check(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One step of the covariance recursion the doubling replaces.
+    fn recursion_step(
+        phi: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        p: &DMatrix<f64>,
+    ) -> DMatrix<f64> {
+        let s = c * p * c.transpose() + r;
+        let k = p * c.transpose() * s.try_inverse().unwrap();
+        let n = phi.nrows();
+        phi * (DMatrix::identity(n, n) - k * c) * p * phi.transpose() + q
+    }
+
+    /// A motor angle, a slow lightly damped mode and a low-pass, sampled:
+    /// the shape of the modal design model, its first mode at ω T.
+    fn slow_plant(wt: f64) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let n = 6;
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        a[(0, 1)] = 1.0;
+        a[(1, 1)] = -50.0;
+        a[(2, 3)] = 1.0;
+        a[(3, 2)] = -wt * wt;
+        a[(3, 3)] = -2.0 * 0.001 * wt;
+        a[(3, 1)] = 40.0;
+        a[(4, 5)] = 1.0;
+        a[(4, 2)] = 30.0;
+        a[(4, 4)] = -20.0;
+        a[(5, 4)] = 20.0;
+        a[(5, 5)] = -20.0;
+        // Sampled at T = 1 (the frequencies are per sample): Φ = e^A by
+        // squaring a short Taylor series.
+        let h = &a / 1024.0;
+        let mut phi = DMatrix::<f64>::identity(n, n);
+        let mut term = DMatrix::<f64>::identity(n, n);
+        for k in 1..12 {
+            term = &term * &h / k as f64;
+            phi += &term;
+        }
+        for _ in 0..10 {
+            phi = &phi * &phi;
+        }
+        let mut c = DMatrix::<f64>::zeros(2, n);
+        c[(0, 0)] = 1.0;
+        c[(1, 5)] = 1.0;
+        let r = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1e-2]);
+        let gam = DVector::from_fn(n, |i, _| [0.0, 1.0, 0.0, 0.5, 0.0, 0.1][i]);
+        let q = &gam * gam.transpose() * 1e2 + DMatrix::<f64>::identity(n, n) * 1e-10;
+        (phi, c, r, q)
+    }
+
+    #[test]
+    fn doubling_finds_the_fixed_point_of_the_covariance_recursion() {
+        for wt in [1e-1, 1e-2, 1e-3] {
+            let (phi, c, r, q) = slow_plant(wt);
+            let p = prior_covariance(&phi, &c, &r, &q).expect("settles");
+            let next = recursion_step(&phi, &c, &r, &q, &p);
+            let residual = (&next - &p).norm() / p.norm();
+            assert!(
+                residual < 1e-10,
+                "ωT = {wt}: relative residual {residual:e}"
+            );
+            // Symmetric and positive definite.
+            assert!((&p - p.transpose()).norm() <= 1e-12 * p.norm());
+            let e = p.clone().symmetric_eigen().eigenvalues;
+            assert!(e.iter().all(|&v| v > 0.0), "ωT = {wt}: eigenvalues {e}");
+        }
+    }
+
+    #[test]
+    fn doubling_agrees_with_the_recursion_where_it_converges() {
+        let (phi, c, r, q) = slow_plant(1e-1);
+        let mut p = q.clone();
+        for _ in 0..200_000 {
+            p = recursion_step(&phi, &c, &r, &q, &p);
+        }
+        let d = prior_covariance(&phi, &c, &r, &q).expect("settles");
+        let rel = (&d - &p).norm() / p.norm();
+        assert!(rel < 1e-9, "relative difference {rel:e}");
+    }
 }
