@@ -104,7 +104,7 @@ pub const ONE_MODE_STATES: usize = 6;
 /// The largest table of the modal structure: its runtime runs every row's
 /// observer (exact handover, [`crate::switching`]), and keeps room for this
 /// many (`runtime::gains::HANDOVER_ROWS`).
-pub const HANDOVER_ROWS: usize = 8;
+pub const HANDOVER_ROWS: usize = model_derive::model::MODAL_MAX_ROWS;
 
 /// The most damping ratio the loop may take from a mode of a verification
 /// plant: every closed-loop pole must be at least as damped as

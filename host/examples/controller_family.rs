@@ -11,7 +11,8 @@
 //!
 //! Knobs (environment): `STRUCTURE` (`modal`, the default here, `observer`
 //! or `paper`), `FULL=1` (the table as `design_controller` designs it, not
-//! the early verdict).
+//! the early verdict), `FASTEST=1` (for an arm that fails, the fastest
+//! verified settling time of the ladder, and the time its search took).
 
 use std::time::Instant;
 
@@ -26,6 +27,7 @@ fn main() {
     );
     let structure = std::env::var("STRUCTURE").unwrap_or_else(|_| "modal".into());
     let full = std::env::var("FULL").is_ok_and(|v| v == "1");
+    let fastest = std::env::var("FASTEST").is_ok_and(|v| v == "1");
     let (mut verified, mut reasonable, mut total_s) = (0, 0, 0.0);
     for seed in from..to {
         let a = flexid_host::family::arm(seed);
@@ -54,6 +56,17 @@ fn main() {
             }
             Err(e) => {
                 let e = e.to_string();
+                if fastest {
+                    let t1 = Instant::now();
+                    let f = estimator_codegen::controller::fastest_settling_time(&model);
+                    let s1 = t1.elapsed().as_secs_f64();
+                    total_s += s1;
+                    println!(
+                        "arm {seed:3}: fastest verified t_s {:?} (requested {:.3}), searched in {s1:.1} s",
+                        f.ok().flatten(),
+                        a.settling_time
+                    );
+                }
                 let short = e.split_once(": ").map_or(e.as_str(), |(_, r)| r);
                 format!("FAILS {}", &short[..short.len().min(700)])
             }

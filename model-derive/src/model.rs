@@ -199,12 +199,13 @@ pub const MAX_BANK_MODES: usize = 16;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Structure {
-    /// flexid's default: the PD law of Eq. 41 on the tip state estimated
+    /// The PD law of Eq. 41 on the tip state estimated
     /// by an observer of the design model (motor loop + massless beam at
     /// the row's payload) whose Γc channel is low-passed. Separation keeps
     /// the design model's step response exactly that of the paper's PD
     /// design; the observer's bandwidths are chosen per gain row so that no
     /// bending mode of the arm loses damping (`estimator_codegen::controller`).
+    /// The default for a massless beam ([`default_structure`]).
     Observer,
     /// Eq. 41 as in the paper: θ̂t = θm − Γc/c and a backward-difference
     /// derivative through a first-order low-pass. Unstable in the second
@@ -218,6 +219,8 @@ pub enum Structure {
     /// damps the second mode, where the one-mode model of `observer` cannot
     /// see it; verified on the arm as `observer` is
     /// (`estimator_codegen::modal`). Its gains are not the paper's Table 7.
+    /// The default where the file gives the beam's mass
+    /// ([`default_structure`]).
     Modal,
 }
 
@@ -557,7 +560,7 @@ pub struct Controller {
     pub derivative_filter: f64,
     /// τ_b, s, of the decaying offset that makes a gain switch bumpless (default 0.05).
     pub bumpless_time: f64,
-    /// The outer loop's structure (default [`Structure::Observer`]).
+    /// The outer loop's structure (default [`default_structure`]).
     pub structure: Structure,
     /// s: Γc samples rejected (spikes, non-finite) for this long — counted by a
     /// leaky counter, +1 per rejected sample, −1/4 per accepted one — put the
@@ -1032,6 +1035,16 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
         Some(c) => Some(controller_section(&ck, c, period)?),
     };
     let mass = beam_mass(&ck, b, g.masses, controller.as_ref())?;
+    let controller = controller.map(|mut c| {
+        if raw
+            .controller
+            .as_ref()
+            .is_some_and(|r| r.structure.is_none())
+        {
+            c.structure = default_structure(mass, c.payloads.len());
+        }
+        c
+    });
     let (stiffness, ei) = stiffness(&ck, b, &g)?;
     let mut damping = beam_damping(&ck, b)?;
     let estimator = estimator_section(
@@ -1083,6 +1096,14 @@ fn validate(raw: RawFile, text: &str, file: &str, stem: &str) -> Result<Model, M
                 .as_ref()
                 .is_some_and(|s| s.gauge_offset.is_some()),
             "default: estimated with the payload (method oe)",
+        ));
+    }
+    if let (Some(c), Some(rc)) = (&controller, &raw.controller) {
+        settings.push(Setting::new(
+            "controller.structure",
+            c.structure.as_str().into(),
+            rc.structure.is_some(),
+            "from the arm: modal where beam.mass is given and the table has at most 8 rows, else observer",
         ));
     }
     let model = Model {
@@ -1430,6 +1451,26 @@ fn controller_section(
         nominal_payload: nominal,
         payloads,
     })
+}
+
+/// The most rows a `structure = "modal"` table has: its runtime runs every
+/// row's observer on the issued command (exact handover), and keeps room
+/// for this many.
+pub const MODAL_MAX_ROWS: usize = 8;
+
+/// `[controller] structure` where the file gives none: `modal` (the design
+/// on the beam's own two modes) where the file gives the beam's mass and
+/// the table fits [`MODAL_MAX_ROWS`], else `observer` (the one-mode design
+/// model, all a massless beam has). Measured on the family of arms
+/// (`host/src/family.rs`, files as a new user writes them): the modal
+/// design verifies most arms' requested specification where the one-mode
+/// design verifies almost none (BENCHMARKS §15).
+pub fn default_structure(beam_mass: f64, rows: usize) -> Structure {
+    if beam_mass > 0.0 && rows <= MODAL_MAX_ROWS {
+        Structure::Modal
+    } else {
+        Structure::Observer
+    }
 }
 
 /// m_b: `beam.mass`, or `lambda` × the nominal payload; required for n ≥ 2
@@ -2004,6 +2045,43 @@ cutoff = 10.0
 
     fn parse(text: &str) -> Result<Model, ModelError> {
         Model::from_str_named(text, "m.toml", "lab-arm")
+    }
+
+    /// Without `[controller] structure`, a beam with mass gets the modal
+    /// design and a massless beam (or a table past the modal structure's
+    /// rows) the one-mode observer; the file's own choice wins, and the
+    /// setting's provenance says which it was.
+    #[test]
+    fn the_structure_defaults_to_modal_where_the_beam_has_mass() {
+        let ctl = |extra: &str, payloads: &str| {
+            format!(
+                "{GOOD}[controller]\n{extra}motor_time_constant = 0.02\nsettling_time = 1.0\n\
+                 nominal_payload = 0.06\npayloads = [{payloads}]\n"
+            )
+        };
+        let structure = |text: &str| {
+            let m = parse(text).unwrap();
+            let s = m
+                .settings
+                .iter()
+                .find(|s| s.key == "controller.structure")
+                .expect("provenance")
+                .clone();
+            (m.controller.unwrap().structure, s.source)
+        };
+        let (st, source) = structure(&ctl("", "0.02, 0.06, 0.1"));
+        assert_eq!(st, Structure::Modal);
+        assert!(source.starts_with("from the arm"), "{source}");
+        let (st, source) = structure(&ctl("structure = \"observer\"\n", "0.02, 0.06, 0.1"));
+        assert_eq!((st, source.as_str()), (Structure::Observer, "file"));
+        let nine = (1..=9).map(|k| format!("{:.2}", 0.01 * k as f64)).collect::<Vec<_>>();
+        let (st, _) = structure(&ctl("", &nine.join(", ")));
+        assert_eq!(st, Structure::Observer, "nine rows");
+        let massless = ctl("", "0.02, 0.06, 0.1")
+            .replace("masses = 2", "masses = 1")
+            .replace("mass = 0.0069", "mass = 0.0");
+        let (st, _) = structure(&massless);
+        assert_eq!(st, Structure::Observer, "massless beam");
     }
 
     /// A file with the beam and the sampling period only: the cut-off

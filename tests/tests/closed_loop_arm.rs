@@ -139,7 +139,7 @@ fn every_shipped_controller_meets_its_specification_on_the_arm() {
 fn the_paper_loop_on_the_beam_enters_its_fault_state() {
     let text = std::fs::read_to_string(models_dir().join("lab_arm.toml"))
         .unwrap()
-        .replace("[controller]", "[controller]\nstructure = \"paper\"");
+        .replace("structure = \"observer\"", "structure = \"paper\"");
     let m = Model::from_str_named(&text, "lab_arm_paper.toml", "lab_arm_paper").unwrap();
     let d = estimator_codegen::discretize_default(&m).unwrap();
     let cd = d.controller().unwrap().unwrap();
