@@ -979,11 +979,12 @@ fn design_row(
     own: &SampledPlants,
     robust: &[&SampledPlants],
     from: Option<SwitchFrom<'_>>,
+    wide: bool,
 ) -> Result<RowDesign, ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let b = &model.beam;
     if let (Structure::Modal, Some(pf)) = (structure, pf) {
-        return design_modal_row(model, payload, pf, own, robust, from);
+        return design_modal_row(model, payload, pf, own, robust, from, wide);
     }
     let gains = design(
         b.stiffness,
@@ -1296,13 +1297,34 @@ pub const MODAL_NOMINAL_KAPPA: [f64; 5] = [5.0, 4.0, 3.0, 2.5, 2.0];
 /// Damping the modal design places on the second mode.
 pub const MODAL_ZETA: [f64; 3] = [0.02, 0.1, 0.3];
 
-/// ω_p candidates of the modal design, multiples of 1/(2α).
-pub const MODAL_OMEGA_P_FACTORS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+/// ω_p candidates of the modal design, multiples of 1/(2α), in the order
+/// tried. The last, a Γc low-pass well below the motor's bandwidth, is for
+/// slow arms (ω₁ ≈ 1 rad/s) whose third mode the others let through into
+/// the observer: on the undamped beam or the file's lumped model that mode
+/// lost damping under every other low-pass (family arm 11).
+pub const MODAL_OMEGA_P_FACTORS: [f64; 5] = [0.5, 1.0, 2.0, 4.0, 0.25];
+
+/// The modal design's wider search, tried for a row only where the grid of
+/// [`MODAL_KAPPA`] (or [`MODAL_NOMINAL_KAPPA`]) × [`MODAL_ZETA`] ×
+/// [`RECOVERY_Q`] × [`RECOVERY_RHO`] verifies no candidate, so a row the
+/// first grid verifies keeps its design and its cost: more settling
+/// factors for the identified rows, ζ_a = 0.05 and 0.5, and observers that
+/// trust the filtered Γc less (ρ = 1e2, 1e4: less of the unmodelled modes
+/// fed back). Each was added for arms of the family where the first grid
+/// found no row (BENCHMARKS §15).
+pub const MODAL_KAPPA_WIDE: [f64; 3] = [4.5, 5.5, 3.5];
+/// See [`MODAL_KAPPA_WIDE`].
+pub const MODAL_ZETA_WIDE: [f64; 2] = [0.05, 0.5];
+/// See [`MODAL_KAPPA_WIDE`].
+pub const MODAL_RHO_WIDE: [f64; 2] = [1e2, 1e4];
 
 /// One row of the modal structure ([`crate::modal`]): for each settling
 /// factor of [`MODAL_KAPPA`] in turn, every (ζ_a, q, ρ) candidate's margin
 /// from the poles alone, then the full checks in order of margin until one
-/// passes; the best failure is kept for the error message.
+/// passes; the best failure is kept for the error message. With `wide`
+/// (the table's design, not the verdicts of [`fastest_settling_time`]'s
+/// ladder) the wider search of [`MODAL_KAPPA_WIDE`] follows where the first
+/// grid verifies nothing.
 fn design_modal_row(
     model: &Model,
     payload: f64,
@@ -1310,6 +1332,7 @@ fn design_modal_row(
     own: &SampledPlants,
     robust: &[&SampledPlants],
     from: Option<SwitchFrom<'_>>,
+    wide: bool,
 ) -> Result<RowDesign, ControllerError> {
     let ctl = model.controller.as_ref().expect("controller");
     let alpha = ctl.motor_time_constant;
@@ -1322,26 +1345,47 @@ fn design_modal_row(
     } else {
         &MODAL_KAPPA
     };
-    for &kappa in kappas {
-        let p = kappa / ts;
-        let f = (1.0 / alpha).max(2.0 * p);
-        let mut cands = Vec::new();
-        for za in MODAL_ZETA {
-            for q in RECOVERY_Q {
-                for rho in RECOVERY_RHO {
-                    let Some((gains, obs)) =
-                        crate::modal::modal_row(model, payload, alpha, pf.omega, p, f, za, q, rho)
-                    else {
-                        continue;
-                    };
-                    cands.push(Candidate::new(gains, obs, pf));
+    // The first grid, then the wider one without what the first tried.
+    let zetas = [&MODAL_ZETA[..], &MODAL_ZETA_WIDE[..]].concat();
+    let rhos = [&RECOVERY_RHO[..], &MODAL_RHO_WIDE[..]].concat();
+    let wide_kappas: Vec<f64> = if carry {
+        kappas.to_vec()
+    } else {
+        [kappas, &MODAL_KAPPA_WIDE[..]].concat()
+    };
+    let stages: [(&[f64], &[f64], &[f64], bool); 2] = [
+        (kappas, &MODAL_ZETA, &RECOVERY_RHO, false),
+        (&wide_kappas, &zetas, &rhos, true),
+    ];
+    let stages = if wide { &stages[..] } else { &stages[..1] };
+    for &(stage_kappas, stage_zetas, stage_rhos, wide) in stages {
+        for &kappa in stage_kappas {
+            let p = kappa / ts;
+            let f = (1.0 / alpha).max(2.0 * p);
+            let mut cands = Vec::new();
+            for &za in stage_zetas {
+                for q in RECOVERY_Q {
+                    for &rho in stage_rhos {
+                        let tried = kappas.contains(&kappa)
+                            && MODAL_ZETA.contains(&za)
+                            && RECOVERY_RHO.contains(&rho);
+                        if wide && tried {
+                            continue;
+                        }
+                        let Some((gains, obs)) = crate::modal::modal_row(
+                            model, payload, alpha, pf.omega, p, f, za, q, rho,
+                        ) else {
+                            continue;
+                        };
+                        cands.push(Candidate::new(gains, obs, pf));
+                    }
                 }
             }
-        }
-        if let Some(row) =
-            first_verified(model, payload, own, robust, from, carry, cands, &mut first)?
-        {
-            return Ok(row);
+            if let Some(row) =
+                first_verified(model, payload, own, robust, from, carry, cands, &mut first)?
+            {
+                return Ok(row);
+            }
         }
     }
     first.ok_or_else(|| {
@@ -1429,7 +1473,11 @@ pub fn ladder(model: &Model) -> Vec<f64> {
 
 /// The fastest settling time of [`ladder`] whose whole table (every row,
 /// the nominal gains, every check of [`design_controller`]) is verified,
-/// the rest of the file as it is; `None` when none is.
+/// the rest of the file as it is; `None` when none is. Each rung is
+/// searched with the modal design's first grid only (not
+/// [`MODAL_KAPPA_WIDE`]'s: a failing rung would pay for the whole wider
+/// search), so the time returned is verified, and a rung only the wider
+/// search verifies can be passed over.
 pub fn fastest_settling_time(model: &Model) -> Result<Option<f64>, ControllerError> {
     let Some(ctl) = &model.controller else {
         return Ok(None);
@@ -1519,6 +1567,7 @@ pub fn design_table(
             at(ctl.nominal_payload),
             &robust_refs,
             None,
+            !early,
         )?;
         let from = pf.and_then(|pf| {
             nominal.observer.as_ref().map(|o| SwitchFrom {
@@ -1546,6 +1595,7 @@ pub fn design_table(
                 at(m),
                 &[],
                 from,
+                !early,
             )?;
             ok &= row.ok();
             rows.push(row);

@@ -104,7 +104,7 @@ fn the_modal_design_verifies_an_arm_the_one_mode_design_cannot() {
         .expect("a table");
     assert_eq!(d.rows.len(), 5);
     let i2 = mode_index(1);
-    for row in std::iter::once(&d.nominal).chain(&d.rows) {
+    for (i, row) in std::iter::once(&d.nominal).chain(&d.rows).enumerate() {
         assert!(row.ok(), "{} kg", row.payload);
         let plants: Vec<&str> = row.checks.iter().map(|c| c.plant.as_str()).collect();
         for p in ["distributed:5", "distributed:5 E-5%", "distributed:5 E+5%"] {
@@ -119,7 +119,14 @@ fn the_modal_design_verifies_an_arm_the_one_mode_design_cannot() {
         let pf = d.prefilter.as_ref().unwrap();
         let ctrl = observer_controller(row.gains, o, pf);
         let plants = SampledPlants::new(&m, row.payload).unwrap();
-        let checks = verify_on(&m, &plants, &ctrl, true, None).unwrap();
+        let mut checks = verify_on(&m, &plants, &ctrl, true, None).unwrap();
+        if i == 0 {
+            // The nominal row is held to `PlantCheck::carry`: the margins
+            // and the overshoot, its settling owned by the switched rows.
+            for c in &mut checks {
+                c.carry();
+            }
+        }
         assert!(checks.iter().all(|c| c.ok), "{} kg", row.payload);
     }
 }

@@ -1,8 +1,8 @@
 //! The controller's design verdict on family arms, one line per arm: the
-//! structure asked for, whether the whole table is verified at the
-//! requested settling time (`design_table(…, early = true)`, the verdict
-//! `reproduce --tables arms` starts from), the time the verdict took and
-//! the first failing check.
+//! structure asked for, whether the whole table is designed and verified
+//! at the requested settling time (`design_table(…, false)`, as
+//! `design_controller` designs it), the time the design took and the first
+//! failing check.
 //!
 //! ```sh
 //! cargo run --release -p flexid-host --example controller_family -- 0 40
@@ -10,8 +10,8 @@
 //! ```
 //!
 //! Knobs (environment): `STRUCTURE` (`modal`, the default here, `observer`
-//! or `paper`), `FULL=1` (the table as `design_controller` designs it, not
-//! the early verdict), `FASTEST=1` (for an arm that fails, the fastest
+//! or `paper`), `EARLY=1` (the verdict of `fastest_settling_time`'s
+//! ladder instead: the first verified Γc low-pass, the first grid only), `FASTEST=1` (for an arm that fails, the fastest
 //! verified settling time of the ladder, and the time its search took).
 
 use std::time::Instant;
@@ -26,7 +26,7 @@ fn main() {
         args.get(1).copied().unwrap_or(10),
     );
     let structure = std::env::var("STRUCTURE").unwrap_or_else(|_| "modal".into());
-    let full = std::env::var("FULL").is_ok_and(|v| v == "1");
+    let full = !std::env::var("EARLY").is_ok_and(|v| v == "1");
     let fastest = std::env::var("FASTEST").is_ok_and(|v| v == "1");
     let (mut verified, mut reasonable, mut total_s) = (0, 0, 0.0);
     for seed in from..to {

@@ -2074,7 +2074,9 @@ cutoff = 10.0
         assert!(source.starts_with("from the arm"), "{source}");
         let (st, source) = structure(&ctl("structure = \"observer\"\n", "0.02, 0.06, 0.1"));
         assert_eq!((st, source.as_str()), (Structure::Observer, "file"));
-        let nine = (1..=9).map(|k| format!("{:.2}", 0.01 * k as f64)).collect::<Vec<_>>();
+        let nine = (1..=9)
+            .map(|k| format!("{:.2}", 0.01 * k as f64))
+            .collect::<Vec<_>>();
         let (st, _) = structure(&ctl("", &nine.join(", ")));
         assert_eq!(st, Structure::Observer, "nine rows");
         let massless = ctl("", "0.02, 0.06, 0.1")
