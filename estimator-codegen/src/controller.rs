@@ -1353,7 +1353,9 @@ fn design_modal_row(
     } else {
         [kappas, &MODAL_KAPPA_WIDE[..]].concat()
     };
-    let stages: [(&[f64], &[f64], &[f64], bool); 2] = [
+    // (κ, ζ_a, ρ, whether it is the wider search) of each stage.
+    type Stage<'a> = (&'a [f64], &'a [f64], &'a [f64], bool);
+    let stages: [Stage<'_>; 2] = [
         (kappas, &MODAL_ZETA, &RECOVERY_RHO, false),
         (&wide_kappas, &zetas, &rhos, true),
     ];
