@@ -3,7 +3,7 @@
 # Usage: benches/footprint-m4f/measure.sh   (needs: rustup target add thumbv7em-none-eabihf; llvm-size)
 set -euo pipefail
 cd "$(dirname "$0")"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/../../target/footprint-m4f}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/../../target/firmware}"
 size_tool=$(command -v llvm-size || true)
 if [ -z "$size_tool" ]; then
   size_tool=$(ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/llvm-size 2>/dev/null | head -1 || true)

@@ -180,9 +180,10 @@ PY
 done
 
 # The Rust firmware's replay (firmware/qemu-m4f, built by `cargo build
-# --release` there), counted the same way: from paint_stack's return to
-# stack_low_water (check::run is inlined into main between them).
-rust_elf="$here/../qemu-m4f/target/thumbv7em-none-eabihf/release/flexid-qemu-m4f"
+# --release` there, into target/firmware or CARGO_TARGET_DIR), counted
+# the same way: from paint_stack's return to stack_low_water (check::run is
+# inlined into main between them).
+rust_elf="${CARGO_TARGET_DIR:-$here/../../target/firmware}/thumbv7em-none-eabihf/release/flexid-qemu-m4f"
 if [ -f "$rust_elf" ]; then
   rm -f "$work/exec.log"
   mkfifo "$work/exec.log"

@@ -22,15 +22,38 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// The release profile of `firmware/qemu-m4f/Cargo.toml`, copied into the
+/// probe: with the same profile and the same host-side features (below), the
+/// probe's build of the runtime's generator (estimator-codegen and its
+/// dependencies, run on the host by the build script) is the one the
+/// Cortex-M4F images use, and a CI run builds it once for all of them.
+fn firmware_profile() -> String {
+    let toml = std::fs::read_to_string(root().join("firmware/qemu-m4f/Cargo.toml")).unwrap();
+    let at = toml
+        .find("[profile.release]")
+        .expect("firmware/qemu-m4f/Cargo.toml has a [profile.release]");
+    toml[at..].to_string()
+}
+
 fn write_probe(dir: &Path, main: &str) -> PathBuf {
     let krate = dir.join("probe");
     std::fs::create_dir_all(krate.join("src")).unwrap();
     std::fs::write(
         krate.join("Cargo.toml"),
         format!(
-            "[package]\nname = \"probe\"\nversion = \"0.0.0\"\nedition = \"2024\"\n[workspace]\n[dependencies]\nruntime = {{ package = \"flexid-runtime\", path = \"{}\" }}\n",
-            root().join("runtime").display()
+            "[package]\nname = \"probe\"\nversion = \"0.0.0\"\nedition = \"2024\"\n[workspace]\n[dependencies]\nruntime = {{ package = \"flexid-runtime\", path = \"{}\" }}\n\
+             # Not used (proc macros, run on the host): they turn on syn's `extra-traits`\n\
+             # as in firmware/qemu-m4f, so the generator's build is shared with it.\n\
+             cortex-m-macros = \"0.7.8\"\ncortex-m-rt-macros = \"0.7.7\"\n{}",
+            root().join("runtime").display(),
+            firmware_profile()
         ),
+    )
+    .unwrap();
+    // The versions the firmware builds use (the probe is resolved offline).
+    std::fs::copy(
+        root().join("firmware/qemu-m4f/Cargo.lock"),
+        krate.join("Cargo.lock"),
     )
     .unwrap();
     std::fs::write(krate.join("src/main.rs"), main).unwrap();
@@ -40,29 +63,46 @@ fn write_probe(dir: &Path, main: &str) -> PathBuf {
 fn cargo(krate: &Path, models: &Path, target: &Path, args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO"))
         .args(args)
+        // The firmware profile (optimised build scripts, as README asks of a
+        // crate that depends on `runtime`: the build script designs and
+        // verifies the outer loop).
+        .arg("--release")
+        // An explicit target, as for the Cortex-M4F images: the build
+        // script's dependencies are then host units, built as there.
+        .arg("--target")
+        .arg(host_triple())
         .arg("--manifest-path")
         .arg(krate.join("Cargo.toml"))
         .env("FLEXID_MODELS_DIR", models)
         .env("CARGO_TARGET_DIR", target)
-        // The probe is a throw-away build: no debug info, no incremental
-        // cache (disk on CI machines is small).
-        .env("CARGO_PROFILE_DEV_DEBUG", "false")
+        // A throw-away build: no incremental cache (disk on CI machines is
+        // small).
         .env("CARGO_INCREMENTAL", "0")
-        // What README asks of a crate that depends on `runtime`: an
-        // optimised build script (it designs and verifies the outer loop).
-        .env("CARGO_PROFILE_DEV_BUILD_OVERRIDE_OPT_LEVEL", "2")
         .output()
         .unwrap()
 }
 
-/// The probe's own target dir, inside the workspace's (so `cargo clean`
-/// removes it and it sits on the disk the build was sized for), shared by
-/// both tests so the dependencies are built once.
+/// The host's target triple (`rustc -vV`).
+fn host_triple() -> String {
+    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
+    let out = Command::new(rustc).arg("-vV").output().unwrap();
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("host: "))
+        .expect("rustc -vV names the host")
+        .trim()
+        .to_string()
+}
+
+/// The probe's target dir: the one the Cortex-M4F images are built in
+/// (`.ci/run`), inside the workspace's (so `cargo clean` removes it and it
+/// sits on the disk the build was sized for), shared by both tests so the
+/// dependencies are built once.
 fn probe_target() -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join("target"))
-        .join("add-model-probe")
+        .join("firmware")
 }
 
 const EXTRA: &str = r#"
