@@ -22,7 +22,9 @@
 //! assert!(step.accepted);
 //! ```
 #![no_std]
-#![forbid(unsafe_code)]
+// Unsafe code is denied everywhere but in one audited place: the
+// Cortex-M4F's hardware square root (`real`, inline assembly).
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod adaptive;

@@ -1,7 +1,9 @@
 //! The two sample types, f32 and f64, behind one small trait.
 //!
-//! `core` has no `sqrt` for floats, so [`libm`] provides it; everything else
-//! is plain IEEE arithmetic. No operation here can panic.
+//! `core` has no `sqrt` for floats, so [`libm`] provides it, except for f32
+//! on a hard-float Arm target (the Cortex-M4F), where the FPU's `vsqrt.f32`
+//! does; everything else is plain IEEE arithmetic. No operation here can
+//! panic.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -73,7 +75,7 @@ impl Real for f32 {
     const NAN: Self = f32::NAN;
     #[inline]
     fn sqrt(self) -> Self {
-        libm::sqrtf(self)
+        sqrtf(self)
     }
     #[inline]
     fn abs(self) -> Self {
@@ -95,4 +97,46 @@ impl Real for f32 {
     fn from_u32(v: u32) -> Self {
         v as f32
     }
+}
+
+/// f32 square root on a hard-float Arm target: the FPU's `vsqrt.f32` (every
+/// VFP has it, and an `eabihf` target has a VFP). It is IEEE 754's correctly
+/// rounded square root, as libm's `sqrtf` is, so the two agree to the bit on
+/// every input but NaN payloads (both return a quiet NaN for x < 0); the
+/// firmware's digest on QEMU is the host's. libm's `sqrtf` is a software
+/// routine there; this is five instructions.
+#[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+#[inline]
+#[allow(unsafe_code)]
+fn sqrtf(x: f32) -> f32 {
+    let r: u32;
+    // The operands go through core registers: stable Rust does not count
+    // thumbv7em-none-eabihf's FPU as the `vfp2` feature that the `sreg`
+    // register class asks for. s0 is saved and restored around its use, so
+    // the block clobbers nothing the compiler does not know of.
+    // SAFETY: register moves and one FPU instruction: no memory, no stack,
+    // no trap (the FPU's exception traps are not enabled on a Cortex-M). It
+    // sets FPSCR's cumulative exception flags, so `preserves_flags` is not
+    // claimed.
+    unsafe {
+        core::arch::asm!(
+            "vmov {save}, s0",
+            "vmov s0, {x}",
+            "vsqrt.f32 s0, s0",
+            "vmov {r}, s0",
+            "vmov s0, {save}",
+            x = in(reg) x.to_bits(),
+            r = lateout(reg) r,
+            save = out(reg) _,
+            options(pure, nomem, nostack),
+        );
+    }
+    f32::from_bits(r)
+}
+
+/// f32 square root elsewhere: libm's (correctly rounded).
+#[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+#[inline]
+fn sqrtf(x: f32) -> f32 {
+    libm::sqrtf(x)
 }
