@@ -474,6 +474,14 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             let (g0, g1) = (lit(pgam[0]), lit(pgam[1]));
             let fault = Literal::u32_unsuffixed(lv.fault_samples);
             let exact = lv.exact_handover;
+            // The room for the exact handover's observers: every row it runs
+            // (at most HANDOVER_ROWS), none without it.
+            let handover = if exact {
+                cd.rows.len().min(crate::controller::HANDOVER_ROWS)
+            } else {
+                0
+            };
+            let handover = Literal::usize_unsuffixed(handover);
             let nom_doc = format!(
                 " The nominal row, designed at {} kg (§4.4), verified on the arm at every payload of the table.",
                 c.nominal_payload
@@ -499,17 +507,19 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
                     exact_handover: #exact,
                 };
                 /// The adaptive controller of Fig. 10 for this model.
-                /// (The gain table stays in flash: the controller holds a
-                /// `&'static` to `GAINS`, not a copy in RAM.)
-                pub type Adaptive = crate::adaptive::AdaptiveController<#t, Filters, [#t; super::WINDOW], &'static [crate::gains::GainRow<#t>; #n], Settings>;
+                /// (The gain table, the nominal row and the loop's constants
+                /// stay in flash: the controller holds `&'static`s to `GAINS`,
+                /// `NOMINAL` and `LOOP`, not copies in RAM; its room for the
+                /// exact handover's observers is sized to this loop.)
+                pub type Adaptive = crate::adaptive::AdaptiveController<'static, #t, Filters, [#t; super::WINDOW], &'static [crate::gains::GainRow<#t>; #n], Settings, #handover>;
                 /// Starts on the nominal gains, switches once the payload is identified
                 /// (and again after every `rearm` or detected change).
                 pub const fn adaptive() -> Adaptive {
-                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, true)
+                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, &NOMINAL, &LOOP, true)
                 }
                 /// The fixed nominal PD loop (Fig. 11), estimator running.
                 pub const fn nominal_pd() -> Adaptive {
-                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, NOMINAL, LOOP, false)
+                    crate::adaptive::AdaptiveController::new(estimator(), &GAINS, &NOMINAL, &LOOP, false)
                 }
             }
         }

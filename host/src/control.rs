@@ -23,7 +23,7 @@ use std::io::{BufRead, Write};
 
 use estimator_codegen::Discretized;
 use runtime::real::Real;
-use runtime::{AdaptiveController, GainSource, Method, Status};
+use runtime::{GainSource, Method, Status};
 
 use crate::engine::{Sample, estimator_for};
 use crate::scenario::host_loop;
@@ -89,7 +89,13 @@ pub fn run<T: Sample + Real, R: BufRead, W: Write>(
         ));
     };
     let (rows, nominal, cfg) = host_loop::<T>(d, cd);
-    let mut ctl = AdaptiveController::new(estimator_for::<T>(d, method), rows, nominal, cfg, adapt);
+    let mut ctl = crate::scenario::HostController::new(
+        estimator_for::<T>(d, method),
+        rows,
+        &nominal,
+        &cfg,
+        adapt,
+    );
     let io = |e: std::io::Error| format!("writing the output: {e}");
     writeln!(output, "theta_m_ref,theta_t_hat,estimate_kg,status").map_err(io)?;
     output.flush().map_err(io)?;

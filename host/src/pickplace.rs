@@ -15,7 +15,7 @@
 use crate::engine::{Sample as Real, estimator_for};
 use crate::scenario::host_loop;
 use estimator_codegen::Discretized;
-use runtime::{AdaptiveController, GainSource, Identification, Status};
+use runtime::{GainSource, Identification, Status};
 use simulator::{Measurement, PlantConfig, Sensor, Simulation};
 
 /// One schedule row.
@@ -231,7 +231,7 @@ pub fn run<T: Real>(
         )
     })?;
     let (rows, nominal, cfg) = host_loop::<T>(d, cd);
-    let mut ctl = AdaptiveController::new(est, rows, nominal, cfg, true);
+    let mut ctl = crate::scenario::HostController::new(est, rows, &nominal, &cfg, true);
     let steps = duration / t;
     if !(steps.is_finite() && steps >= 0.0 && steps <= crate::scenario::MAX_SAMPLES as f64) {
         return Err(format!(

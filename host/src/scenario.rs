@@ -361,7 +361,9 @@ pub fn run<T: Real>(
     let mut sensor = Sensor::try_new(&sc.measurement).map_err(|e| e.to_string())?;
     let est = estimator_for::<T>(d, method);
     let engine = est.filters().engine();
-    let mut controller = match sc.outer {
+    // The loop's table, nominal row and constants (the controller holds
+    // references to them).
+    let host = match sc.outer {
         Loop::Open => None,
         Loop::Pd | Loop::Adaptive => {
             let Some(cd) = d.controller().map_err(|e| e.to_string())? else {
@@ -370,16 +372,18 @@ pub fn run<T: Real>(
                     d.model.file
                 ));
             };
-            let (rows, nominal, cfg) = host_loop::<T>(d, cd);
-            Some(AdaptiveController::new(
-                est.clone(),
-                rows,
-                nominal,
-                cfg,
-                sc.outer == Loop::Adaptive,
-            ))
+            Some(host_loop::<T>(d, cd))
         }
     };
+    let mut controller = host.as_ref().map(|(rows, nominal, cfg)| {
+        HostController::new(
+            est.clone(),
+            rows.as_slice(),
+            nominal,
+            cfg,
+            sc.outer == Loop::Adaptive,
+        )
+    });
     let mut est = est;
     let steps = sc.duration / t;
     if !(steps.is_finite() && steps >= 0.0 && steps <= MAX_SAMPLES as f64) {
@@ -538,6 +542,11 @@ pub fn computation_delay(d: &Discretized) -> Option<f64> {
         .map(|c| c.computation_delay)
         .filter(|&tau| tau > 0.0)
 }
+
+/// The host's adaptive controller: room for the exact handover of every row
+/// it runs (firmware sizes it to its model's loop).
+pub type HostController<'a, T, F, B, G, C> =
+    AdaptiveController<'a, T, F, B, G, C, { runtime::gains::HANDOVER_ROWS }>;
 
 /// The runtime's outer-loop data from the build-time design: the rows of
 /// `cd` and `estimator_codegen::constants::loop_values`, the numbers the

@@ -161,12 +161,19 @@ pub struct LoopConfig<T> {
 
 /// The adaptive controller: estimator + gain table + PD law. `G` stores the
 /// table: `&'static [GainRow<T>; N]` in firmware (generated), a `Vec` on a host.
+/// The nominal row and the loop's constants are held by reference too (in
+/// firmware `&'static` to the generated `const`s, in flash), so the state in
+/// RAM is only what changes. `R` is the room for the exact handover's
+/// observers ([`LoopConfig::exact_handover`]): one row of
+/// [`OBSERVER_STATES`] per table row it runs, none where the model's loop
+/// has no exact handover (the generated types size it to the model; at most
+/// [`HANDOVER_ROWS`] rows are run).
 #[derive(Clone, Copy, Debug)]
-pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
+pub struct AdaptiveController<'a, T, F, B, G, C = Config<T>, const R: usize = HANDOVER_ROWS> {
     estimator: Estimator<T, F, B, C>,
     table: G,
-    nominal: GainRow<T>,
-    config: LoopConfig<T>,
+    nominal: &'a GainRow<T>,
+    config: &'a LoopConfig<T>,
     adapt: bool,
     gains: Gains<T>,
     source: GainSource<T>,
@@ -179,7 +186,7 @@ pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
     /// Observer prediction x̂(k|k−1).
     xhat: [T; OBSERVER_STATES],
     /// Each table row's own prediction (exact handover).
-    xrows: [[T; OBSERVER_STATES]; HANDOVER_ROWS],
+    xrows: [[T; OBSERVER_STATES]; R],
     /// Γc low-pass state.
     xf: [T; 2],
     /// The last accepted Γc.
@@ -199,20 +206,22 @@ pub struct AdaptiveController<T, F, B, G, C = Config<T>> {
 }
 
 impl<
+    'a,
     T: Real,
     F: EstimatorFilters<T>,
     B: AsRef<[T]> + AsMut<[T]>,
     G: AsRef<[GainRow<T>]>,
     C: Settings<T>,
-> AdaptiveController<T, F, B, G, C>
+    const R: usize,
+> AdaptiveController<'a, T, F, B, G, C, R>
 {
     /// A controller on the nominal row. `adapt = false` gives the fixed
     /// nominal PD loop (the paper's Fig. 11) with the estimator still running.
     pub const fn new(
         estimator: Estimator<T, F, B, C>,
         table: G,
-        nominal: GainRow<T>,
-        config: LoopConfig<T>,
+        nominal: &'a GainRow<T>,
+        config: &'a LoopConfig<T>,
         adapt: bool,
     ) -> Self {
         Self {
@@ -232,7 +241,7 @@ impl<
             started: false,
             offset: T::ZERO,
             xhat: [T::ZERO; OBSERVER_STATES],
-            xrows: [[T::ZERO; OBSERVER_STATES]; HANDOVER_ROWS],
+            xrows: [[T::ZERO; OBSERVER_STATES]; R],
             xf: [T::ZERO; 2],
             gamma_held: T::ZERO,
             last_u: T::ZERO,
@@ -272,7 +281,7 @@ impl<
         self.started = false;
         self.offset = T::ZERO;
         self.xhat = [T::ZERO; OBSERVER_STATES];
-        self.xrows = [[T::ZERO; OBSERVER_STATES]; HANDOVER_ROWS];
+        self.xrows = [[T::ZERO; OBSERVER_STATES]; R];
         self.xf = [T::ZERO; 2];
         self.gamma_held = T::ZERO;
         self.last_u = T::ZERO;
@@ -308,16 +317,16 @@ impl<
             return T::ZERO;
         }
         let r = match row {
-            Some(i) => self.table.as_ref().get(i).unwrap_or(&self.nominal),
-            None => &self.nominal,
+            Some(i) => self.table.as_ref().get(i).unwrap_or(self.nominal),
+            None => self.nominal,
         };
         r.observer.correction(xc)
     }
 
     fn row_ref(&self) -> &GainRow<T> {
         match self.row {
-            Some(i) => self.table.as_ref().get(i).unwrap_or(&self.nominal),
-            None => &self.nominal,
+            Some(i) => self.table.as_ref().get(i).unwrap_or(self.nominal),
+            None => self.nominal,
         }
     }
 
@@ -365,7 +374,7 @@ impl<
                 T::ZERO,
             ];
             self.xf = [gamma_in, gamma_in];
-            self.xrows = [self.xhat; HANDOVER_ROWS];
+            self.xrows = [self.xhat; R];
             self.last_u = th;
         }
 
@@ -373,7 +382,7 @@ impl<
         let mut xc = self.xhat;
         // Every row's own observer (exact handover), corrected in place.
         let rows = if self.config.exact_handover && self.config.structure == Structure::Observer {
-            self.table.as_ref().len().min(HANDOVER_ROWS)
+            self.table.as_ref().len().min(R).min(HANDOVER_ROWS)
         } else {
             0
         };
@@ -435,7 +444,7 @@ impl<
             if let Some((row, g)) = chosen {
                 let before = Self::law(self.gains, theta_t_ref, theta_hat, rate)
                     - self.correction(self.row, &xc);
-                if let Some(own) = row.filter(|&i| i < rows).map(|i| self.xrows[i]) {
+                if let Some(&own) = row.filter(|&i| i < rows).and_then(|i| self.xrows.get(i)) {
                     xc = own;
                     (theta_hat, rate) = tip_estimate(&xc);
                 }

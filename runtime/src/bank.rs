@@ -185,8 +185,8 @@ pub fn update<T: Real>(
     }
     let mut total = T::ZERO;
     for (j, ((hyp, st), sum)) in modes
-        .chunks(n)
-        .zip(state.chunks_mut(n))
+        .chunks_exact(n)
+        .zip(state.chunks_exact_mut(n))
         .zip(sums.iter_mut())
         .enumerate()
     {
@@ -451,7 +451,7 @@ pub fn rest<T: Real>(
     }
     let r0 = row as usize;
     let from = modes.get(r0.saturating_mul(n)..r0.saturating_mul(n).saturating_add(n));
-    for (hyp, st) in modes.chunks(n).zip(state.chunks_mut(n)) {
+    for (hyp, st) in modes.chunks_exact(n).zip(state.chunks_exact_mut(n)) {
         for (k, (m, s)) in hyp.iter().zip(st.iter_mut()).enumerate() {
             let y = match (from.and_then(|f| f.get(k)), observer.get(k)) {
                 (Some(mf), Some(o)) => outputs(mf, *o),

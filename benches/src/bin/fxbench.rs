@@ -448,9 +448,9 @@ fn sizes() {
     );
     println!();
     println!(
-        "| adaptive controller (runtime::adaptive) | type | AdaptiveController B | of which Estimator B | gain table reference B (the table, in flash) | LoopConfig B | nominal Gains B | controller's own state B |"
+        "| adaptive controller (runtime::adaptive) | type | AdaptiveController B | of which Estimator B | references to GAINS, NOMINAL and LOOP B (those in flash) | controller's own state B |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|");
     macro_rules! adaptive {
         ($name:ident) => {{
             use runtime::models::$name as m;
@@ -458,17 +458,20 @@ fn sizes() {
                 ($t:ident) => {{
                     let a = size_of::<m::$t::Adaptive>();
                     let e = size_of::<m::$t::Estimator>();
-                    // The controller holds `&'static` GAINS (flash), not a copy.
-                    let g = size_of::<&'static [runtime::GainRow<$t>; m::$t::GAINS.len()]>();
-                    let table = size_of_val(&m::$t::GAINS);
-                    let l = size_of::<runtime::LoopConfig<$t>>();
-                    let n = size_of::<runtime::Gains<$t>>();
+                    // The controller holds `&'static`s to GAINS, NOMINAL and
+                    // LOOP (flash), not copies.
+                    let g = size_of::<&'static [runtime::GainRow<$t>; m::$t::GAINS.len()]>()
+                        + size_of::<&'static runtime::GainRow<$t>>()
+                        + size_of::<&'static runtime::LoopConfig<$t>>();
+                    let flash = size_of_val(&m::$t::GAINS)
+                        + size_of_val(&m::$t::NOMINAL)
+                        + size_of_val(&m::$t::LOOP);
                     println!(
-                        "| {} | {} | {a} | {e} | {g} ({} rows, {table} B) | {l} | {n} | {} |",
+                        "| {} | {} | {a} | {e} | {g} ({} rows; {flash} B) | {} |",
                         stringify!($name),
                         stringify!($t),
                         m::$t::GAINS.len(),
-                        a - e - g - l - n
+                        a - e - g
                     );
                 }};
             }
