@@ -143,8 +143,8 @@ want=$(awk '$1=="digest"{print $3}' "$here/../qemu-m4f/expected.txt")
 # (-singlestep until QEMU 8.1, -accel tcg,one-insn-per-tb=on since.)
 major=$(qemu-system-arm --version | sed -n 's/.*version \([0-9]*\)\..*/\1/p')
 if [ "${major:-0}" -ge 9 ]; then one=(-accel tcg,one-insn-per-tb=on); else one=(-singlestep); fi
-# -Os as the Rust firmware's opt-level "s", and -O2.
-for opt in -Os -O2; do
+# -Os (size), -O2, and -O3 as the Rust firmware's opt-level 3.
+for opt in -Os -O2 -O3; do
   "${arm[@]}" "$opt" -std=c99 -Wall -Wextra -Werror -I"$x" -c "$here/bench.c" -o "$work/bench.o"
   "${arm[@]}" "$opt" -std=c99 -Wall -Wextra -Werror -pedantic -I"$x" -c "$x/flexid_$model.c" -o "$work/bench_lib.o"
   "${arm[@]}" --specs=rdimon.specs -nostartfiles -T "$here/link.ld" \
@@ -194,7 +194,7 @@ if [ -f "$rust_elf" ]; then
     -d exec,nochain -D "$work/exec.log" -kernel "$rust_elf" >"$work/rust.txt" || true
   wait "$counter" || true
   instr=$(cat "$work/count.txt")
-  echo "Rust firmware (firmware/qemu-m4f, opt-level s): $instr instructions for 1001 samples, $((instr / 1001)) per sample (with its digest and checks)"
+  echo "Rust firmware (firmware/qemu-m4f, opt-level 3): $instr instructions for 1001 samples, $((instr / 1001)) per sample (with its digest and checks)"
 else
   echo "(firmware/qemu-m4f not built: the Rust firmware's count is skipped)"
 fi
