@@ -13,6 +13,12 @@ B="$CARGO_TARGET_DIR/release/fxbench"
 "$B" callgrind > "$OUT/callgrind.md"
 "$B" scaling > "$OUT/scaling.md"
 "$B" throughput > "$OUT/throughput.md"
-CARGO_TARGET_DIR="$CARGO_TARGET_DIR/footprint-m4f" benches/footprint-m4f/measure.sh > "$OUT/footprint-m4f.md"
+CARGO_TARGET_DIR="$CARGO_TARGET_DIR/firmware" benches/footprint-m4f/measure.sh > "$OUT/footprint-m4f.md"
+# Table 8 (2000 seeds) beside the paper's loop in NumPy, vectorised over
+# seeds, in one sitting; numpy in a virtual environment of its own.
+cargo build -q --release -p flexid-cli
+venv="$CARGO_TARGET_DIR/numpy-venv"
+[ -x "$venv/bin/python" ] || { python3 -m venv "$venv" && "$venv/bin/pip" install -q "numpy>=1.21"; }
+"$venv/bin/python" benches/numpy_table8.py --seeds 2000 --flexid "$CARGO_TARGET_DIR/release/flexid" > "$OUT/numpy-table8.md"
 cargo bench -q -p benches --bench estimator > "$OUT/divan.txt"
 echo "results in $OUT"

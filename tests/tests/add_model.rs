@@ -4,6 +4,11 @@
 //! uses the new module is built against it, run, and must print the module's
 //! estimate.
 //! Also: a broken model file fails the build with the file, key and reason.
+//!
+//! Both build the runtime's generator in the firmware profile (minutes on 2
+//! cores from an empty target dir), so they are `#[ignore]`d by the README's
+//! test command; `.ci/run` runs them (`cargo test -p tests --test add_model
+//! -- --ignored`), before the Cortex-M4F images that reuse that build.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -76,8 +81,14 @@ fn cargo(krate: &Path, models: &Path, target: &Path, args: &[&str]) -> std::proc
         .env("FLEXID_MODELS_DIR", models)
         .env("CARGO_TARGET_DIR", target)
         // A throw-away build: no incremental cache (disk on CI machines is
-        // small).
+        // small), and the probe itself unoptimised (its own code and the
+        // runtime's generated modules; the build script and its generator
+        // keep the profile's build-override, shared with the firmware:
+        // the root's opt-level and codegen-units do not reach them, its
+        // `lto` does, so that stays).
         .env("CARGO_INCREMENTAL", "0")
+        .env("CARGO_PROFILE_RELEASE_OPT_LEVEL", "0")
+        .env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "16")
         .output()
         .unwrap()
 }
@@ -120,6 +131,7 @@ cutoff = 12.0
 "#;
 
 #[test]
+#[ignore = "slow (builds the generator); run by .ci/run: cargo test -p tests --test add_model -- --ignored"]
 fn a_new_model_file_becomes_a_module() {
     let dir = scratch("ok");
     let models = dir.join("models");
@@ -154,6 +166,7 @@ fn a_new_model_file_becomes_a_module() {
 }
 
 #[test]
+#[ignore = "slow (builds the generator); run by .ci/run: cargo test -p tests --test add_model -- --ignored"]
 fn a_broken_model_file_fails_the_build_with_its_name_and_key() {
     let dir = scratch("bad");
     let models = dir.join("models");
