@@ -7,8 +7,10 @@
 //!
 //! Both build the runtime's generator in the firmware profile (minutes on 2
 //! cores from an empty target dir), so they are `#[ignore]`d by the README's
-//! test command; `.ci/run` runs them (`cargo test -p tests --test add_model
-//! -- --ignored`), before the Cortex-M4F images that reuse that build.
+//! test command; `.ci/run` runs them (`cargo test --workspace --test
+//! add_model -- --ignored`: with `--workspace` the features are the test
+//! command's, so nothing it built is rebuilt), before the Cortex-M4F images
+//! that reuse the generator's build.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -131,7 +133,7 @@ cutoff = 12.0
 "#;
 
 #[test]
-#[ignore = "slow (builds the generator); run by .ci/run: cargo test -p tests --test add_model -- --ignored"]
+#[ignore = "slow (builds the generator); run by .ci/run: cargo test --workspace --test add_model -- --ignored"]
 fn a_new_model_file_becomes_a_module() {
     let dir = scratch("ok");
     let models = dir.join("models");
@@ -166,7 +168,7 @@ fn a_new_model_file_becomes_a_module() {
 }
 
 #[test]
-#[ignore = "slow (builds the generator); run by .ci/run: cargo test -p tests --test add_model -- --ignored"]
+#[ignore = "slow (builds the generator); run by .ci/run: cargo test --workspace --test add_model -- --ignored"]
 fn a_broken_model_file_fails_the_build_with_its_name_and_key() {
     let dir = scratch("bad");
     let models = dir.join("models");
