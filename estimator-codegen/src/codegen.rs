@@ -474,14 +474,7 @@ fn float_module(ft: FloatType, d: &Discretized) -> TokenStream {
             let (g0, g1) = (lit(pgam[0]), lit(pgam[1]));
             let fault = Literal::u32_unsuffixed(lv.fault_samples);
             let exact = lv.exact_handover;
-            // The room for the exact handover's observers: every row it runs
-            // (at most HANDOVER_ROWS), none without it.
-            let handover = if exact {
-                cd.rows.len().min(crate::controller::HANDOVER_ROWS)
-            } else {
-                0
-            };
-            let handover = Literal::usize_unsuffixed(handover);
+            let handover = Literal::usize_unsuffixed(crate::controller::handover_rows(cd));
             let nom_doc = format!(
                 " The nominal row, designed at {} kg (§4.4), verified on the arm at every payload of the table.",
                 c.nominal_payload

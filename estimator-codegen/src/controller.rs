@@ -106,6 +106,17 @@ pub const ONE_MODE_STATES: usize = 6;
 /// many (`runtime::gains::HANDOVER_ROWS`).
 pub const HANDOVER_ROWS: usize = model_derive::model::MODAL_MAX_ROWS;
 
+/// The rows whose observers the runtime runs for the exact handover: every
+/// row of a modal table (at most [`HANDOVER_ROWS`]), none otherwise. The
+/// generated controller's state has room for exactly these.
+pub fn handover_rows(cd: &ControllerDesign) -> usize {
+    if cd.structure == model_derive::Structure::Modal {
+        cd.rows.len().min(HANDOVER_ROWS)
+    } else {
+        0
+    }
+}
+
 /// The most damping ratio the loop may take from a mode of a verification
 /// plant: every closed-loop pole must be at least as damped as
 /// ζ_plant − `DAMPING_MARGIN`.

@@ -109,10 +109,7 @@ fn layout(fields: &[(usize, usize)]) -> usize {
 /// table that asks for it (the modal structure), else 1 (room kept, unused:
 /// C has no empty arrays).
 fn handover_rows(design: Option<&crate::controller::ControllerDesign>) -> usize {
-    match design {
-        Some(cd) if cd.structure == model_derive::Structure::Modal => cd.rows.len().max(1),
-        _ => 1,
-    }
+    design.map_or(0, crate::controller::handover_rows).max(1)
 }
 
 fn state_sizes(
