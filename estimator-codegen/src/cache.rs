@@ -6,9 +6,11 @@
 //! Off unless a program turns it on ([`enable`]): the build script of the
 //! runtime never caches, the `flexid` CLI does (in `$FLEXID_CACHE_DIR`,
 //! else `$XDG_CACHE_HOME/flexid`, else `~/.cache/flexid`; `FLEXID_CACHE=off`
-//! turns it off). The key is the model itself (its validated content,
+//! turns it off), and so does the Python package, keyed by its extension
+//! module ([`enable_for`]). The key is the model itself (its validated content,
 //! file name included: errors and reports name it), [`FORMAT`], the crate's
-//! version and the running executable's size and modification time, so a
+//! version and the size and modification time of the binary the design
+//! code lives in (the running executable, or the extension module), so a
 //! rebuilt binary — whose design code may have changed — never reads an
 //! old design. Only verified designs are kept; a file whose `[controller]`
 //! cannot be met is designed (and refused) every time. A cache entry that
@@ -28,20 +30,27 @@ pub const FORMAT: u32 = 2;
 static DIR: OnceLock<(PathBuf, String)> = OnceLock::new();
 
 /// Turns the cache on in `dir` for this process (once; `false` if it was
-/// on already). The executable's identity is taken now.
+/// on already, or the executable cannot be identified). The executable's
+/// identity is taken now.
 pub fn enable(dir: PathBuf) -> bool {
-    let exe = std::env::current_exe()
-        .and_then(std::fs::metadata)
-        .map(|m| {
-            let t = m
-                .modified()
-                .ok()
-                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
-                .map_or(0, |d| d.as_nanos());
-            format!("{}-{t}", m.len())
-        })
-        .unwrap_or_default();
-    DIR.set((dir, exe)).is_ok()
+    std::env::current_exe().is_ok_and(|exe| enable_for(dir, &exe))
+}
+
+/// [`enable`] keyed by `binary`, the file the design code was loaded from
+/// when that is not the running executable (a Python extension module,
+/// whose executable is the interpreter). `false`, and the cache stays off,
+/// when `binary` cannot be identified: an entry of unknown provenance
+/// could be an older design.
+pub fn enable_for(dir: PathBuf, binary: &Path) -> bool {
+    let Ok(m) = std::fs::metadata(binary) else {
+        return false;
+    };
+    let t = m
+        .modified()
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
+    DIR.set((dir, format!("{}-{t}", m.len()))).is_ok()
 }
 
 /// The directory the `flexid` CLI caches in: `$FLEXID_CACHE_DIR`, else

@@ -582,6 +582,16 @@ fn reproduce(
 }
 
 /// The native module.
+/// Turns the design cache on, keyed by this extension module (`path`, its
+/// file) as the CLI's is by its executable: a command that needs a
+/// controller designed before reads it back. The directory and
+/// `FLEXID_CACHE=off` are the CLI's. Returns whether it is on.
+#[pyfunction]
+fn _enable_cache(path: PathBuf) -> bool {
+    estimator_codegen::cache::default_dir()
+        .is_some_and(|dir| estimator_codegen::cache::enable_for(dir, &path))
+}
+
 #[pymodule]
 fn _flexid(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
@@ -590,6 +600,7 @@ fn _flexid(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(estimate, m)?)?;
     m.add_function(wrap_pyfunction!(reproduce, m)?)?;
+    m.add_function(wrap_pyfunction!(_enable_cache, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -271,6 +271,35 @@ def test_reproduce_equals_flexid_reproduce(tmp_path):
         flexid.reproduce(["99"])
 
 
+# ---- the design cache ------------------------------------------------------
+
+def test_designed_controller_is_cached_like_the_cli(tmp_path):
+    # A fresh interpreter per run: the cache is keyed by the extension
+    # module, so the second process reads the first one's design back.
+    script = (
+        "import flexid\n"
+        "m = flexid.Model.from_file('lab_arm')\n"
+        "r = flexid.simulate(m, 0.1, loop='adaptive', reference='step:1')\n"
+        "print(r.estimate_kg, r.converged)\n"
+    )
+
+    def run(**env):
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             env=dict(os.environ, **env))
+        assert out.returncode == 0, out.stderr
+        return out.stdout
+
+    cache = tmp_path / "cache"
+    first = run(FLEXID_CACHE_DIR=str(cache))
+    entries = sorted(p.name for p in cache.glob("*.json"))
+    assert len(entries) == 1 and entries[0].startswith("lab_arm-")
+    assert run(FLEXID_CACHE_DIR=str(cache)) == first
+    assert sorted(p.name for p in cache.glob("*.json")) == entries
+    off = tmp_path / "off"
+    assert run(FLEXID_CACHE_DIR=str(off), FLEXID_CACHE="off") == first
+    assert not off.exists()
+
+
 # ---- threads ---------------------------------------------------------------
 
 def test_threads_give_the_same_numbers(lab_arm):

@@ -39,6 +39,10 @@ __all__ = [
 
 __version__ = _flexid.__version__
 
+# Designed outer loops are kept between runs, as the CLI keeps them, keyed
+# by this extension module's file (``FLEXID_CACHE=off`` turns it off).
+_flexid._enable_cache(_flexid.__file__)
+
 
 def _arrays(value: Any) -> Any:
     """JSON → Python with every list of numbers (a polynomial, a section, a
