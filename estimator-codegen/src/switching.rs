@@ -100,6 +100,7 @@ pub fn switched_step(
     const N: usize = crate::controller::OBSERVER_STATES;
     let steps = (duration / plant.period).round().max(0.0) as usize;
     let mut x = nalgebra::DVector::<f64>::zeros(plant.order());
+    let mut next = x.clone();
     // From rest: the runtime's first-sample initialisation gives zeros.
     let mut xhat = [0.0; N];
     let mut xhat2 = [0.0; N];
@@ -156,7 +157,14 @@ pub fn switched_step(
             p[1][0] * xf[0] + p[1][1] * xf[1] + g[1] * gamma_c,
         ];
         // The plant holds the previous output for the computational delay.
-        x = &plant.phi * &x + &plant.gamma * u + &plant.gamma_prev * u_prev;
+        // x ← Φx + Γu + Γ_prev u_prev, in nalgebra's order of operations
+        // (bit for bit `&Φ * &x + &Γ * u + &Γ_prev * u_prev`), without
+        // allocating.
+        simulator::mul_into(&plant.phi, x.as_slice(), next.as_mut_slice());
+        for ((v, g), gp) in next.iter_mut().zip(&plant.gamma).zip(&plant.gamma_prev) {
+            *v = (*v + g * u) + gp * u_prev;
+        }
+        std::mem::swap(&mut x, &mut next);
         u_prev = u;
     }
     track.finish(steps, plant.period)

@@ -325,16 +325,47 @@ impl ClosedLoop {
     /// settling of the true tip angle, sampled every T.
     pub fn step(&self, angle: f64, duration: f64) -> StepMetrics {
         let steps = (duration / self.period).round().max(0.0) as usize;
-        let mut x = DVector::<f64>::zeros(self.a.nrows());
+        let n = self.a.nrows();
+        let mut x = DVector::<f64>::zeros(n);
+        let mut next = DVector::<f64>::zeros(n);
         let bu = &self.b * angle;
         let mut track = StepTracker::new(angle);
         for k in 0..=steps {
             if !track.push(k, self.theta_t.dot(&x)) {
                 break;
             }
-            x = &self.a * &x + &bu;
+            mul_into(&self.a, x.as_slice(), next.as_mut_slice());
+            for (v, b) in next.iter_mut().zip(bu.iter()) {
+                *v += b;
+            }
+            std::mem::swap(&mut x, &mut next);
         }
         track.finish(steps, self.period)
+    }
+}
+
+/// `y = a x` without allocating, bit for bit nalgebra's `&a * &x` (its
+/// gemv: y = a₀x₀, then y += aⱼxⱼ column by column): the step simulations
+/// of the design's verification run it thousands of times per candidate.
+pub fn mul_into(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
+    let n = a.nrows();
+    assert!(
+        a.ncols() == x.len() && y.len() == n,
+        "mul_into: dimensions mismatch"
+    );
+    let cols = a.as_slice();
+    let Some((&x0, rest)) = x.split_first() else {
+        y.fill(0.0);
+        return;
+    };
+    for (v, c) in y.iter_mut().zip(&cols[..n]) {
+        *v = c * x0;
+    }
+    for (j, &xj) in rest.iter().enumerate() {
+        let col = &cols[(j + 1) * n..(j + 2) * n];
+        for (v, c) in y.iter_mut().zip(col) {
+            *v = c * xj + *v;
+        }
     }
 }
 
