@@ -118,7 +118,12 @@ pub enum Rearm {
 pub struct Move {
     /// The move's start, s.
     pub start_s: f64,
-    /// The payload during the move, kg.
+    /// The payload the move starts with, kg. A payload that changes later
+    /// without a new reference (a grasp or a release at rest, before the
+    /// next move) belongs to the next move: from that sample on, this
+    /// move's identification fields (`estimate_kg`, `error_pct`,
+    /// `identified_at_s`, `rearm`, `switch_bump_rad`) stay as they were,
+    /// and an identification or a rearm that follows is the next move's.
     pub payload_kg: f64,
     /// The payload the gains use at the move's end, kg (None: nominal).
     pub estimate_kg: Option<f64>,
@@ -256,6 +261,11 @@ pub fn run<T: Real>(
     let mut prev_source_sample: Option<u32> = None;
     let mut fault_s = None;
     let mut rejected = 0usize;
+    // The payload changed at rest since the current move started: its
+    // identification is the next move's (see `Move::payload_kg`).
+    let mut at_rest_change = false;
+    let mut pending_rearm: Option<(&'static str, f64)> = None;
+    let mut pending_identified: Option<f64> = None;
     let close = |m: &mut Move, peak: f64, last_outside: Option<f64>, end: f64| {
         m.overshoot_pct = (100.0 * (peak - 1.0)).max(0.0);
         m.settling_s = match last_outside {
@@ -286,21 +296,23 @@ pub fn run<T: Real>(
                 peak = f64::NEG_INFINITY;
                 last_outside = None;
                 last_step_k = Some(k);
+                let (rearm_why, rearm_at) = pending_rearm.take().unzip();
                 moves.push(Move {
                     start_s: t_now,
                     payload_kg: payload,
                     estimate_kg: None,
                     error_pct: None,
-                    identified_at_s: None,
+                    identified_at_s: pending_identified.take(),
                     overshoot_pct: 0.0,
                     settling_s: None,
-                    rearm: None,
-                    rearm_at_s: None,
+                    rearm: rearm_why,
+                    rearm_at_s: rearm_at,
                     switch_bump_rad: None,
                 });
-            } else if let Some(m) = moves.last_mut() {
-                // A payload change without a new reference: part of this move.
-                m.payload_kg = payload;
+                at_rest_change = false;
+            } else if changed && !moves.is_empty() {
+                // A payload change without a new reference: the next move's.
+                at_rest_change = true;
             }
             next_row += 1;
         }
@@ -329,13 +341,19 @@ pub fn run<T: Real>(
                 if why == Identification::ChangeDetected {
                     detections.push(t_now);
                 }
-                if m.rearm.is_none() {
+                if at_rest_change {
+                    pending_rearm.get_or_insert((why.as_str(), t_now));
+                } else if m.rearm.is_none() {
                     m.rearm = Some(why.as_str());
                     m.rearm_at_s = Some(t_now);
                 }
             }
-            if conv && !prev_status_conv && m.identified_at_s.is_none() {
-                m.identified_at_s = Some(t_now);
+            if conv && !prev_status_conv {
+                if at_rest_change {
+                    pending_identified.get_or_insert(t_now);
+                } else if m.identified_at_s.is_none() {
+                    m.identified_at_s = Some(t_now);
+                }
             }
             let d2 = (u - 2.0 * u_hist[0] + u_hist[1]).abs();
             let mut switched = false;
@@ -343,12 +361,15 @@ pub fn run<T: Real>(
                 payload: p, sample, ..
             } = out.source
             {
-                m.estimate_kg = Some(p.to_f64());
-                m.error_pct = Some(100.0 * (p.to_f64() - m.payload_kg) / m.payload_kg);
-                if prev_source_sample != Some(sample) {
+                let new_switch = prev_source_sample != Some(sample);
+                if new_switch {
                     switched = true;
                     prev_source_sample = Some(sample);
-                    if d2.is_finite() {
+                }
+                if !at_rest_change {
+                    m.estimate_kg = Some(p.to_f64());
+                    m.error_pct = Some(100.0 * (p.to_f64() - m.payload_kg) / m.payload_kg);
+                    if new_switch && d2.is_finite() {
                         m.switch_bump_rad = Some(m.switch_bump_rad.unwrap_or(0.0).max(d2));
                     }
                 }

@@ -299,3 +299,63 @@ fn the_observer_corrects_every_mode_of_a_multi_mode_bank() {
     assert!(with < 0.7, "{with}");
     assert!(without > 2.0 * with, "{without} against {with}");
 }
+
+/// A payload changed at rest (a grasp after the return move, before the
+/// next move) belongs to the next move: the return move keeps its own
+/// payload and the estimate it was identified with, and the rearm at the
+/// grasp, with the identification that follows, is the next move's.
+#[test]
+fn a_payload_changed_at_rest_is_booked_to_the_next_move() {
+    let d = pick_place_arm();
+    let schedule = parse_schedule(
+        "t,theta_t_ref,payload_kg\n0,1,0.06\n2,0,\n3,0,0.15\n4,1,\n",
+        "grasp_at_rest.csv",
+    )
+    .unwrap();
+    let mut plant = simulator::PlantConfig::new(
+        d.model.plant_beam(),
+        0.06,
+        simulator::PlantKind::Distributed(flexid::tablepp::MODES),
+    );
+    plant.modal_damping = flexid::tablepp::DAMPING;
+    plant.motor_time_constant = d.model.controller.as_ref().unwrap().motor_time_constant;
+    let measurement = simulator::Measurement {
+        noise_variance: flexid::tablepp::NOISE_VARIANCE,
+        seed: 7,
+        encoder_step: Some(flexid::tablepp::ENCODER_STEP),
+    };
+    let o = flexid::pickplace::run::<f64>(
+        &d,
+        &plant,
+        &schedule,
+        6.0,
+        &measurement,
+        Rearm::Caller,
+        false,
+    )
+    .unwrap();
+    assert_eq!(o.moves.len(), 3, "{:?}", o.moves);
+    let (back, next) = (&o.moves[1], &o.moves[2]);
+    assert_eq!(back.payload_kg, 0.06, "{back:?}");
+    assert_eq!(back.rearm, None, "{back:?}");
+    let e = back
+        .error_pct
+        .expect("the return move runs on identified gains");
+    assert!(
+        e.abs() <= 2.0,
+        "the return move is judged by its own payload: {back:?}"
+    );
+    assert_eq!(next.payload_kg, 0.15, "{next:?}");
+    assert_eq!(next.rearm, Some("caller"), "{next:?}");
+    assert!((next.rearm_at_s.unwrap() - 3.0).abs() < 1e-9, "{next:?}");
+    // Identified after the grasp (here from the return move's tail, at
+    // rest, 3.91 s): the estimate is the grasped payload's (booked against
+    // 0.06 kg it would read +144 %); its accuracy at rest is not this
+    // test's subject (the cycles above assert the goals).
+    let at = next
+        .identified_at_s
+        .expect("the grasped payload is identified");
+    assert!(at > 3.0, "{next:?}");
+    let e = next.error_pct.unwrap();
+    assert!(e.abs() <= 5.0, "{next:?}");
+}
