@@ -214,8 +214,7 @@ pub fn place(mm: &ModalModel, poles: &[Complex<f64>], period: f64) -> Option<DVe
     let phi = DMatrix::from_fn(np, np, |i, j| mm.phi[(idx[i], idx[j])]);
     let gam = DVector::from_fn(np, |i, _| mm.gamma[idx[i]]);
     let cl = &phi - &gam * &kp;
-    let got: Vec<Complex<f64>> = cl
-        .complex_eigenvalues()
+    let got: Vec<Complex<f64>> = simulator::eigenvalues(&cl)
         .iter()
         .map(|z| (z - 1.0) / period)
         .collect();
@@ -318,7 +317,7 @@ pub fn modal_row(
     c[(1, 5)] = 1.0;
     let err = (DMatrix::<f64>::identity(n, n) - &l * &c) * &mm.phi;
     let (omega_d, zeta_d) =
-        crate::controller::slowest_pole(err.complex_eigenvalues().iter().copied(), model.period)?;
+        crate::controller::slowest_pole(simulator::eigenvalues(&err).into_iter(), model.period)?;
     let obs = ObserverDesign {
         omega_d,
         zeta_d,

@@ -44,7 +44,7 @@
 
 use crate::controller::{ObserverDesign, Prefilter};
 use model_derive::gains::Gains;
-use simulator::{SampledPlant, StepMetrics, StepTracker};
+use simulator::{SampledPlant, Spec, StepMetrics, StepTracker};
 
 /// Switch times verified, multiples of the settling time t_s. The paper's
 /// runs converge in 0.1–0.4 s for t_s = 1 s; on the arm (distributed beam,
@@ -96,6 +96,20 @@ pub fn switched_step(
     angle: f64,
     duration: f64,
 ) -> StepMetrics {
+    switched_step_until(plant, from, second, switch_sample, angle, duration, None)
+}
+
+/// [`switched_step`], ending as soon as the step is sure to fail `spec`
+/// (`simulator::ClosedLoop::step_until`).
+pub fn switched_step_until(
+    plant: &SampledPlant,
+    from: SwitchFrom<'_>,
+    second: SwitchRow<'_>,
+    switch_sample: usize,
+    angle: f64,
+    duration: f64,
+    spec: Option<Spec>,
+) -> StepMetrics {
     let (prefilter, first, offset_decay) = (from.prefilter, from.nominal, from.offset_decay);
     const N: usize = crate::controller::OBSERVER_STATES;
     let steps = (duration / plant.period).round().max(0.0) as usize;
@@ -111,7 +125,9 @@ pub fn switched_step(
     let mut row = first;
     let mut track = StepTracker::new(angle);
     for k in 0..=steps {
-        if !track.push(k, plant.theta_t.dot(&x)) {
+        if !track.push(k, plant.theta_t.dot(&x))
+            || spec.is_some_and(|s| track.fails(k, plant.period, s))
+        {
             break;
         }
         let theta_m = plant.theta_m.dot(&x);

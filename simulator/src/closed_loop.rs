@@ -297,7 +297,7 @@ impl ClosedLoop {
             min_damping: f64::INFINITY,
             min_damping_omega: 0.0,
         };
-        for z in self.a.complex_eigenvalues().iter() {
+        for z in &eigenvalues(&self.a) {
             let r = z.norm();
             let s = z.ln() / t;
             let omega = s.im.abs();
@@ -315,7 +315,8 @@ impl ClosedLoop {
                 out.min_damping_omega = omega;
             }
         }
-        if !out.spectral_radius.is_finite() {
+        if !out.spectral_radius.is_finite() || !out.min_damping.is_finite() {
+            out.spectral_radius = f64::INFINITY;
             out.min_damping = f64::NEG_INFINITY;
         }
         out
@@ -324,6 +325,14 @@ impl ClosedLoop {
     /// Step of θt_ref = `angle` from rest, `duration` s: overshoot and 2 %
     /// settling of the true tip angle, sampled every T.
     pub fn step(&self, angle: f64, duration: f64) -> StepMetrics {
+        self.step_until(angle, duration, None)
+    }
+
+    /// [`step`](Self::step), ending as soon as the step is sure to fail
+    /// `spec` (see [`Spec`]): then the metrics are those of the samples run
+    /// and fail it too. A search that rejects most candidates pays only
+    /// for the samples that reject them.
+    pub fn step_until(&self, angle: f64, duration: f64, spec: Option<Spec>) -> StepMetrics {
         let steps = (duration / self.period).round().max(0.0) as usize;
         let n = self.a.nrows();
         let mut x = DVector::<f64>::zeros(n);
@@ -331,7 +340,9 @@ impl ClosedLoop {
         let bu = &self.b * angle;
         let mut track = StepTracker::new(angle);
         for k in 0..=steps {
-            if !track.push(k, self.theta_t.dot(&x)) {
+            if !track.push(k, self.theta_t.dot(&x))
+                || spec.is_some_and(|s| track.fails(k, self.period, s))
+            {
                 break;
             }
             mul_into(&self.a, x.as_slice(), next.as_mut_slice());
@@ -341,6 +352,39 @@ impl ClosedLoop {
             std::mem::swap(&mut x, &mut next);
         }
         track.finish(steps, self.period)
+    }
+}
+
+/// QR sweeps per state the closed loop's Schur decomposition may take
+/// before [`eigenvalues`] gives it up (converging takes a few per
+/// eigenvalue; nalgebra's own `complex_eigenvalues` has no bound, and on
+/// some closed loops of the design's search it never ends).
+pub const SCHUR_SWEEPS_PER_STATE: usize = 100;
+
+/// The eigenvalues of `a`: nalgebra's Schur decomposition (the values
+/// `complex_eigenvalues` gives, bit for bit, where it converges) within
+/// [`SCHUR_SWEEPS_PER_STATE`]·n sweeps, else faer's eigenvalue solver,
+/// else NaN (which [`ClosedLoop::poles`] reports as unstable: never a
+/// hang, never a pass).
+pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<nalgebra::Complex<f64>> {
+    let n = a.nrows();
+    let nan = || vec![nalgebra::Complex::new(f64::NAN, f64::NAN); n];
+    if n == 0 || a.ncols() != n || a.iter().any(|v| !v.is_finite()) {
+        return nan();
+    }
+    if let Some(s) = a
+        .clone()
+        .try_schur(f64::EPSILON, SCHUR_SWEEPS_PER_STATE * n)
+    {
+        return s.complex_eigenvalues().iter().copied().collect();
+    }
+    let f = faer::Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+    match f.eigenvalues() {
+        Ok(ev) if ev.len() == n => ev
+            .into_iter()
+            .map(|c| nalgebra::Complex::new(c.re, c.im))
+            .collect(),
+        _ => nan(),
     }
 }
 
@@ -367,6 +411,17 @@ pub fn mul_into(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
             *v = c * xj + *v;
         }
     }
+}
+
+/// A step specification: overshoot at most `overshoot_pct` and 2 %
+/// settling by `settle_by_s` (s from the step), as the verification
+/// checks it on [`StepMetrics`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spec {
+    /// Largest overshoot, %.
+    pub overshoot_pct: f64,
+    /// Latest 2 % settling, s.
+    pub settle_by_s: f64,
 }
 
 /// Overshoot and 2 % settling of a step response fed sample by sample
@@ -407,6 +462,16 @@ impl StepTracker {
             }
         }
         true
+    }
+
+    /// Whether the samples so far (the last one `k`, T = `period`) already
+    /// fail `spec`, whatever follows: the overshoot is over its limit, or
+    /// sample `k` is outside the 2 % band after the settling allowed
+    /// (the same arithmetic as [`finish`](Self::finish)'s metrics).
+    pub fn fails(&self, k: usize, period: f64, spec: Spec) -> bool {
+        self.angle != 0.0
+            && ((100.0 * (self.max_ratio - 1.0)).max(0.0) > spec.overshoot_pct
+                || (self.last_outside == Some(k) && k as f64 * period > spec.settle_by_s))
     }
 
     /// The metrics of samples 0..=`steps`, T = `period`.
