@@ -494,9 +494,7 @@ pub struct Estimator {
     pub change_detection: bool,
     /// The level T = Δ̂²/σ̂² a change must reach (default
     /// [`DEFAULT_CHANGE_THRESHOLD`]; χ²₁ without a change on white noise).
-    /// Higher: fewer false alarms, later detection (measured on the arm,
-    /// README "Pick and place": 20 → 3 false alarms in 360 moves, 95 % of
-    /// changes detected within 0.28 s; 200 → none, 0.50 s).
+    /// Higher: fewer false alarms, later detection (BENCHMARKS §17).
     pub change_threshold: f64,
     /// s (default [`DEFAULT_CHANGE_WINDOW`]). oe: no decision before this
     /// much of a move has been seen (the first samples of a step are the
@@ -514,9 +512,7 @@ pub struct Estimator {
     /// off, the predictors start at rest). Shorter: it follows the arm
     /// closer and averages less of the gauge's noise. Longer than a few
     /// tenths of a second it follows the nearest hypothesis's model (up to
-    /// half a grid step off the payload) for too long (`lab_arm_eight_mass`
-    /// on the pick-and-place cycle: 117 of 120 moves within 1 % at 0.1 s,
-    /// 27 at 1 s).
+    /// half a grid step off the payload) for too long (BENCHMARKS §17).
     pub observer_time: f64,
     /// Number K of payload hypotheses of the output-error bank (default 20;
     /// 40 with `beam_model = "distributed"`).

@@ -306,13 +306,10 @@ fn predictor_state<T: Real>(m: &BankMode<T>, y: [T; 2]) -> ObserverState<T> {
 ///
 /// Every mode, not the first alone: modes left to run as predictors keep
 /// the ringing of their own mismatch with the arm, the residual puts it
-/// into the corrected mode, and [`rest`] hands it to every hypothesis.
-/// Measured on `lab_arm_eight_mass` (3 loaded modes and a residual one,
-/// 240 pick-and-place moves): the first mode corrected alone, 107 within
-/// 1 %; at rest, 159; every mode, 230. The time constant should stay well
-/// under the bank's horizon: the observer runs the nearest hypothesis's
-/// model, up to half a grid step off the payload (`lab_arm_eight_mass`,
-/// 120 moves: 0.1 s, 117 within 1 %; 1 s, 27).
+/// into the corrected mode, and [`rest`] hands it to every hypothesis
+/// (BENCHMARKS §17 has the comparison on a multi-mode bank). The time
+/// constant should stay well under the bank's horizon: the observer runs
+/// the nearest hypothesis's model, up to half a grid step off the payload.
 ///
 /// Why: after a move the loop's tail still deflects the beam when the
 /// next identification starts (Γc ≈ 5e-3 N m after a 1 s dwell on

@@ -4,9 +4,9 @@
 //! This module is the detector of the equation-error methods (ratio, lsq,
 //! iv); `oe` compares the bank's estimate from the data since the move's
 //! start with the payload in use (`Estimator::move_started`), which
-//! measured far better on the distributed beam (README, "Pick and place":
-//! this GLR on the oe prediction error detected 9 of 33 changes there, the
-//! comparison 318 of 330). For ratio, lsq and iv it is unmeasured on the arm.
+//! detects far more of the changes on the distributed beam than this GLR
+//! on the oe prediction error does (BENCHMARKS §17). For ratio, lsq and iv
+//! it is unmeasured on the arm.
 //!
 //! Once the stopping rule has fired at m̂, every later sample gives the
 //! residual of the identified model and its payload sensitivity: the

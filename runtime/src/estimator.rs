@@ -440,10 +440,10 @@ impl<T: Real, F: EstimatorFilters<T>, B: AsRef<[T]> + AsMut<[T]>, C: Settings<T>
     /// at rest at the last motor angle before the first convergence or with
     /// `observer_time = 0`). The arm need not be at rest: after a 1 s dwell
     /// the loop's tail still deflects the beam, and predictors started at
-    /// rest were measured 1.4 % off (median, 2400 moves) against 0.22 %
-    /// from the observer's state. (Continuing every hypothesis from the
-    /// best-fitting predictor was worse still, median 5.5 %: it carries the
-    /// same undamped ringing.)
+    /// rest are several times further off than those started from the
+    /// observer's state. Continuing every hypothesis from the best-fitting
+    /// predictor is worse still: it carries the same undamped ringing
+    /// (BENCHMARKS §17).
     pub fn rearm(&mut self) {
         self.bank_rest();
         self.rearm_for(Identification::Rearmed);
