@@ -834,14 +834,14 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                 estimator_codegen::controller::DAMPING_MARGIN
             );
             println!(
-                "  row        | plant            | ζ plant | payload kg | spectral radius @ rad/s | least ζ @ rad/s      | overshoot % | 2 % settling s | switched: overshoot % / worst settling s (at t_sw) | ok"
+                "  row        | plant            | ζ plant | payload kg | spectral radius @ rad/s | least ζ @ rad/s      | overshoot % (allowed) | 2 % settling s | switched: overshoot % / worst settling s (at t_sw) | ok"
             );
             for (kind, r) in
                 std::iter::once(("nominal", &cd.nominal)).chain(cd.rows.iter().map(|r| ("row", r)))
             {
                 for c in &r.checks {
                     println!(
-                        "  {:7} {:.3} | {:16} | {:7} | {:10.5} | {:.6} @ {:6.0}       | {:+.2e} @ {:6.0} | {:>11} | {:>14} | {:>50} | {}",
+                        "  {:7} {:.3} | {:16} | {:7} | {:10.5} | {:.6} @ {:6.0}       | {:+.2e} @ {:6.0} | {:>21} | {:>14} | {:>50} | {}",
                         kind,
                         r.payload,
                         c.plant,
@@ -851,8 +851,10 @@ pub fn gains(m: &Model, json_out: bool) -> Result<(), String> {
                         c.radius_omega,
                         c.min_damping,
                         c.min_damping_omega,
-                        c.overshoot_pct
-                            .map_or("—".to_string(), |v| format!("{v:.3}")),
+                        c.overshoot_pct.map_or("—".to_string(), |v| format!(
+                            "{v:.3} (≤{})",
+                            c.overshoot_limit_pct
+                        )),
                         if c.step_checked {
                             c.settling_s
                                 .map_or("never".to_string(), |v| format!("{v:.3}"))

@@ -78,7 +78,9 @@
 //! plants a mode the loop neither feeds nor drains (ζ within ±5e−5 of zero)
 //! is not a knife edge that fails the file. Step: the
 //! row's own payload, 1 rad, overshoot ≤ `gains::MAX_OVERSHOOT_PCT` and 2 %
-//! settling ≤ `gains::MAX_SETTLING_FACTOR`·ts on every plant. The nominal
+//! settling ≤ `gains::MAX_SETTLING_FACTOR`·ts on every plant; the modal
+//! structure's arm mis-described (E ± 5 %, α ± 30 %) is held to
+//! [`ROBUST_OVERSHOOT_PCT`] and the same settling. The nominal
 //! gains run during identification with any payload: they must also meet
 //! the margin (not the step specification, which the paper's Fig. 11 shows
 //! they cannot) on every plant at every payload of the table.
@@ -90,7 +92,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, PoleSummary, SampledPlant};
 
 pub use crate::switching::SWITCH_FACTORS;
-use crate::switching::switched_step;
+use crate::switching::switched_step_until;
 pub use crate::switching::{SwitchFrom, SwitchRow};
 
 /// Observer states (the runtime's): `[θm, θ̇m, δ₁, δ̇₁, g1, g2, δ₂, δ̇₂]`;
@@ -242,6 +244,13 @@ pub struct PlantCheck {
     pub required_damping: f64,
     /// Step overshoot, % (`None` where only the poles are checked).
     pub overshoot_pct: Option<f64>,
+    /// The overshoot allowed on this plant, % ([`VerificationPlant`]).
+    #[serde(default = "default_overshoot_limit")]
+    pub overshoot_limit_pct: f64,
+    /// The 2 % settling allowed on this plant, s (`None`: within the
+    /// simulated 4 t_s; [`VerificationPlant::settling_factor`]).
+    #[serde(default)]
+    pub settling_limit_s: Option<f64>,
     /// 2 % settling, s (`None`: never settled, or not checked).
     pub settling_s: Option<f64>,
     /// Whether the step was checked.
@@ -280,10 +289,17 @@ impl PlantCheck {
         if self.step_checked {
             self.ok = self.min_damping >= self.required_damping
                 && self.spectral_radius.is_finite()
-                && self.overshoot_pct.is_some_and(|o| o <= MAX_OVERSHOOT_PCT)
+                && self
+                    .overshoot_pct
+                    .is_some_and(|o| o <= self.overshoot_limit_pct)
                 && self.settling_s.is_some();
         }
     }
+}
+
+/// [`PlantCheck::overshoot_limit_pct`] of a check stored without it.
+fn default_overshoot_limit() -> f64 {
+    MAX_OVERSHOOT_PCT
 }
 
 /// A designed and verified row.
@@ -544,7 +560,8 @@ pub fn observer_ltr(
     let l = SMatrix::<f64, 6, 2>::from_fn(|i, j| ld[(i, j)]);
     // The slowest pole of the error dynamics e⁺ = (I − L C)Φ e, as ω and ζ.
     let err = (M6::identity() - l * c) * phi;
-    let (omega_d, zeta_d) = slowest_pole(err.complex_eigenvalues().iter().copied(), period)?;
+    let err = DMatrix::from_fn(6, 6, |i, j| err[(i, j)]);
+    let (omega_d, zeta_d) = slowest_pole(simulator::eigenvalues(&err).into_iter(), period)?;
     Some(ObserverDesign::one_mode(
         omega_d,
         zeta_d,
@@ -637,6 +654,9 @@ pub(crate) fn slowest_pole(
 ) -> Option<(f64, f64)> {
     let (mut omega, mut zeta) = (f64::INFINITY, 1.0);
     for z in poles {
+        if !(z.re.is_finite() && z.im.is_finite()) {
+            return None;
+        }
         let s = z.ln() / period;
         let w = s.norm();
         if w < omega {
@@ -730,19 +750,50 @@ pub fn observer_controller(gains: Gains, obs: &ObserverDesign, pf: &Prefilter) -
     }
 }
 
-/// The verification plants of a model at `payload`: (label, config,
-/// whether the step specification is checked on it).
+/// One plant a row is verified on.
+#[derive(Clone, Debug)]
+pub struct VerificationPlant {
+    /// `single`, `lumped:N`, `distributed:5`, `distributed:5 E-5%`, …
+    pub label: String,
+    /// The plant.
+    pub config: PlantConfig,
+    /// Whether the step specification is checked on it (else its poles
+    /// only).
+    pub step: bool,
+    /// The overshoot the step may have there, %:
+    /// [`MAX_OVERSHOOT_PCT`] on the arm the file describes,
+    /// [`ROBUST_OVERSHOOT_PCT`] on the arm mis-described
+    /// ([`MODAL_E_OFF`], [`MODAL_ALPHA_OFF`]).
+    pub overshoot_limit_pct: f64,
+    /// The 2 % settling the step may take there, in settling times:
+    /// `Some(MAX_SETTLING_FACTOR)`, or `None` (it must settle within the
+    /// simulated 4 t_s) on a motor loop whose α is off: a slower motor
+    /// slows the step whatever the outer loop does, and what a rig needs of
+    /// it there is a loop that stays damped and does not overshoot.
+    pub settling_factor: Option<f64>,
+    /// The arm mis-described (E or α off): checked at the row's own
+    /// payload only. One departure from the file at a time: the nominal
+    /// row, which carries every payload of the table until one is
+    /// identified, is checked at the other payloads on the arm as
+    /// described.
+    pub misdescribed: bool,
+}
+
+/// The verification plants of a model at `payload`.
 ///
 /// Structures `observer` and `paper`: the model's own n-mass plant and the
 /// distributed beam without and with damping, the step on each. Structure
 /// `modal` designs on the distributed beam's first two modes, so its step
 /// is checked on the distributed beam with the five modes the design does
-/// not all have and on that beam with E off by ±[`MODAL_E_OFF`] (the
-/// modes' frequencies off by about half as much): the arm it was not
-/// designed on. The n-mass plant, a coarser model of the same beam (at
+/// not all have, and on the arm mis-described: that beam with E off by
+/// ±[`MODAL_E_OFF`] (the modes' frequencies off by about half as much) and
+/// with the motor loop's α off by ±[`MODAL_ALPHA_OFF`], one at a time.
+/// There the step is held to [`ROBUST_OVERSHOOT_PCT`], with the same
+/// settling when E is off and a step that settles when α is
+/// ([`VerificationPlant::settling_factor`]). The n-mass plant, a coarser model of the same beam (at
 /// n ≤ 2 its first mode is several per cent off the beam's), is checked
 /// for damping only: no mode of it may lose damping.
-pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantConfig, bool)> {
+pub fn verification_plants(model: &Model, payload: f64) -> Vec<VerificationPlant> {
     let Some(ctl) = &model.controller else {
         return Vec::new();
     };
@@ -757,29 +808,67 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
         motor_time_constant: ctl.motor_time_constant,
     };
     let n = model.beam.masses;
+    let plant = |label: String, config, step, overshoot_limit_pct| VerificationPlant {
+        label,
+        config,
+        step,
+        overshoot_limit_pct,
+        settling_factor: Some(MAX_SETTLING_FACTOR),
+        misdescribed: false,
+    };
     let mut out = Vec::new();
     if n == 1 {
-        out.push(("single".to_string(), mk(PlantKind::Single, 0.0), !modal));
+        out.push(plant(
+            "single".to_string(),
+            mk(PlantKind::Single, 0.0),
+            !modal,
+            MAX_OVERSHOOT_PCT,
+        ));
     } else {
-        out.push((format!("lumped:{n}"), mk(PlantKind::Lumped(n), 0.0), !modal));
+        out.push(plant(
+            format!("lumped:{n}"),
+            mk(PlantKind::Lumped(n), 0.0),
+            !modal,
+            MAX_OVERSHOOT_PCT,
+        ));
     }
     if model.beam.mass > 0.0 {
         for z in VERIFY_DAMPING {
-            out.push((
+            out.push(plant(
                 format!("distributed:{VERIFY_MODES}"),
                 mk(PlantKind::Distributed(VERIFY_MODES), z),
                 true,
+                MAX_OVERSHOOT_PCT,
             ));
         }
         if modal {
-            for (sign, f) in [("-", 1.0 - MODAL_E_OFF), ("+", 1.0 + MODAL_E_OFF)] {
+            let pct = |f: f64| format!("{:+}%", (100.0 * (f - 1.0)).round());
+            for f in [1.0 - MODAL_E_OFF, 1.0 + MODAL_E_OFF] {
                 let mut cfg = mk(PlantKind::Distributed(VERIFY_MODES), VERIFY_DAMPING[1]);
                 cfg.beam.ei *= f;
-                out.push((
-                    format!("distributed:{VERIFY_MODES} E{sign}{}%", MODAL_E_OFF * 100.0),
-                    cfg,
-                    true,
-                ));
+                out.push(VerificationPlant {
+                    misdescribed: true,
+                    ..plant(
+                        format!("distributed:{VERIFY_MODES} E{}", pct(f)),
+                        cfg,
+                        true,
+                        ROBUST_OVERSHOOT_PCT,
+                    )
+                });
+            }
+            for f in [1.0 - MODAL_ALPHA_OFF, 1.0 + MODAL_ALPHA_OFF] {
+                let mut cfg = mk(PlantKind::Distributed(VERIFY_MODES), VERIFY_DAMPING[1]);
+                cfg.motor_time_constant *= f;
+                out.push(VerificationPlant {
+                    settling_factor: None,
+                    misdescribed: true,
+                    ..plant(
+                        format!("distributed:{VERIFY_MODES} α{}", pct(f)),
+                        cfg,
+                        true,
+                        ROBUST_OVERSHOOT_PCT,
+                    )
+                });
             }
         }
     }
@@ -790,14 +879,41 @@ pub fn verification_plants(model: &Model, payload: f64) -> Vec<(String, PlantCon
 /// with.
 pub const MODAL_E_OFF: f64 = 0.05;
 
+/// The relative error of the motor loop's α the modal structure's step is
+/// verified with: the inner position loop 1/(1 + αs)² is tuned on the rig,
+/// and its α drifts with the motor's load and temperature.
+pub const MODAL_ALPHA_OFF: f64 = 0.3;
+
+/// The overshoot a step may have on the arm mis-described (E off by
+/// [`MODAL_E_OFF`], α by [`MODAL_ALPHA_OFF`]), %: the adaptive loop's
+/// goal on the arm. On the arm the file describes the specification is
+/// [`MAX_OVERSHOOT_PCT`]; a robust-performance bound looser than the
+/// nominal one is the usual split, and a row that meets 0.5 % only on the
+/// nominal beam but overshoots 1 % when E is 5 % off is not one a rig can
+/// trust, which this still refuses.
+pub const ROBUST_OVERSHOOT_PCT: f64 = 1.0;
+
 /// The verification plants of a model at one payload, sampled once (the
 /// zero-order hold of a plant does not depend on the controller).
 pub struct SampledPlants {
     payload: f64,
-    plants: Vec<(String, PlantConfig, SampledPlant, bool)>,
+    plants: Vec<(VerificationPlant, SampledPlant)>,
 }
 
 impl SampledPlants {
+    /// The plants of the arm as described (no [`VerificationPlant::misdescribed`]).
+    fn described(&self) -> SampledPlants {
+        SampledPlants {
+            payload: self.payload,
+            plants: self
+                .plants
+                .iter()
+                .filter(|(vp, _)| !vp.misdescribed)
+                .cloned()
+                .collect(),
+        }
+    }
+
     /// Samples every verification plant of `model` at `payload`.
     pub fn new(model: &Model, payload: f64) -> Result<SampledPlants, ControllerError> {
         let delay = model
@@ -805,19 +921,22 @@ impl SampledPlants {
             .as_ref()
             .map_or(0.0, |c| c.computation_delay);
         let mut plants = Vec::new();
-        for (label, cfg, step) in verification_plants(model, payload) {
+        for vp in verification_plants(model, payload) {
             let err = |e: simulator::SimError| {
-                ControllerError(format!("{}: verification plant {label}: {e}", model.file))
+                ControllerError(format!(
+                    "{}: verification plant {}: {e}",
+                    model.file, vp.label
+                ))
             };
-            let plant = SampledPlant::new(&cfg, model.period).map_err(err)?;
+            let plant = SampledPlant::new(&vp.config, model.period).map_err(err)?;
             // Both ends of the delay range [0, τ_c]: the output applied at
             // once, and as late as the file says it can be.
             if delay > 0.0 {
                 let late = plant.with_delay(delay).map_err(err)?;
-                plants.push((label.clone(), cfg, plant, step));
-                plants.push((label, cfg, late, step));
+                plants.push((vp.clone(), plant));
+                plants.push((vp, late));
             } else {
-                plants.push((label, cfg, plant, step));
+                plants.push((vp, plant));
             }
         }
         Ok(SampledPlants { payload, plants })
@@ -849,11 +968,13 @@ pub fn verify_on(
     step: bool,
     switch: Option<(SwitchFrom<'_>, SwitchRow<'_>)>,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
-    verify_known(model, plants, ctrl, step, switch, &[])
+    verify_known(model, plants, ctrl, step, switch, &[], false)
 }
 
 /// [`verify_on`] with the poles of the first plants already computed
-/// (`known[j]` those of `ctrl` on `plants`' j-th plant).
+/// (`known[j]` those of `ctrl` on `plants`' j-th plant); with `stop`, the
+/// checks end at the first plant that fails (a search's rejected
+/// candidate, whose other checks nobody reads).
 fn verify_known(
     model: &Model,
     plants: &SampledPlants,
@@ -861,6 +982,7 @@ fn verify_known(
     step: bool,
     switch: Option<(SwitchFrom<'_>, SwitchRow<'_>)>,
     known: &[PoleSummary],
+    stop: bool,
 ) -> Result<Vec<PlantCheck>, ControllerError> {
     let ctl = model
         .controller
@@ -869,39 +991,51 @@ fn verify_known(
     let ts = ctl.settling_time;
     let payload = plants.payload;
     let mut out = Vec::new();
-    for (j, (label, cfg, plant, on_plant)) in plants.plants.iter().enumerate() {
-        let step = step && *on_plant;
+    for (j, (vp, plant)) in plants.plants.iter().enumerate() {
+        let (label, cfg) = (&vp.label, &vp.config);
+        let limit = vp.overshoot_limit_pct;
+        // The settling allowed after t0 (the step, or a switch), s.
+        let allowed = vp.settling_factor.unwrap_or(4.0) * ts;
+        let step = step && vp.step;
         let cl = ClosedLoop::new(plant, ctrl)
             .map_err(|e| ControllerError(format!("{}: closed loop on {label}: {e}", model.file)))?;
         let p = known.get(j).copied().unwrap_or_else(|| cl.poles());
         let required = cfg.modal_damping - DAMPING_MARGIN;
         let mut ok = p.min_damping >= required && p.spectral_radius.is_finite();
         let (mut os, mut st) = (None, None);
+        // With `stop`, a loop that has failed is simulated no further, and
+        // each step ends once it is sure to fail (the same verdict).
+        let step = step && (ok || !stop);
+        let spec = |settle_by_s| {
+            stop.then_some(simulator::Spec {
+                overshoot_pct: limit,
+                settle_by_s,
+            })
+        };
         if step {
-            let m = cl.step(1.0, 4.0 * ts);
+            let m = cl.step_until(1.0, 4.0 * ts, spec(allowed));
             os = Some(m.overshoot_pct);
             st = m.settling_s;
-            ok &= m.overshoot_pct <= MAX_OVERSHOOT_PCT
-                && m.settling_s.is_some_and(|s| s <= MAX_SETTLING_FACTOR * ts);
+            ok &= m.overshoot_pct <= limit && m.settling_s.is_some_and(|s| s <= allowed);
         }
         let mut switched = None;
-        if let (true, Some((from, to))) = (step, switch) {
+        if let (true, Some((from, to))) = (step && (ok || !stop), switch) {
             let mut sc = SwitchCheck {
                 switch_times_s: Vec::new(),
                 overshoot_pct: 0.0,
                 settling_s: Some(0.0),
                 worst_switch_s: 0.0,
-                allowed_after_switch_s: MAX_SETTLING_FACTOR * ts,
+                allowed_after_switch_s: allowed,
             };
             for f in SWITCH_FACTORS {
                 let k = (f * ts / model.period).round() as usize;
                 let t_sw = k as f64 * model.period;
-                let m = switched_step(plant, from, to, k, 1.0, 4.0 * ts);
+                let m =
+                    switched_step_until(plant, from, to, k, 1.0, 4.0 * ts, spec(t_sw + allowed));
                 sc.switch_times_s.push(t_sw);
                 sc.overshoot_pct = sc.overshoot_pct.max(m.overshoot_pct);
-                let passed = m.overshoot_pct <= MAX_OVERSHOOT_PCT
-                    && m.settling_s
-                        .is_some_and(|s| s <= t_sw + MAX_SETTLING_FACTOR * ts);
+                let passed =
+                    m.overshoot_pct <= limit && m.settling_s.is_some_and(|s| s <= t_sw + allowed);
                 ok &= passed;
                 // The worst switch: the longest settling after it.
                 let later = match (m.settling_s, sc.settling_s) {
@@ -934,19 +1068,32 @@ fn verify_known(
             min_damping_omega: p.min_damping_omega,
             required_damping: required,
             overshoot_pct: os,
+            overshoot_limit_pct: limit,
+            settling_limit_s: vp.settling_factor.map(|f| f * ts),
             settling_s: st,
             step_checked: step,
             switched,
             ok,
         });
+        if stop && !ok {
+            break;
+        }
     }
     Ok(out)
 }
 
 fn fmt_check(c: &PlantCheck) -> String {
     let step = match (c.overshoot_pct, c.settling_s) {
-        (Some(os), Some(ts)) => format!(", overshoot {os:.3} %, 2 % settling {ts:.3} s"),
-        (Some(os), None) => format!(", overshoot {os:.3} %, never settles"),
+        (Some(os), Some(ts)) => format!(
+            ", overshoot {os:.3} % (allowed {} %), 2 % settling {ts:.3} s{}",
+            c.overshoot_limit_pct,
+            c.settling_limit_s
+                .map_or(String::new(), |l| format!(" (allowed {l:.3} s)"))
+        ),
+        (Some(os), None) => format!(
+            ", overshoot {os:.3} % (allowed {} %), never settles",
+            c.overshoot_limit_pct
+        ),
         _ => String::new(),
     };
     let step = match &c.switched {
@@ -1138,7 +1285,8 @@ impl Candidate {
         robust: &[&SampledPlants],
     ) -> Result<(), ControllerError> {
         if let Some((set, j)) = Self::plant(own, robust, self.poles.len()) {
-            let (label, cfg, plant, _) = &set.plants[j];
+            let (vp, plant) = &set.plants[j];
+            let (label, cfg) = (&vp.label, &vp.config);
             let cl = ClosedLoop::new(plant, &self.ctrl).map_err(|e| {
                 ControllerError(format!("{}: closed loop on {label}: {e}", model.file))
             })?;
@@ -1237,7 +1385,7 @@ fn first_verified(
         // misses them is not simulated further.
         if first.is_some()
             && !carry
-            && !verify_known(model, own, &c.ctrl, true, None, &c.poles)?
+            && !verify_known(model, own, &c.ctrl, true, None, &c.poles, true)?
                 .iter()
                 .all(|c| c.ok)
         {
@@ -1252,10 +1400,17 @@ fn first_verified(
                 },
             )
         });
-        let mut checks = verify_known(model, own, &c.ctrl, true, switch, &c.poles)?;
+        // Once a best failure is kept for the error message, a candidate's
+        // checks stop at its first failure (not under `carry`, whose
+        // criterion is applied afterwards).
+        let stop = first.is_some() && !carry;
+        let mut checks = verify_known(model, own, &c.ctrl, true, switch, &c.poles, stop)?;
         // The robust sets' poles follow the own set's in `c.poles`.
         let mut at = own.plants.len();
         for p in robust {
+            if stop && checks.iter().any(|c| !c.ok) {
+                break;
+            }
             if p.payload != payload {
                 checks.extend(verify_known(
                     model,
@@ -1264,6 +1419,7 @@ fn first_verified(
                     carry,
                     None,
                     &c.poles[at..],
+                    stop,
                 )?);
             }
             at += p.plants.len();
@@ -1567,7 +1723,9 @@ pub fn design_table(
         .iter()
         .map(|&m| SampledPlants::new(model, m))
         .collect::<Result<Vec<_>, _>>()?;
-    let robust_refs: Vec<&SampledPlants> = robust.iter().collect();
+    // The nominal row at the other payloads: the arm as described.
+    let described: Vec<SampledPlants> = robust.iter().map(SampledPlants::described).collect();
+    let robust_refs: Vec<&SampledPlants> = described.iter().collect();
     let at = |m: f64| robust.iter().find(|p| p.payload == m).expect("sampled");
     let nyquist = std::f64::consts::PI / t;
     let design_with = |pf: Option<&Prefilter>| -> Result<ControllerDesign, ControllerError> {
