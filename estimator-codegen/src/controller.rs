@@ -561,7 +561,7 @@ pub fn observer_ltr(
     // The slowest pole of the error dynamics e⁺ = (I − L C)Φ e, as ω and ζ.
     let err = (M6::identity() - l * c) * phi;
     let err = DMatrix::from_fn(6, 6, |i, j| err[(i, j)]);
-    let (omega_d, zeta_d) = slowest_pole(simulator::eigenvalues(&err).into_iter(), period)?;
+    let (omega_d, zeta_d) = slowest_pole(simulator::eigenvalues(&err), period)?;
     Some(ObserverDesign::one_mode(
         omega_d,
         zeta_d,

@@ -317,7 +317,7 @@ pub fn modal_row(
     c[(1, 5)] = 1.0;
     let err = (DMatrix::<f64>::identity(n, n) - &l * &c) * &mm.phi;
     let (omega_d, zeta_d) =
-        crate::controller::slowest_pole(simulator::eigenvalues(&err).into_iter(), model.period)?;
+        crate::controller::slowest_pole(simulator::eigenvalues(&err), model.period)?;
     let obs = ObserverDesign {
         omega_d,
         zeta_d,

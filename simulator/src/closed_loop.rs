@@ -408,7 +408,7 @@ pub fn mul_into(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) {
     for (j, &xj) in rest.iter().enumerate() {
         let col = &cols[(j + 1) * n..(j + 2) * n];
         for (v, c) in y.iter_mut().zip(col) {
-            *v = c * xj + *v;
+            *v += c * xj;
         }
     }
 }
