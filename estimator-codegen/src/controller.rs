@@ -92,7 +92,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use simulator::{ClosedLoop, LinearController, PlantConfig, PlantKind, PoleSummary, SampledPlant};
 
 pub use crate::switching::SWITCH_FACTORS;
-use crate::switching::switched_step_until;
+use crate::switching::switched_step;
 pub use crate::switching::{SwitchFrom, SwitchRow};
 
 /// Observer states (the runtime's): `[θm, θ̇m, δ₁, δ̇₁, g1, g2, δ₂, δ̇₂]`;
@@ -1030,8 +1030,7 @@ fn verify_known(
             for f in SWITCH_FACTORS {
                 let k = (f * ts / model.period).round() as usize;
                 let t_sw = k as f64 * model.period;
-                let m =
-                    switched_step_until(plant, from, to, k, 1.0, 4.0 * ts, spec(t_sw + allowed));
+                let m = switched_step(plant, from, to, k, 1.0, 4.0 * ts, spec(t_sw + allowed));
                 sc.switch_times_s.push(t_sw);
                 sc.overshoot_pct = sc.overshoot_pct.max(m.overshoot_pct);
                 let passed =

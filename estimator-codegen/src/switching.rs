@@ -87,21 +87,10 @@ fn law(g: Gains, r: f64, theta_hat: f64, rate: f64) -> f64 {
 /// `from`'s nominal row until sample `switch_sample` and the `second` row
 /// from it on (switched inside that sample's update, bumplessly, the offset
 /// decaying by `from.offset_decay` per sample), exactly as the runtime
-/// updates: overshoot and 2 % settling of the true tip angle.
-pub fn switched_step(
-    plant: &SampledPlant,
-    from: SwitchFrom<'_>,
-    second: SwitchRow<'_>,
-    switch_sample: usize,
-    angle: f64,
-    duration: f64,
-) -> StepMetrics {
-    switched_step_until(plant, from, second, switch_sample, angle, duration, None)
-}
-
-/// [`switched_step`], ending as soon as the step is sure to fail `spec`
+/// updates: overshoot and 2 % settling of the true tip angle. With a
+/// `spec`, the step ends as soon as it is sure to fail it
 /// (`simulator::ClosedLoop::step_until`).
-pub fn switched_step_until(
+pub fn switched_step(
     plant: &SampledPlant,
     from: SwitchFrom<'_>,
     second: SwitchRow<'_>,

@@ -297,7 +297,7 @@ fn a_modal_switch_runs_in_the_runtime_as_it_was_verified() {
         gains: row.gains,
         observer: row.observer.as_ref().unwrap(),
     };
-    let v = switched_step(&plant, from, to, k, 1.0, 4.0 * ctl.settling_time);
+    let v = switched_step(&plant, from, to, k, 1.0, 4.0 * ctl.settling_time, None);
     let (os, st) = (o.overshoot_pct.unwrap(), o.settling_s.unwrap());
     let vst = v.settling_s.unwrap();
     println!(
