@@ -48,8 +48,8 @@ mod sensor;
 mod sim;
 
 pub use closed_loop::{
-    ClosedLoop, LinearController, PoleSummary, SampledPlant, Spec, StepMetrics, StepTracker,
-    eigenvalues, mul_into,
+    ClosedLoop, LinearController, PoleSummary, SCHUR_SWEEPS_PER_STATE, SampledPlant, Spec,
+    StepMetrics, StepTracker, eigenvalues, mul_into,
 };
 pub use config::{Beam, DampingProfile, MAX_ORDER, PlantConfig, PlantKind, TABLE1_PAYLOADS};
 pub use error::SimError;
